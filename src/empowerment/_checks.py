@@ -1,0 +1,141 @@
+"""Input validation shared by every public entry point.
+
+Checks run in Python on concrete values, before anything is traced; under `jax.jit`,
+`jax.vmap` or `jax.grad` the array checks are skipped (the values are tracers) and the
+static checks (shapes, step counts) still run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import numpy as np
+
+
+class EmpowermentError(ValueError):
+    """A parameter is outside what the method allows. The message names it."""
+
+
+class NonFiniteDynamicsError(EmpowermentError):
+    """The dynamics returned a non-finite value along the nominal trajectory."""
+
+
+def is_concrete(x) -> bool:
+    """True when `x` holds actual values (not a tracer inside jit/vmap/grad)."""
+    leaves = jax.tree_util.tree_leaves(x)
+    return not any(isinstance(leaf, jax.core.Tracer) for leaf in leaves)
+
+
+def positive_float(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise EmpowermentError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise EmpowermentError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def nonnegative_float(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise EmpowermentError(f"{name} must be a non-negative number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise EmpowermentError(f"{name} must be a non-negative finite number, got {value!r}")
+    return v
+
+
+def nonnegative_scalar(name: str, value):
+    """Like `nonnegative_float` but lets a traced scalar through (for `jax.grad`)."""
+    if not is_concrete(value):
+        return value
+    if np.ndim(value) != 0:
+        raise EmpowermentError(f"{name} must be a scalar, got shape {np.shape(value)}")
+    return nonnegative_float(name, value)
+
+
+def step_count(name: str, value, minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise EmpowermentError(f"{name} must be an integer number of steps, got {value!r}")
+    if value < minimum:
+        raise EmpowermentError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def steps_from_seconds(name: str, seconds, dt: float) -> int:
+    """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio."""
+    seconds = positive_float(name, seconds)
+    n = round(seconds / dt)
+    if n < 1 or abs(n * dt - seconds) > 1e-9 * max(1.0, seconds):
+        raise EmpowermentError(
+            f"{name} = {seconds} s is not a whole number of steps of dt = {dt} s "
+            f"(ratio {seconds / dt:.6g}); choose values with {name}/dt an integer >= 1"
+        )
+    return n
+
+
+def state_vector(value, dim: int, name: str = "state"):
+    """Check a single state of shape (dim,) with finite entries; return it as an array."""
+    if not is_concrete(value):
+        if np.shape(value) != (dim,):
+            raise EmpowermentError(f"{name} must have shape ({dim},), got {np.shape(value)}")
+        return value
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (dim,):
+        raise EmpowermentError(
+            f"{name} must have shape ({dim},) for this system, got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise EmpowermentError(f"{name} must be finite, got {arr.tolist()}")
+    return jax.numpy.asarray(arr)
+
+
+def covariance(name: str, value, dim: int, *, allow_zero: bool, scalar_meaning: str):
+    """Turn a scalar variance or a (dim, dim) matrix into a covariance matrix.
+
+    A scalar `s` means `s * I`. The matrix must be symmetric and positive semi-definite,
+    and positive definite when `allow_zero` is False (it is then inverted).
+    Returns (matrix, is_zero) where is_zero is known only for concrete input.
+    """
+    import jax.numpy as jnp
+
+    if not is_concrete(value):
+        if np.ndim(value) == 0:
+            return value * jnp.eye(dim), False
+        if np.shape(value) != (dim, dim):
+            raise EmpowermentError(f"{name} must be a scalar or a ({dim}, {dim}) matrix")
+        return value, False
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        s = float(arr)
+        if not math.isfinite(s) or s < 0 or (s == 0 and not allow_zero):
+            allowed = "non-negative" if allow_zero else "positive"
+            raise EmpowermentError(f"{name} ({scalar_meaning}) must be {allowed}, got {s!r}")
+        return jnp.asarray(s * np.eye(dim)), s == 0
+    if arr.shape != (dim, dim):
+        raise EmpowermentError(
+            f"{name} must be a scalar ({scalar_meaning}) or a ({dim}, {dim}) covariance "
+            f"matrix, got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)) or not np.allclose(arr, arr.T, rtol=1e-10, atol=1e-14):
+        raise EmpowermentError(f"{name} must be a finite symmetric matrix")
+    eig = np.linalg.eigvalsh(arr)
+    scale = max(float(np.max(np.abs(eig))), 1e-300)
+    if eig.min() < -1e-12 * scale:
+        raise EmpowermentError(
+            f"{name} must be positive semi-definite; its smallest eigenvalue is {eig.min():.3g}"
+        )
+    if not allow_zero and eig.min() <= 1e-12 * scale:
+        raise EmpowermentError(
+            f"{name} is singular (eigenvalues {np.array2string(eig, precision=3)}); the "
+            "channel would have infinite capacity. Give a positive-definite covariance."
+        )
+    return jnp.asarray(arr), bool(np.all(arr == 0))
+
+
+def choice(name: str, value, allowed) -> str:
+    if value not in allowed:
+        raise EmpowermentError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
+    return value

@@ -1,0 +1,153 @@
+r"""Capacity of the linear Gaussian channel $y = F\,\tilde a + n$ under a power budget.
+
+With $n \sim \mathcal N(0, N)$ and $\mathbb E|\tilde a|^2 \le P$, whitening by $N^{-1/2}$ and an
+SVD reduce the channel to parallel scalar channels with **gains** $\rho_i = s_i^2$, the squared
+singular values of $N^{-1/2}F$ (eigenvalues of $F^\top N^{-1} F$). Capacity is then the
+water-filling solution (Cover & Thomas, Thm. 9.4.1; the paper's eq. WaterFilling):
+
+$$C = \max_{\sigma_i \ge 0,\ \sum_i\sigma_i = P}\ \tfrac12\sum_i \ln(1 + \rho_i\sigma_i),
+\qquad \sigma_i = (\nu - 1/\rho_i)^+ .$$
+
+`water_filling` solves it exactly: sort the gains, and for each number k of active channels the
+water level is $\nu_k = (P + \sum_{i\le k} 1/\rho_i)/k$; the solution uses the largest k with
+$\nu_k > 1/\rho_k$. No iteration. Information is in nats unless `units="bits"`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import EmpowermentError
+
+LN2 = float(np.log(2.0))
+UNITS = ("nats", "bits")
+
+
+def to_units(nats, units: str):
+    """Convert a value in nats to `units` ("nats" or "bits")."""
+    if units == "nats":
+        return nats
+    if units == "bits":
+        return nats / LN2
+    raise EmpowermentError(f"units must be 'nats' or 'bits', got {units!r}")
+
+
+class WaterFilling(NamedTuple):
+    """The water-filling solution: `capacity` (nats), per-channel `powers` σ_i (in the order of
+    the given gains, summing to P), the water `level` ν, and `active`, the number of channels
+    with σ_i > 0."""
+
+    capacity: jax.Array
+    powers: jax.Array
+    level: jax.Array
+    active: jax.Array
+
+
+def water_filling(gains, power) -> WaterFilling:
+    r"""Exact water-filling over channel `gains` $\rho_i \ge 0$ (1-D) with total `power` P ≥ 0.
+
+    Differentiable in both (the active set is piecewise constant); zero gains are never active.
+    """
+    gains = jnp.asarray(gains)
+    if gains.ndim != 1:
+        raise EmpowermentError(f"gains must be 1-D, got shape {gains.shape}")
+    power = jnp.asarray(power, dtype=gains.dtype)
+    n = gains.shape[0]
+    order = jnp.argsort(-gains)
+    g = gains[order]
+    positive = g > 0
+    inv = jnp.where(positive, 1.0 / jnp.where(positive, g, 1.0), 0.0)
+    k = jnp.arange(1, n + 1, dtype=gains.dtype)
+    level_k = (power + jnp.cumsum(inv)) / k
+    feasible = positive & (level_k > inv)
+    # The feasible k form a prefix 1..k*: nu_k - 1/g_k is non-increasing while active.
+    n_active = jnp.sum(feasible)
+    level = jnp.where(n_active > 0, level_k[jnp.maximum(n_active - 1, 0)], 0.0)
+    active = jnp.arange(n) < n_active
+    p_sorted = jnp.where(active, level - inv, 0.0)
+    safe_arg = jnp.where(active, level * jnp.where(positive, g, 1.0), 1.0)
+    capacity = 0.5 * jnp.sum(jnp.where(active, jnp.log(safe_arg), 0.0))
+    powers = jnp.zeros_like(gains).at[order].set(p_sorted)
+    return WaterFilling(capacity, powers, level, n_active)
+
+
+def capacity_from_gains(gains, power, units: str = "nats"):
+    """Water-filling capacity $\\tfrac12\\sum\\ln(1+\\rho_i\\sigma_i)$ for `gains` and `power`."""
+    return to_units(water_filling(gains, power).capacity, units)
+
+
+def whitened_gains(F, noise_cov):
+    r"""Gains $\rho_i$ = squared singular values of $L^{-1}F$, $N = LL^\top$ (Cholesky).
+
+    `F` is (n_out, n_in); `noise_cov` (n_out, n_out) positive definite. Returns
+    min(n_out, n_in) gains, largest first."""
+    L = jnp.linalg.cholesky(noise_cov)
+    Fw = jax.scipy.linalg.solve_triangular(L, F, lower=True)
+    s = jnp.linalg.svd(Fw, compute_uv=False)
+    return s**2
+
+
+def gaussian_channel_capacity(F, power, noise_cov=None, units: str = "nats"):
+    r"""Capacity of $y = F\tilde a + n$, $n\sim\mathcal N(0, N)$, $\mathbb E|\tilde a|^2\le P$.
+
+    **Arguments:**
+
+    - `F`: (n_out, n_in) channel matrix.
+    - `power`: the budget P ≥ 0.
+    - `noise_cov`: N, (n_out, n_out) positive definite; `None` for the identity.
+    - `units`: "nats" (default) or "bits".
+    """
+    F = jnp.asarray(F)
+    N = jnp.eye(F.shape[0], dtype=F.dtype) if noise_cov is None else jnp.asarray(noise_cov)
+    return capacity_from_gains(whitened_gains(F, N), power, units)
+
+
+def symmetric_eigvals(M):
+    """Eigenvalues of a small symmetric PSD matrix, in closed form for sizes 1 and 2.
+
+    The closed form avoids a LAPACK call per state in large batches and has finite gradients
+    at repeated eigenvalues; larger sizes use `jnp.linalg.eigvalsh`."""
+    n = M.shape[-1]
+    if n == 1:
+        return M[..., 0]
+    if n == 2:
+        a, b, d = M[..., 0, 0], 0.5 * (M[..., 0, 1] + M[..., 1, 0]), M[..., 1, 1]
+        mean = 0.5 * (a + d)
+        s = (0.5 * (a - d)) ** 2 + b * b
+        r = jnp.where(s > 0, jnp.sqrt(jnp.where(s > 0, s, 1.0)), 0.0)
+        big = mean + r
+        det = a * d - b * b
+        # small = det / big avoids the cancellation in mean - r for ill-conditioned Gramians.
+        small = jnp.where(big > 0, det / jnp.where(big > 0, big, 1.0), 0.0)
+        return jnp.stack([big, jnp.maximum(small, 0.0)], axis=-1)
+    return jnp.linalg.eigvalsh(0.5 * (M + jnp.swapaxes(M, -1, -2)))
+
+
+def generalized_eigvals(S, N):
+    r"""Eigenvalues of $N^{-1}S$ for symmetric PSD `S` and positive-definite `N` (the gains of a
+    channel with signal covariance S and noise covariance N), largest first.
+
+    Sizes 1 and 2 in closed form (roots of $\det(S - \lambda N) = 0$); larger sizes whiten with
+    the Cholesky factor of N and call `eigvalsh`."""
+    n = S.shape[-1]
+    if n == 1:
+        return S[..., 0] / N[..., 0, 0]
+    if n == 2:
+        s11, s12, s22 = S[..., 0, 0], 0.5 * (S[..., 0, 1] + S[..., 1, 0]), S[..., 1, 1]
+        n11, n12, n22 = N[..., 0, 0], 0.5 * (N[..., 0, 1] + N[..., 1, 0]), N[..., 1, 1]
+        det_n = n11 * n22 - n12 * n12
+        det_s = jnp.maximum(s11 * s22 - s12 * s12, 0.0)
+        b = s11 * n22 + s22 * n11 - 2.0 * s12 * n12
+        disc = b * b - 4.0 * det_n * det_s
+        r = jnp.where(disc > 0, jnp.sqrt(jnp.where(disc > 0, disc, 1.0)), 0.0)
+        big = (b + r) / (2.0 * det_n)
+        small = jnp.where(big > 0, det_s / (det_n * jnp.where(big > 0, big, 1.0)), 0.0)
+        return jnp.stack([big, small], axis=-1)
+    L = jnp.linalg.cholesky(N)
+    X = jax.scipy.linalg.solve_triangular(L, S, lower=True)
+    Sw = jax.scipy.linalg.solve_triangular(L, X.T, lower=True)
+    return jnp.maximum(jnp.linalg.eigvalsh(0.5 * (Sw + Sw.T))[::-1], 0.0)

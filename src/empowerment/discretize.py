@@ -1,0 +1,71 @@
+r"""Time discretization: one step function that the trajectory and its Jacobians share.
+
+The continuous system $\dot x = f(x) + g(x)a + h(x)w$ is integrated over one step of length
+`dt` with $a$ and $w$ held constant (zero-order hold). Euler's step is the paper's eq.
+(discretized-dynamics), $\bar x_{s} = \bar x_{s-1} + [f(\bar x_{s-1}) + g(\bar x_{s-1})a]\,dt$;
+RK4 is the classical fourth-order Runge–Kutta step. `substeps` splits each step into equal
+sub-steps of the same scheme (the held inputs stay the same).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from ._checks import EmpowermentError, choice, positive_float
+from .systems._base import ControlSystem, DiscreteSystem
+
+INTEGRATORS = ("euler", "rk4")
+
+
+def euler_step(vf: Callable, x, h: float):
+    """$x + h\\,v(x)$."""
+    return x + h * vf(x)
+
+
+def rk4_step(vf: Callable, x, h: float):
+    """The classical Runge–Kutta step of order 4 for $\\dot x = v(x)$."""
+    k1 = vf(x)
+    k2 = vf(x + 0.5 * h * k1)
+    k3 = vf(x + 0.5 * h * k2)
+    k4 = vf(x + h * k3)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+_SCHEMES = {"euler": euler_step, "rk4": rk4_step}
+
+
+def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: int = 1) -> DiscreteSystem:
+    """Turn a `ControlSystem` into a `DiscreteSystem` with steps of `dt` seconds.
+
+    **Arguments:**
+
+    - `system`: the continuous-time system.
+    - `dt`: the step $\\Delta t$ in seconds (> 0). It is also the time resolution of the
+      action sequence, and fixes the power normalization (energy $|a|^2\\Delta t$ per step).
+    - `method`: "rk4" (default) or "euler" (the paper's eq. discretized-dynamics).
+    - `substeps`: integrate each step with this many equal sub-steps (default 1).
+    """
+    if not isinstance(system, ControlSystem):
+        raise EmpowermentError(f"discretize expects a ControlSystem, got {type(system).__name__}")
+    dt = positive_float("dt", dt)
+    choice("method", method, INTEGRATORS)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise EmpowermentError(f"substeps must be a positive integer, got {substeps!r}")
+    scheme = _SCHEMES[method]
+    h = dt / substeps
+    vector_field = system.vector_field
+
+    def step(x, a, w, params):
+        vf = lambda y: vector_field(y, a, w, params)  # noqa: E731
+        for _ in range(substeps):
+            x = scheme(vf, x, h)
+        return x
+
+    label = method if substeps == 1 else f"{method}x{substeps}"
+    return DiscreteSystem(
+        step=step, params=system.params, state_dim=system.state_dim,
+        action_dim=system.action_dim, noise_dim=system.noise_dim, dt=dt,
+        observation=system.observation, action_bound=system.action_bound, integrator=label,
+        name=system.name, state_names=system.state_names, state_units=system.state_units,
+        action_units=system.action_units, description=system.description,
+    )

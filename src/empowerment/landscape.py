@@ -1,0 +1,89 @@
+r"""A measure over many states: grids, slices, batching over devices.
+
+`landscape(fn, states)` evaluates a one-state function (e.g.
+`lambda x: emp.empowerment(sys, x, T_e=500)`) on an array of states of shape (..., d_x) in
+one compiled, vmapped call per chunk, spread over the available JAX devices. On CPU, JAX sees
+one device unless `XLA_FLAGS=--xla_force_host_platform_device_count=N` is set before JAX starts;
+the CLI and the benchmarks set it to the number of cores (see `use_cpu_cores`).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Callable, Mapping
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import EmpowermentError
+
+
+def use_cpu_cores(n: int | None = None) -> bool:
+    """Ask XLA for `n` host devices (default: all cores) so `landscape` can use every core.
+
+    Works only before JAX initializes its backend; returns True if the flag was set."""
+    n = os.cpu_count() or 1 if n is None else n
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" in flags:
+        return False
+    try:
+        from jax._src import xla_bridge
+
+        if xla_bridge.backends_are_initialized():
+            return False
+    except Exception:  # pragma: no cover - private API moved
+        pass
+    os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+    return True
+
+
+def state_grid(axes: Mapping[int, np.ndarray], base_state) -> np.ndarray:
+    """States on a grid: `axes` maps a state index to its 1-D values; the other components are
+    taken from `base_state`. Returns shape (len(axes[i0]), len(axes[i1]), ..., d_x) in the
+    order the axes are given (`indexing="ij"`)."""
+    base = np.asarray(base_state, dtype=float)
+    if base.ndim != 1:
+        raise EmpowermentError(f"base_state must be 1-D, got shape {base.shape}")
+    dims = list(axes)
+    for i in dims:
+        if not 0 <= i < base.size:
+            raise EmpowermentError(f"grid axis {i} is not a state index in [0, {base.size})")
+    values = [np.asarray(axes[i], dtype=float) for i in dims]
+    mesh = np.meshgrid(*values, indexing="ij")
+    out = np.broadcast_to(base, mesh[0].shape + (base.size,)).copy()
+    for i, m in zip(dims, mesh):
+        out[..., i] = m
+    return out
+
+
+def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
+              progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+    """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
+
+    States are flattened, cut into chunks of at most `chunk_size`, and each chunk is split
+    evenly over `devices` (default: all local devices) and run asynchronously.
+    `progress(done, total)` is called after each chunk. A non-finite value is re-evaluated
+    eagerly at its state, so the error says which state and why."""
+    states = np.asarray(states, dtype=float)
+    if states.ndim < 1:
+        raise EmpowermentError("states must have shape (..., d_x)")
+    shape = states.shape[:-1]
+    flat = states.reshape(-1, states.shape[-1])
+    devices = list(jax.local_devices() if devices is None else devices)
+    batched = jax.jit(jax.vmap(fn))
+    out = np.empty(flat.shape[0])
+    total = flat.shape[0]
+    for start in range(0, total, chunk_size):
+        chunk = flat[start:start + chunk_size]
+        parts = np.array_split(chunk, min(len(devices), len(chunk)))
+        futures = [batched(jax.device_put(p, dev)) for p, dev in zip(parts, devices)]
+        out[start:start + len(chunk)] = np.concatenate([np.asarray(f) for f in futures])
+        if progress is not None:
+            progress(start + len(chunk), total)
+    bad = np.flatnonzero(~np.isfinite(out))
+    if bad.size:
+        x = flat[bad[0]]
+        fn(jnp.asarray(x))  # eager: raises an error that names the cause
+        raise EmpowermentError(f"{bad.size} of {total} states gave a non-finite value, first at state {x.tolist()}")
+    return out.reshape(shape)

@@ -1,0 +1,152 @@
+r"""Step Jacobians along the action-free ("nominal") trajectory.
+
+For a step $x_{k+1} = \mathrm{step}(x_k, a_k, w_k)$ the linear response needs, at
+$\bar x_k$ with $a = w = 0$,
+
+$$A_k = \partial_x \mathrm{step}, \qquad \tilde B_k = \partial_a \mathrm{step}/\sqrt{\Delta t},
+\qquad \tilde W_k = \partial_w \mathrm{step}/\sqrt{\Delta t}.$$
+
+The $1/\sqrt{\Delta t}$ makes the inputs power-normalized: with $\tilde a_k = a_k\sqrt{\Delta t}$,
+$\sum_k|\tilde a_k|^2 = \int|a|^2dt$ (the energy budget $P$), and with
+$\tilde w_k \sim \mathcal N(0, Q)$ the noise increment has covariance $Q\,\Delta t$ per step.
+So $\sum_k \Phi \tilde B_k \tilde B_k^\top \Phi^\top$ is a Riemann sum of the continuous
+controllability Gramian and converges as $\Delta t \to 0$.
+
+JAX systems are differentiated exactly (forward-mode autodiff of the same step that advances the
+trajectory); black-box systems by central finite differences (see `BlackBoxSystem`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import NonFiniteDynamicsError, step_count
+from .systems._base import BlackBoxSystem, DiscreteSystem
+
+
+class Linearization(NamedTuple):
+    """The nominal trajectory and its power-normalized step Jacobians.
+
+    - `states`: (T+1, d_x), $\\bar x_0 \\dots \\bar x_T$.
+    - `A`: (T, d_x, d_x), $A_k = \\partial \\bar x_{k+1}/\\partial \\bar x_k$.
+    - `B`: (T, d_x, d_a), $\\tilde B_k$ (action, divided by $\\sqrt{\\Delta t}$).
+    - `W`: (T, d_x, d_w), $\\tilde W_k$ (process noise, divided by $\\sqrt{\\Delta t}$).
+    """
+
+    states: jax.Array
+    A: jax.Array
+    B: jax.Array
+    W: jax.Array
+
+
+def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
+    """One step from `x` with zero inputs and its Jacobians: (x_next, A, B̃, W̃).
+
+    With `with_noise=False`, W̃ is returned as None (and not computed)."""
+    d, da, dw = system.state_dim, system.action_dim, system.noise_dim
+    params = system.params
+    zw = jnp.zeros(dw, dtype=jnp.result_type(x))
+
+    if with_noise:
+        def fz(z):
+            return system.step(z[:d], z[d:d + da], z[d + da:], params)
+        z = jnp.concatenate([x, jnp.zeros(da + dw, dtype=jnp.result_type(x))])
+    else:
+        def fz(z):
+            return system.step(z[:d], z[d:], zw, params)
+        z = jnp.concatenate([x, jnp.zeros(da, dtype=jnp.result_type(x))])
+    basis = jnp.eye(z.shape[0], dtype=z.dtype)
+    x_next, J = jax.vmap(lambda v: jax.jvp(fz, (z,), (v,)), out_axes=(None, 1))(basis)
+    scale = 1.0 / np.sqrt(system.dt)
+    A = J[:, :d]
+    B = J[:, d:d + da] * scale
+    W = J[:, d + da:] * scale if with_noise else None
+    return x_next, A, B, W
+
+
+def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
+    """The action-free, noise-free trajectory $\\bar x_0..\\bar x_T$, shape (T+1, d_x)."""
+    n_steps = step_count("n_steps", n_steps, 0)
+    zero_a = jnp.zeros(system.action_dim)
+    zero_w = jnp.zeros(system.noise_dim)
+
+    def body(x, _):
+        xn = system.step(x, zero_a, zero_w, system.params)
+        return xn, xn
+
+    _, xs = jax.lax.scan(body, x0, None, length=n_steps)
+    return jnp.concatenate([x0[None], xs], axis=0)
+
+
+def linearize(system, x0, n_steps: int) -> Linearization:
+    """Nominal trajectory and step Jacobians for `n_steps` steps from `x0`.
+
+    Autodiff for a `DiscreteSystem` (works under jit/vmap/grad); finite differences for a
+    `BlackBoxSystem` (eager, NumPy)."""
+    n_steps = step_count("n_steps", n_steps, 1)
+    if isinstance(system, BlackBoxSystem):
+        return _linearize_fd(system, np.asarray(x0, dtype=float), n_steps)
+
+    def body(x, _):
+        xn, A, B, W = step_jacobians(system, x)
+        return xn, (xn, A, B, W)
+
+    _, (xs, A, B, W) = jax.lax.scan(body, x0, None, length=n_steps)
+    return Linearization(jnp.concatenate([x0[None], xs], axis=0), A, B, W)
+
+
+def finite_difference_jacobian(fun, z: np.ndarray, rel_step: float) -> np.ndarray:
+    """Central-difference Jacobian of `fun` at `z`, step $h_j = $ rel_step·max(1, |z_j|)."""
+    z = np.asarray(z, dtype=float)
+    h = rel_step * np.maximum(1.0, np.abs(z))
+    cols = []
+    for j in range(z.size):
+        e = np.zeros_like(z)
+        e[j] = h[j]
+        cols.append((np.asarray(fun(z + e), dtype=float) - np.asarray(fun(z - e), dtype=float)) / (2 * h[j]))
+    return np.stack(cols, axis=1)
+
+
+def _linearize_fd(system: BlackBoxSystem, x0: np.ndarray, n_steps: int) -> Linearization:
+    d, da = system.state_dim, system.action_dim
+    zero_a = np.zeros(da)
+    scale = 1.0 / np.sqrt(system.dt)
+    xs, As, Bs = [x0], [], []
+    x = x0
+    for k in range(n_steps):
+        J = finite_difference_jacobian(lambda z: system.step(z[:d], z[d:]), np.concatenate([x, zero_a]), system.fd_step)
+        x_next = np.asarray(system.step(x, zero_a), dtype=float)
+        if x_next.shape != (d,):
+            raise NonFiniteDynamicsError(
+                f"black-box step must return shape ({d},), returned {x_next.shape} at step {k}"
+            )
+        if not (np.all(np.isfinite(x_next)) and np.all(np.isfinite(J))):
+            raise NonFiniteDynamicsError(
+                f"black-box dynamics returned a non-finite value at step {k} "
+                f"(t = {k * system.dt:.6g} s) from state {x.tolist()}"
+            )
+        As.append(J[:, :d])
+        Bs.append(J[:, d:] * scale)
+        xs.append(x_next)
+        x = x_next
+    B = jnp.asarray(np.stack(Bs))
+    return Linearization(jnp.asarray(np.stack(xs)), jnp.asarray(np.stack(As)), B, B)
+
+
+def first_nonfinite_step(system: DiscreteSystem, x0, n_steps: int):
+    """The first step k whose result $\\bar x_{k+1}$ or Jacobians are not finite, else None.
+
+    Used to turn a NaN into an error message that says where the dynamics broke."""
+    lin = jax.jit(lambda x: linearize(system, x, n_steps))(jnp.asarray(x0))
+    ok = (
+        np.all(np.isfinite(np.asarray(lin.states[1:])), axis=1)
+        & np.all(np.isfinite(np.asarray(lin.A)), axis=(1, 2))
+        & np.all(np.isfinite(np.asarray(lin.B)), axis=(1, 2))
+        & np.all(np.isfinite(np.asarray(lin.W)), axis=(1, 2))
+    )
+    bad = np.flatnonzero(~ok)
+    return int(bad[0]) if bad.size else None

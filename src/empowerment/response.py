@@ -1,0 +1,287 @@
+r"""Linear response of future states to past actions (the paper's eqs. LinRes, LinRespMat).
+
+Around the nominal trajectory the deviations obey
+$\delta x_{k+1} = A_k\,\delta x_k + \tilde B_k\,\tilde a_k + \tilde W_k\,\tilde w_k$ (see
+`linearize`), so the response of $x_s$ to $\tilde a_r$ is $\Phi(s, r+1)\tilde B_r$ with
+$\Phi(s, r+1) = A_{s-1}\cdots A_{r+1}$ — eq. (LinRes) in power-normalized inputs.
+
+A window is (T_e, T_a, ΔT): actions at steps $0..T_a-1$, states observed (through C, with
+noise R) at steps $s_1 = T_a+\Delta T$ to $T_e$. Three ways to get what the capacity needs:
+
+* `final_state_gramians` — for a single observed step ($s_1 = T_e$): the discrete
+  controllability Gramian $G = \sum_{r<T_a}\Phi(T_e,r+1)\tilde B_r\tilde B_r^\top\Phi^\top$ by the
+  forward recursion $G \leftarrow A G A^\top + \tilde B\tilde B^\top$, $O(T d^3)$, and the
+  process-noise Gramian the same way over all $T_e$ steps.
+* `information_matrix` — any window: the Fisher information $J = \mathcal F^\top\Sigma^{-1}\mathcal F$
+  of the actions, through a Kalman-filter (innovations) recursion that whitens the
+  time-correlated process noise without forming $\Sigma$: $O(T(d^3 + d^2 m + d_y m^2))$,
+  m = d_a T_a.
+* `sensitivity_matrix` and `observed_noise_covariance` — the explicit big matrices, for
+  reference and tests.
+
+JAX systems are linearized on the fly inside the recursion (nothing of size T is stored);
+a precomputed `Linearization` (e.g. from finite differences) can be passed instead.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .linearize import Linearization, step_jacobians
+
+UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
+
+
+# ---------------------------------------------------------------- marching along the trajectory
+
+def _march(system, x, k0: int, n: int, carry, update, with_noise: bool, lin: Linearization | None):
+    """Apply `update(carry, k, A_k, B_k, W_k)` for k = k0..k0+n-1 along the nominal trajectory.
+
+    `x` is the state at step k0 (ignored with a stored `lin`). Returns (x_{k0+n}, carry)."""
+    if n == 0:
+        return x, carry
+    ks = jnp.arange(k0, k0 + n)
+    if lin is None:
+        d = system.state_dim
+
+        def body(c, k):
+            xt, inner = c
+            xn, A, B, W = step_jacobians(system, jnp.stack(xt), with_noise)
+            return (tuple(xn[i] for i in range(d)), update(inner, k, A, B, W)), None
+
+        (xt, carry), _ = jax.lax.scan(body, (tuple(x[i] for i in range(d)), carry), ks)
+        return jnp.stack(xt), carry
+
+    def body(inner, kABW):
+        k, A, B, W = kABW
+        return update(inner, k, A, B, W if with_noise else None), None
+
+    sl = slice(k0, k0 + n)
+    carry, _ = jax.lax.scan(body, carry, (ks, lin.A[sl], lin.B[sl], lin.W[sl]))
+    return x, carry
+
+
+# ---------------------------------------------------------------- small symmetric matrices
+
+class _Unrolled:
+    """Symmetric d×d matrices as tuples of upper-triangle scalars; products written out.
+
+    Under `vmap` each scalar becomes one contiguous batch array, which XLA's CPU backend
+    fuses into a few vectorized loops (about 2× faster than batched (N, d, d) arrays)."""
+
+    def __init__(self, d):
+        self.d = d
+        self.idx = [(i, j) for i in range(d) for j in range(i, d)]
+
+    def zeros(self, dtype):
+        return tuple(jnp.zeros((), dtype) for _ in self.idx)
+
+    def full(self, S):
+        pos = {ij: n for n, ij in enumerate(self.idx)}
+        rows = [[S[pos[(min(i, j), max(i, j))]] for j in range(self.d)] for i in range(self.d)]
+        return jnp.stack([jnp.stack(r) for r in rows])
+
+    def sandwich_add(self, A, S, Bs):
+        """A S Aᵀ + Σ_b B_b B_bᵀ, with A (d,d) array, S packed, each B_b a (d, m) array."""
+        d = self.d
+        Sf = self.full(S)
+        a = [[A[i, k] for k in range(d)] for i in range(d)]
+        s = [[Sf[i, k] for k in range(d)] for i in range(d)]
+        AS = [[sum(a[i][k] * s[k][j] for k in range(d)) for j in range(d)] for i in range(d)]
+        out = []
+        for i, j in self.idx:
+            v = sum(AS[i][k] * a[j][k] for k in range(d))
+            for B in Bs:
+                v = v + sum(B[i, c] * B[j, c] for c in range(B.shape[1]))
+            out.append(v)
+        return tuple(out)
+
+
+class _Dense:
+    def __init__(self, d):
+        self.d = d
+
+    def zeros(self, dtype):
+        return jnp.zeros((self.d, self.d), dtype)
+
+    def full(self, S):
+        return S
+
+    def sandwich_add(self, A, S, Bs):
+        out = A @ S @ A.T
+        for B in Bs:
+            out = out + B @ B.T
+        return out
+
+
+def _sym_ops(d: int):
+    return _Unrolled(d) if d <= UNROLL_MAX_DIM else _Dense(d)
+
+
+# ---------------------------------------------------------------- fast paths
+
+def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None):
+    r"""Controllability and process-noise Gramians of the state at step T_e.
+
+    $G_a = \sum_{r<T_a}\Phi(T_e, r+1)\tilde B_r\tilde B_r^\top\Phi(T_e, r+1)^\top$ and
+    $G_w = \sum_{r<T_e}\Phi(T_e, r+1)\tilde W_r Q\tilde W_r^\top\Phi(T_e, r+1)^\top$ (None if
+    `Q` is None), both (d_x, d_x), by the forward recursion in $O(T_e d^3)$.
+    """
+    d = system.state_dim
+    ops = _sym_ops(d) if lin is None else _Dense(d)
+    dtype = jnp.result_type(x0, float)
+    with_noise = Q is not None
+    Qh = None
+    if with_noise:
+        # Q = Lq Lqᵀ (Q may be singular): symmetric square root from its eigendecomposition.
+        ev, V = jnp.linalg.eigh(Q)
+        Qh = V * jnp.sqrt(jnp.maximum(ev, 0.0))
+
+    def make_update(drive):
+        def update(c, k, A, B, W):
+            Ga, Gw = c
+            Ga = ops.sandwich_add(A, Ga, [B] if drive else [])
+            if with_noise:
+                Gw = ops.sandwich_add(A, Gw, [W @ Qh])
+            return Ga, Gw
+        return update
+
+    carry = (ops.zeros(dtype), ops.zeros(dtype) if with_noise else None)
+    x, carry = _march(system, x0, 0, T_a, carry, make_update(True), with_noise, lin)
+    x, carry = _march(system, x, T_a, T_e - T_a, carry, make_update(False), with_noise, lin)
+    Ga, Gw = carry
+    return ops.full(Ga), (ops.full(Gw) if with_noise else None)
+
+
+def final_state_response(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None):
+    r"""The block row $[\Phi(T_e,1)\tilde B_0, \dots, \Phi(T_e,T_a)\tilde B_{T_a-1}]$ (d_x, d_a T_a),
+    in forward action order, and the process-noise Gramian at T_e (None without `Q`).
+
+    Cheaper than the Gramian when d_a·T_a is smaller than d_y (e.g. the controlled Lyapunov
+    exponent, T_a = 1)."""
+    d, da = system.state_dim, system.action_dim
+    dtype = jnp.result_type(x0, float)
+    with_noise = Q is not None
+
+    def make_update(drive):
+        def update(c, k, A, B, W):
+            M, Gw = c
+            M = A @ M
+            if drive:
+                M = jax.lax.dynamic_update_slice(M, B, (0, k * da))
+            if with_noise:
+                Gw = A @ Gw @ A.T + W @ Q @ W.T
+            return M, Gw
+        return update
+
+    carry = (jnp.zeros((d, da * T_a), dtype), jnp.zeros((d, d), dtype) if with_noise else None)
+    x, carry = _march(system, x0, 0, T_a, carry, make_update(True), with_noise, lin)
+    x, carry = _march(system, x, T_a, T_e - T_a, carry, make_update(False), with_noise, lin)
+    return carry
+
+
+def information_matrix(system, x0, T_e: int, T_a: int, delta_T: int, C, R, Q=None,
+                       lin: Linearization | None = None):
+    r"""Fisher information $J = \mathcal F^\top \Sigma^{-1}\mathcal F$ (m × m, m = d_a T_a) of the
+    actions $\tilde a_0..\tilde a_{T_a-1}$ (forward order) about the observations
+    $y_s = C x_s + v_s$, $v_s\sim\mathcal N(0,R)$, $s = T_a+\Delta T..T_e$.
+
+    Kalman-filter form: with $D_s = \partial\hat x_{s|s-1}/\partial\tilde a$ and innovation
+    covariance $S_s = CP_sC^\top + R$, $J = \sum_s D_s^\top C^\top S_s^{-1} C D_s$; the update
+    $D \leftarrow (I - K_sC)D$ and prediction $D\leftarrow A D + \tilde B E_s$ follow the filter.
+    The innovations are independent, so this equals the whitened big matrix exactly.
+    """
+    d, da = system.state_dim, system.action_dim
+    m = da * T_a
+    s1 = T_a + delta_T
+    dtype = jnp.result_type(x0, float)
+    with_noise = Q is not None
+    C = jnp.asarray(C, dtype)
+
+    def observe(c, k):
+        # Measurement update at state index k (applied when k >= s1).
+        D, P, J = c
+        S = C @ P @ C.T + R
+        CD = C @ D
+        J_new = J + CD.T @ jnp.linalg.solve(S, CD)
+        K = jnp.linalg.solve(S, C @ P).T  # P Cᵀ S⁻¹ (S, P symmetric)
+        D_new = D - K @ CD
+        P_new = P - K @ C @ P
+        P_new = 0.5 * (P_new + P_new.T)
+        obs = k >= s1
+        return (jnp.where(obs, D_new, D), jnp.where(obs, P_new, P), jnp.where(obs, J_new, J))
+
+    def update(c, k, A, B, W):
+        # State index k is x_k; first update on y_k (if observed), then predict x_{k+1}.
+        D, P, J = observe(c, k)
+        D = A @ D
+        D = jnp.where(k < T_a, jax.lax.dynamic_update_slice(D, B, (0, jnp.minimum(k, T_a - 1) * da)), D)
+        if with_noise:
+            P = A @ P @ A.T + W @ Q @ W.T
+        else:
+            P = A @ P @ A.T
+        return D, P, J
+
+    carry = (jnp.zeros((d, m), dtype), jnp.zeros((d, d), dtype), jnp.zeros((m, m), dtype))
+    _, carry = _march(system, x0, 0, T_e, carry, update, with_noise, lin)
+    _, _, J = observe(carry, T_e)  # the last observed state x_{T_e}
+    return 0.5 * (J + J.T)
+
+
+# ---------------------------------------------------------------- explicit reference matrices
+
+def transition(A, s: int, r: int):
+    """$\\Phi(s, r) = A_{s-1}\\cdots A_r$ (identity when s = r)."""
+    out = jnp.eye(A.shape[-1], dtype=A.dtype)
+    for k in range(r, s):
+        out = A[k] @ out
+    return out
+
+
+def sensitivity_matrix(lin: Linearization, T_e: int, T_a: int, delta_T: int):
+    r"""The explicit sensitivity matrix $\mathcal F^{s_1, s_2}_{r_1, r_2}$ of eq. (LinRespMat).
+
+    Rows: observed steps $s = s_2 = T_e$ down to $s_1 = T_a+\Delta T$ (reverse time order, as the
+    paper writes it), d_x rows each; columns: actions $r = r_2 = T_a-1$ down to $r_1 = 0$, d_a
+    columns each. Block (s, r) is $\Phi(s, r+1)\tilde B_r$ for s > r, zero otherwise.
+    Built naively from products of Jacobians, for reference: $O(T^3)$.
+    """
+    A, B = np.asarray(lin.A), np.asarray(lin.B)
+    d, da = B.shape[1], B.shape[2]
+    s1 = T_a + delta_T
+    rows = []
+    for s in range(T_e, s1 - 1, -1):
+        blocks = []
+        for r in range(T_a - 1, -1, -1):
+            if s > r:
+                blocks.append(np.asarray(transition(jnp.asarray(A), s, r + 1)) @ B[r])
+            else:
+                blocks.append(np.zeros((d, da)))
+        rows.append(np.concatenate(blocks, axis=1))
+    return np.concatenate(rows, axis=0)
+
+
+def observed_noise_covariance(lin: Linearization, T_e: int, s1: int, C, R, Q=None):
+    r"""Covariance of the stacked observation noise for steps $T_e$ down to $s_1$:
+    $\mathrm{Cov}(C\delta x_s, C\delta x_{s'}) + R\,\delta_{ss'}$ with the process noise
+    $\delta x_s = \sum_{k<s}\Phi(s, k+1)\tilde W_k\tilde w_k$, $\tilde w_k\sim\mathcal N(0,Q)$.
+    Explicit, for reference."""
+    A, W = np.asarray(lin.A), np.asarray(lin.W)
+    C, R = np.asarray(C), np.asarray(R)
+    steps = list(range(T_e, s1 - 1, -1))
+    dy = C.shape[0]
+    n = len(steps)
+    out = np.kron(np.eye(n), R)
+    if Q is None:
+        return out
+    Q = np.asarray(Q)
+    # Response of each observed state to each noise input, then Σ = Ψ (I⊗Q) Ψᵀ.
+    Psi = []
+    for s in steps:
+        blocks = [C @ np.asarray(transition(jnp.asarray(A), s, k + 1)) @ W[k] if s > k else np.zeros((dy, W.shape[2]))
+                  for k in range(T_e)]
+        Psi.append(np.concatenate(blocks, axis=1))
+    Psi = np.concatenate(Psi, axis=0)
+    return out + Psi @ np.kron(np.eye(T_e), Q) @ Psi.T

@@ -1,0 +1,63 @@
+r"""Reference chaotic systems with published Lyapunov spectra, fully actuated (g = identity).
+
+* `lorenz` — Lorenz (1963), $\dot x = \sigma(y-x)$, $\dot y = x(\rho - z) - y$,
+  $\dot z = xy - \beta z$; defaults σ = 10, ρ = 28, β = 8/3. Spectrum ≈ (0.9056, 0, −14.5723)
+  1/s (Sprott, *Chaos and Time-Series Analysis*, 2003, Table A.1); its sum is exactly
+  $-(\sigma + 1 + \beta)$.
+* `henon` — Hénon (1976) map $x' = 1 - a x^2 + y$, $y' = b x$; defaults a = 1.4, b = 0.3.
+  Spectrum ≈ (0.41922, −1.62319) per iteration (Sprott 2003); its sum is exactly $\ln b$.
+
+The action enters every coordinate (g = I), so the controlled spectrum equals the ordinary one.
+Dimensionless; time in arbitrary units.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from ._base import ControlSystem, DiscreteSystem, discrete_map
+
+
+class LorenzParams(NamedTuple):
+    sigma: float = 10.0
+    rho: float = 28.0
+    beta: float = 8.0 / 3.0
+
+
+def _lorenz_drift(s, p):
+    x, y, z = s[0], s[1], s[2]
+    return jnp.stack([p.sigma * (y - x), x * (p.rho - z) - y, x * y - p.beta * z])
+
+
+def _identity_gain(s, p):
+    return jnp.eye(s.shape[0], dtype=s.dtype)
+
+
+def lorenz(sigma: float = 10.0, rho: float = 28.0, beta: float = 8.0 / 3.0) -> ControlSystem:
+    """The Lorenz-63 flow with the action on every coordinate (g = I)."""
+    return ControlSystem(
+        drift=_lorenz_drift, gain=_identity_gain, params=LorenzParams(sigma, rho, beta),
+        state_dim=3, action_dim=3, name="lorenz", state_names=("x", "y", "z"),
+        description="Lorenz-63 flow, fully actuated",
+    )
+
+
+class HenonParams(NamedTuple):
+    a: float = 1.4
+    b: float = 0.3
+
+
+def _henon_map(s, p):
+    return jnp.stack([1.0 - p.a * s[0] ** 2 + s[1], p.b * s[0]])
+
+
+def henon(a: float = 1.4, b: float = 0.3) -> DiscreteSystem:
+    """The Hénon map with the action on both coordinates (G = I), one step per unit time."""
+    return discrete_map(
+        _henon_map,
+        _identity_gain,
+        HenonParams(a, b), state_dim=2, action_dim=2, dt=1.0, name="henon",
+        state_names=("x", "y"), description="Henon map, fully actuated",
+    )
