@@ -71,6 +71,8 @@ def water_filling(gains, power) -> WaterFilling:
     p_sorted = jnp.where(active, level - inv, 0.0)
     safe_arg = jnp.where(active, level * jnp.where(positive, g, 1.0), 1.0)
     capacity = 0.5 * jnp.sum(jnp.where(active, jnp.log(safe_arg), 0.0))
+    # A non-finite gain means a broken linearization: propagate it, never report it as zero.
+    capacity = jnp.where(jnp.all(jnp.isfinite(gains)), capacity, jnp.nan)
     powers = jnp.zeros_like(gains).at[order].set(p_sorted)
     return WaterFilling(capacity, powers, level, n_active)
 

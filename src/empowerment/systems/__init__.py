@@ -10,13 +10,17 @@ from typing import Callable
 
 from .._checks import EmpowermentError
 from ._base import BlackBoxSystem, ControlSystem, DiscreteSystem, as_black_box, discrete_map
+from .cart_pole import CartPoleParams, cart_pole
 from .chaos import henon, lorenz
+from .double_pendulum import DoublePendulumParams, double_pendulum
 from .pendulum import PendulumParams, pendulum
 
 _REGISTRY: dict[str, Callable] = {
     "pendulum": pendulum,
     "lorenz": lorenz,
     "henon": henon,
+    "double-pendulum": double_pendulum,
+    "cart-pole": cart_pole,
 }
 
 
@@ -33,5 +37,6 @@ def get(name: str):
     return _REGISTRY[name]()
 
 
-__all__ = ["BlackBoxSystem", "ControlSystem", "DiscreteSystem", "PendulumParams", "as_black_box",
-           "discrete_map", "get", "henon", "lorenz", "names", "pendulum"]
+__all__ = ["BlackBoxSystem", "CartPoleParams", "ControlSystem", "DiscreteSystem",
+           "DoublePendulumParams", "PendulumParams", "as_black_box", "cart_pole", "discrete_map",
+           "double_pendulum", "get", "henon", "lorenz", "names", "pendulum"]

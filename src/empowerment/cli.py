@@ -1,0 +1,232 @@
+"""The `empowerment` command line: argument parsing over the public functions, no logic of its own.
+
+    empowerment value pendulum --state 0,0 --measure empowerment --horizon 0.5 --dt 0.001 --json
+    empowerment systems
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad command-line input: printed as one line, exit code 2."""
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected finite comma-separated numbers, got {text!r}")
+    return vals
+
+
+def _number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def _noise(text: str):
+    """A scalar variance, or a covariance matrix as rows separated by ';' (e.g. '1,0;0,2')."""
+    rows = [r for r in text.split(";") if r.strip()]
+    if len(rows) <= 1 and "," not in text:
+        return _number(text)
+    mat = [_floats(r) for r in rows]
+    if len({len(r) for r in mat}) != 1:
+        raise argparse.ArgumentTypeError(f"matrix rows must have equal length, got {text!r}")
+    return mat
+
+
+def load_system(spec: str):
+    """A built-in system by name, or `path/to/file.py:object` (a system or a zero-argument
+    function returning one)."""
+    from . import systems
+
+    if ":" in spec and spec.split(":", 1)[0].endswith(".py"):
+        path, name = spec.split(":", 1)
+        file = Path(path)
+        if not file.is_file():
+            raise UsageError(f"SYSTEM file not found: {path}")
+        module_spec = importlib.util.spec_from_file_location(file.stem, file)
+        module = importlib.util.module_from_spec(module_spec)
+        try:
+            module_spec.loader.exec_module(module)
+        except Exception as exc:  # the user's file failed to import
+            raise UsageError(f"could not import {path}: {type(exc).__name__}: {exc}") from None
+        if not hasattr(module, name):
+            raise UsageError(f"{path} has no object named {name!r}")
+        obj = getattr(module, name)
+        if callable(obj) and not isinstance(obj, (systems.ControlSystem, systems.DiscreteSystem, systems.BlackBoxSystem)):
+            obj = obj()
+        if not isinstance(obj, (systems.ControlSystem, systems.DiscreteSystem, systems.BlackBoxSystem)):
+            raise UsageError(f"{spec} is a {type(obj).__name__}, not a ControlSystem, DiscreteSystem or BlackBoxSystem")
+        return obj
+    if spec not in systems.names():
+        raise UsageError(f"unknown SYSTEM {spec!r}; built-in systems: {', '.join(systems.names())}, "
+                         "or give path/to/file.py:object")
+    return systems.get(spec)
+
+
+def _discrete(system, dt, integrator):
+    import empowerment as emp
+
+    if isinstance(system, emp.ControlSystem):
+        return emp.discretize(system, dt=dt, method=integrator)
+    if dt is not None and abs(dt - system.dt) > 1e-12 * system.dt:
+        raise UsageError(f"--dt {dt} differs from the discrete system's own step dt = {system.dt}")
+    return system
+
+
+def cmd_value(args) -> dict:
+    import numpy as np
+
+    import empowerment as emp
+
+    system = load_system(args.system)
+    dt = args.dt if args.dt is not None else (None if not isinstance(system, emp.ControlSystem) else 1e-3)
+    dsys = _discrete(system, dt, args.integrator)
+    T_e = emp._checks.steps_from_seconds("--horizon", args.horizon, dsys.dt)
+    T_a, delta_T = emp.named_window(args.measure, T_e)
+    if len(args.state) != dsys.state_dim:
+        raise UsageError(f"--state needs {dsys.state_dim} comma-separated values for {dsys.name} "
+                         f"({', '.join(dsys.state_names)}), got {len(args.state)}")
+    start = time.perf_counter()
+    value = emp.generalized_empowerment(
+        dsys, np.array(args.state), T_e=T_e, T_a=T_a, delta_T=delta_T, power=args.power,
+        obs_noise=np.array(args.obs_noise), process_noise=np.array(args.process_noise), units=args.units,
+    )
+    value = float(value)
+    return {
+        "value": value,
+        "units": args.units,
+        "measure": args.measure,
+        "system": dsys.name,
+        "state": dict(zip(dsys.state_names, args.state)),
+        "state_units": dict(zip(dsys.state_names, dsys.state_units)),
+        "settings": {
+            "horizon_s": args.horizon, "dt_s": dsys.dt, "integrator": dsys.integrator,
+            "T_e": T_e, "T_a": T_a, "delta_T": delta_T, "power": args.power,
+            "power_units": f"({dsys.action_units or 'action'})^2 s", "obs_noise": args.obs_noise,
+            "process_noise": args.process_noise, "observation": np.asarray(dsys.observation).tolist(),
+        },
+        "wall_s": time.perf_counter() - start,
+        "version": emp.__version__,
+    }
+
+
+def _format_value(r: dict) -> str:
+    s = r["settings"]
+    state = ", ".join(f"{k}={v:g} {r['state_units'][k]}".strip() for k, v in r["state"].items())
+    return (f"{r['measure']} of {r['system']} at ({state}): {r['value']:.6g} {r['units']}  "
+            f"[t_e={s['horizon_s']:g} s, dt={s['dt_s']:g} s ({s['integrator']}), T_e={s['T_e']}, T_a={s['T_a']}, "
+            f"ΔT={s['delta_T']}, P={s['power']:g}, obs noise={s['obs_noise']}, process noise={s['process_noise']}]")
+
+
+def cmd_systems(args) -> dict:
+    import numpy as np
+
+    from . import systems
+
+    out = {}
+    for name in systems.names():
+        s = systems.get(name)
+        params = s.params._asdict() if hasattr(s.params, "_asdict") else s.params
+        out[name] = {
+            "kind": type(s).__name__, "description": s.description,
+            "state": [f"{n} [{u}]" if u else n for n, u in zip(s.state_names, s.state_units)],
+            "action_dim": s.action_dim, "action_bound": s.action_bound,
+            "action_units": s.action_units,
+            "params": {k: float(np.asarray(v)) for k, v in params.items()} if isinstance(params, dict) else str(params),
+        }
+    return out
+
+
+def _format_systems(r: dict) -> str:
+    lines = []
+    for name, s in r.items():
+        lines.append(f"{name}: {s['description']}")
+        lines.append(f"    state: {', '.join(s['state'])}; action: {s['action_dim']} "
+                     f"[{s['action_units']}], bound {s['action_bound']}")
+        lines.append(f"    params: {s['params']}")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .measures import MEASURES
+
+    p = argparse.ArgumentParser(
+        prog="empowerment",
+        description="Linear-response generalized empowerment for dynamical control systems.",
+        epilog="Example: empowerment value pendulum --state 0,0 --measure empowerment --horizon 0.5 --dt 0.001 --json",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    v = sub.add_parser(
+        "value", help="the value of a measure at one state",
+        description="Compute empowerment, kicked CEF or the controlled Lyapunov measure at one state.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  empowerment value pendulum --state 0,0 --json\n"
+               "  empowerment value pendulum --state 3.14159,0 --measure kicked-cef --horizon 0.5 --dt 0.001\n"
+               "  empowerment value my_system.py:system --state 1,0,0 --power 2 --units bits\n",
+    )
+    v.add_argument("system", metavar="SYSTEM", help="a built-in name (see `empowerment systems`) or path/to/file.py:object")
+    v.add_argument("--state", type=_floats, required=True, help="the state, comma-separated (e.g. 0.0,0.0)")
+    v.add_argument("--measure", choices=MEASURES, default="empowerment", help="which measure (default: empowerment)")
+    v.add_argument("--horizon", type=_number, default=0.5, help="t_e, the horizon in seconds (default 0.5)")
+    v.add_argument("--dt", type=_number, default=None, help="time step Δt in seconds (default 0.001 for continuous systems)")
+    v.add_argument("--integrator", choices=("rk4", "euler"), default="rk4", help="discretization (default rk4)")
+    v.add_argument("--power", type=_number, default=1.0, help="action energy budget P = ∫|a|² dt (default 1)")
+    v.add_argument("--obs-noise", type=_noise, default=1.0, help="observation-noise variance, or a covariance '1,0;0,1' (default 1)")
+    v.add_argument("--process-noise", type=_noise, default=0.0, help="process-noise (Wiener) intensity, or a covariance (default 0)")
+    v.add_argument("--units", choices=("nats", "bits"), default="nats", help="information units (default nats)")
+    v.add_argument("--json", action="store_true", help="print JSON with every setting used")
+    v.set_defaults(run=cmd_value, fmt=_format_value)
+
+    s = sub.add_parser("systems", help="list the built-in systems and their parameters",
+                       description="List the built-in systems, their state, action and parameters.")
+    s.add_argument("--json", action="store_true", help="print JSON")
+    s.set_defaults(run=cmd_systems, fmt=_format_systems)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .landscape import use_cpu_cores
+
+    use_cpu_cores()
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from ._checks import EmpowermentError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)  # exits with code 2 on malformed input
+    try:
+        result = args.run(args)
+    except (UsageError, EmpowermentError) as exc:
+        print(f"empowerment {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(args.fmt(result))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

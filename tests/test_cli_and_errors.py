@@ -1,0 +1,179 @@
+"""The command line and the bad-input contract: clear errors that name the parameter, exit 2."""
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import empowerment as emp
+from empowerment.cli import main
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "empowerment.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def pend():
+    return emp.discretize(emp.systems.pendulum(), dt=1e-2)
+
+
+def test_value_json_reports_value_units_and_settings(capsys):
+    rc = main(["value", "pendulum", "--state", "0.0,0.0", "--measure", "empowerment", "--horizon", "0.5",
+               "--dt", "0.01", "--power", "1", "--obs-noise", "1", "--process-noise", "0", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["units"] == "nats" and out["measure"] == "empowerment"
+    assert out["settings"]["T_e"] == 50 and out["settings"]["T_a"] == 50 and out["settings"]["delta_T"] == 0
+    # The CLI must give the library's number for the same settings.
+    ref = emp.empowerment(emp.discretize(emp.systems.pendulum(), dt=0.01), jnp.zeros(2), T_e=50, power=1.0)
+    assert out["value"] == pytest.approx(float(ref), rel=1e-12)
+
+
+def test_value_bits_and_measures(capsys):
+    vals = {}
+    for m in emp.MEASURES:
+        for units in ("nats", "bits"):
+            assert main(["value", "pendulum", "--state", "0.5,0.1", "--measure", m, "--dt", "0.01", "--units", units, "--json"]) == 0
+            vals[m, units] = json.loads(capsys.readouterr().out)["value"]
+        assert vals[m, "bits"] == pytest.approx(vals[m, "nats"] / np.log(2), rel=1e-12)
+    assert main(["value", "pendulum", "--state", "0.5,0.1", "--dt", "0.01"]) == 0
+    line = capsys.readouterr().out
+    assert "nats" in line and "pendulum" in line
+
+
+def test_user_system_from_file(tmp_path, capsys):
+    f = tmp_path / "mysys.py"
+    f.write_text(textwrap.dedent("""
+        import jax.numpy as jnp
+        import empowerment as emp
+        system = emp.ControlSystem(drift=lambda x, p: -p * x, gain=lambda x, p: jnp.ones((1, 1)),
+                                   params=2.0, state_dim=1, action_dim=1, name="decay")
+    """))
+    assert main(["value", f"{f}:system", "--state", "0.3", "--dt", "0.01", "--horizon", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    # Closed form: final-state Gramian of dx = -2x dt + da is (1 - e^{-4t})/4; C = ½ ln(1 + P G).
+    # Discretization error is O(dt) = 1e-2 relative.
+    G = (1 - np.exp(-4.0)) / 4
+    assert out["value"] == pytest.approx(0.5 * np.log1p(G), rel=2e-2)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["value", "pendulum", "--state", "0,0", "--dt", "-0.1"], "dt"),
+    (["value", "pendulum", "--state", "0,0", "--dt", "0"], "dt"),
+    (["value", "pendulum", "--state", "0,0", "--horizon", "-1"], "horizon"),
+    (["value", "pendulum", "--state", "0,0", "--horizon", "0.5", "--dt", "0.003"], "whole number of steps"),
+    (["value", "pendulum", "--state", "0,0", "--power", "-1"], "power"),
+    (["value", "pendulum", "--state", "0,0,0"], "--state"),
+    (["value", "pendulum", "--state", "0,0", "--obs-noise", "0"], "obs_noise"),
+    (["value", "pendulum", "--state", "0,0", "--obs-noise", "1,1;1,1"], "singular"),
+    (["value", "pendulum", "--state", "0,0", "--process-noise", "-1"], "process_noise"),
+    (["value", "nosuchsystem", "--state", "0,0"], "unknown SYSTEM"),
+    (["value", "missing.py:obj", "--state", "0,0"], "not found"),
+])
+def test_bad_input_exits_2_with_message(args, needle, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("args", [
+    ["value", "pendulum", "--state", "a,b"],
+    ["value", "pendulum", "--state", "nan,0"],
+    ["value", "pendulum", "--state", "0,0", "--power", "x"],
+    ["value", "pendulum", "--state", "0,0", "--measure", "nope"],
+    ["value", "pendulum"],
+])
+def test_malformed_cli_values_exit_2(args, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    assert e.value.code == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_cli_subprocess_has_no_traceback():
+    r = run_cli("value", "pendulum", "--state", "0,0", "--dt", "-1")
+    assert r.returncode == 2 and "dt" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("kw, needle", [
+    (dict(T_e=0, T_a=1), "T_e"),
+    (dict(T_e=10, T_a=11), "T_a"),
+    (dict(T_e=10, T_a=0), "T_a"),
+    (dict(T_e=10, T_a=5, delta_T=-1), "delta_T"),
+    (dict(T_e=10, T_a=5, delta_T=6), r"T_a \+ delta_T"),
+    (dict(T_e=10.5, T_a=5), "T_e"),
+    (dict(T_e=10, T_a=5, power=-0.1), "power"),
+    (dict(T_e=10, T_a=5, power=float("nan")), "power"),
+    (dict(T_e=10, T_a=5, obs_noise=0.0), "obs_noise"),
+    (dict(T_e=10, T_a=5, obs_noise=np.ones((3, 3))), "obs_noise"),
+    (dict(T_e=10, T_a=5, obs_noise=np.array([[1.0, 1.0], [1.0, 1.0]])), "singular"),
+    (dict(T_e=10, T_a=5, process_noise=-1.0), "process_noise"),
+    (dict(T_e=10, T_a=5, units="bytes"), "units"),
+    (dict(T_e=10, T_a=5, method="magic"), "method"),
+    (dict(T_e=10, T_a=5, delta_T=2, method="gramian"), "single observed step"),
+])
+def test_library_errors_name_the_parameter(pend, kw, needle):
+    with pytest.raises(emp.EmpowermentError, match=needle):
+        emp.generalized_empowerment(pend, jnp.zeros(2), **kw)
+
+
+@pytest.mark.parametrize("state, needle", [
+    (jnp.zeros(3), "shape"), (jnp.zeros((2, 1)), "shape"), (jnp.array([np.nan, 0.0]), "finite"),
+    (jnp.array([np.inf, 0.0]), "finite"),
+])
+def test_bad_state(pend, state, needle):
+    with pytest.raises(emp.EmpowermentError, match=needle):
+        emp.empowerment(pend, state, T_e=10)
+
+
+def test_continuous_system_must_be_discretized():
+    with pytest.raises(emp.EmpowermentError, match="discretize"):
+        emp.empowerment(emp.systems.pendulum(), jnp.zeros(2), T_e=10)
+
+
+def test_bad_discretization():
+    with pytest.raises(emp.EmpowermentError, match="dt"):
+        emp.discretize(emp.systems.pendulum(), dt=0.0)
+    with pytest.raises(emp.EmpowermentError, match="method"):
+        emp.discretize(emp.systems.pendulum(), dt=0.1, method="leapfrog")
+    with pytest.raises(emp.EmpowermentError, match="substeps"):
+        emp.discretize(emp.systems.pendulum(), dt=0.1, substeps=0)
+
+
+def blowup_system():
+    # dx/dt = x², from x0 = 1 it reaches infinity at t = 1 s: step 10 of dt = 0.1 (Euler) overflows.
+    return emp.discretize(emp.ControlSystem(drift=lambda x, p: jnp.where(x > 1e3, jnp.nan, x**2),
+                                            gain=lambda x, p: jnp.ones((1, 1)), params=None,
+                                            state_dim=1, action_dim=1), dt=0.1, method="euler")
+
+
+def test_nonfinite_dynamics_says_at_which_step():
+    sys_ = blowup_system()
+    with pytest.raises(emp.NonFiniteDynamicsError, match=r"at step \d+ \(t = "):
+        emp.empowerment(sys_, jnp.ones(1), T_e=30)
+    # A short horizon that stays finite works.
+    assert np.isfinite(float(emp.empowerment(sys_, jnp.ones(1), T_e=3)))
+
+
+def test_landscape_reports_nonfinite_state():
+    sys_ = blowup_system()
+    states = np.array([[0.0], [1.0]])
+    with pytest.raises(emp.NonFiniteDynamicsError, match="step"):
+        emp.landscape(lambda x: emp.empowerment(sys_, x, T_e=30), states)
+
+
+def test_unknown_system_name():
+    with pytest.raises(emp.EmpowermentError, match="unknown system"):
+        emp.systems.get("pendel")
+
+
+def test_bad_observation():
+    with pytest.raises(emp.EmpowermentError, match="observation"):
+        emp.systems.pendulum(observation=(0, 5))
+    with pytest.raises(emp.EmpowermentError, match="observation"):
+        emp.systems.pendulum(observation=np.ones((1, 3)))
