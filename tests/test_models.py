@@ -117,10 +117,10 @@ def test_lagrangian_check_is_sensitive_to_parameters():
                                       I1=0.2, I2=0.45, g=9.81)
     x = jnp.array([0.4, -1.1, 0.7, 2.3])
     a = jnp.array([0.8])
-    want = _lagrangian_accel(_dp_bodies, sys.params, _dp_force, x[:2], x[2:], a)
+    want = jax.jit(lambda q, qd, a: _lagrangian_accel(_dp_bodies, sys.params, _dp_force, q, qd, a))(x[:2], x[2:], a)
     np.testing.assert_allclose(sys.vector_field(x, a, jnp.zeros(1))[2:], want, rtol=1e-10, atol=1e-10)
     sys = emp.systems.cart_pole(M=2.3, m=0.7, l=1.3, g=9.8)
-    want = _lagrangian_accel(_cp_bodies, sys.params, _cp_force, x[:2], x[2:], a)
+    want = jax.jit(lambda q, qd, a: _lagrangian_accel(_cp_bodies, sys.params, _cp_force, q, qd, a))(x[:2], x[2:], a)
     np.testing.assert_allclose(sys.vector_field(x, a, jnp.zeros(1))[2:], want, rtol=1e-10, atol=1e-10)
 
 

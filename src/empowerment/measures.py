@@ -118,18 +118,27 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
     T_e, T_a, delta_T = check_window(T_e, T_a, delta_T)
     x0 = _checks.state_vector(x0, system.state_dim)
     method = _choose_method(method, system, T_e, T_a, delta_T)
-    C = jnp.asarray(system.observation, dtype=float)
     dy = system.observed_dim
     R, _ = _checks.covariance("obs_noise", obs_noise, dy, allow_zero=False,
                               scalar_meaning="observation-noise variance")
     Q, q_zero = _checks.covariance("process_noise", process_noise, system.noise_dim, allow_zero=True,
                                    scalar_meaning="process-noise intensity")
     Q = None if q_zero else Q
-    lin = linearize(system, x0, T_e) if (isinstance(system, BlackBoxSystem) or method == "dense") else None
-
-    if method == "dense":
-        if not _checks.is_concrete((x0, R, Q, system.params)):
+    if isinstance(system, BlackBoxSystem) or method == "dense":
+        if method == "dense" and not _checks.is_concrete((x0, R, Q, system.params)):
             raise EmpowermentError("method='dense' is a NumPy reference; it cannot run under jit/vmap/grad")
+        lin = linearize(system, x0, T_e)
+        return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin)
+    if _checks.is_concrete((x0, R, Q, system)):
+        # Called eagerly: reuse one compiled program per (system, window, method).
+        return _gains_jit(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method)
+    return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method)
+
+
+def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None):
+    """The gains for validated inputs (Q None: no process noise)."""
+    C = jnp.asarray(system.observation, dtype=float)
+    if method == "dense":
         s1 = T_a + delta_T
         F = sensitivity_matrix(lin, T_e, T_a, delta_T)
         n_obs = T_e - s1 + 1
@@ -147,6 +156,9 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
         return symmetric_eigvals(CM.T @ jnp.linalg.solve(N, CM))
     J = information_matrix(system, x0, T_e, T_a, delta_T, C, R, Q, lin=lin)
     return symmetric_eigvals(J)
+
+
+_gains_jit = jax.jit(_gains, static_argnames=("T_e", "T_a", "delta_T", "method", "lin"))
 
 
 def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, power=1.0,
