@@ -1,5 +1,106 @@
-"""Shared test configuration: float64 everywhere (the tolerances below assume it)."""
+"""Shared test configuration: float64 everywhere (the tolerances in this suite assume it), and
+a random nonlinear test system with an *independent* explicit linearization.
+
+The explicit pieces here use only `jax.jacfwd` of the system's step and NumPy; they never call
+the library's linearization, response or capacity code, so comparisons against them are
+comparisons against an independent construction.
+"""
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import empowerment as emp  # noqa: E402
+
+
+def _nl_drift(x, p):
+    return -0.6 * x + 0.8 * jnp.tanh(p["M1"] @ x) + 0.3 * jnp.sin(p["M2"] @ x + p["c"])
+
+
+def _nl_gain(x, p):
+    return jnp.array([
+        [1.0 + 0.3 * jnp.sin(x[0]), 0.2 * x[1]],
+        [0.1 * x[2], 0.8 + 0.2 * jnp.cos(x[1])],
+        [0.4, 0.5 * jnp.tanh(x[0])],
+    ])
+
+
+def _nl_noise_gain(x, p):  # h ≠ g, noise_dim 2
+    return jnp.array([
+        [0.5, 0.1 * x[2]],
+        [0.2 * jnp.cos(x[0]), 0.0],
+        [0.0, 0.7 + 0.1 * x[1] ** 2],
+    ])
+
+
+def make_nonlinear_system(seed=0, noise_gain=True, observation=None):
+    """d_x = 3, d_a = 2, tanh/sin couplings, state-dependent gain, optional h ≠ g (d_w = 2)."""
+    rng = np.random.default_rng(seed)
+    params = {"M1": jnp.asarray(rng.normal(size=(3, 3))), "M2": jnp.asarray(rng.normal(size=(3, 3))),
+              "c": jnp.asarray(rng.normal(size=3))}
+    return emp.ControlSystem(drift=_nl_drift, gain=_nl_gain, params=params, state_dim=3, action_dim=2,
+                             noise_gain=_nl_noise_gain if noise_gain else None, observation=observation)
+
+
+def explicit_linearization(dsys, x0, T):
+    """Own linearization: nominal states and A_k, ∂step/∂a/√dt, ∂step/∂w/√dt by jax.jacfwd."""
+    f = lambda x, a, w: dsys.step(x, a, w, dsys.params)  # noqa: E731
+    za, zw = jnp.zeros(dsys.action_dim), jnp.zeros(dsys.noise_dim)
+    jx, ja, jw = (jax.jit(jax.jacfwd(f, argnums=i)) for i in range(3))
+    fj = jax.jit(f)
+    x = jnp.asarray(x0, dtype=float)
+    xs, As, Bs, Ws = [np.asarray(x)], [], [], []
+    s = 1.0 / np.sqrt(dsys.dt)
+    for _ in range(T):
+        As.append(np.asarray(jx(x, za, zw)))
+        Bs.append(np.asarray(ja(x, za, zw)) * s)
+        Ws.append(np.asarray(jw(x, za, zw)) * s)
+        x = fj(x, za, zw)
+        xs.append(np.asarray(x))
+    return np.array(xs), np.array(As), np.array(Bs), np.array(Ws)
+
+
+def explicit_channel(As, Bs, Ws, T_e, T_a, delta_T, C, R, Q):
+    """Own big matrices in forward time order: F (obs × actions) and the noise covariance Σ.
+
+    y_s = C δx_s + v_s for s = T_a+ΔT..T_e, δx_s = Σ_{r<min(s,T_a)} Φ(s,r+1) B̃_r ã_r
+    + Σ_{k<s} Φ(s,k+1) W̃_k w̃_k, w̃_k ~ N(0, Q), v_s ~ N(0, R)."""
+    d, da = Bs.shape[1], Bs.shape[2]
+    dw = Ws.shape[2]
+    C = np.asarray(C, dtype=float)
+    dy = C.shape[0]
+
+    def Phi(s, r):
+        out = np.eye(d)
+        for k in range(r, s):
+            out = As[k] @ out
+        return out
+
+    obs = list(range(T_a + delta_T, T_e + 1))
+    F = np.zeros((dy * len(obs), da * T_a))
+    Psi = np.zeros((dy * len(obs), dw * T_e))
+    for i, s in enumerate(obs):
+        for r in range(min(s, T_a)):
+            F[dy * i:dy * (i + 1), da * r:da * (r + 1)] = C @ Phi(s, r + 1) @ Bs[r]
+        for k in range(s):
+            Psi[dy * i:dy * (i + 1), dw * k:dw * (k + 1)] = C @ Phi(s, k + 1) @ Ws[k]
+    Sigma = np.kron(np.eye(len(obs)), R)
+    if Q is not None:
+        Sigma = Sigma + Psi @ np.kron(np.eye(T_e), Q) @ Psi.T
+    return F, Sigma
+
+
+def explicit_gains(F, Sigma):
+    """Squared singular values of L⁻¹F, Σ = LLᵀ, largest first."""
+    L = np.linalg.cholesky(Sigma)
+    Fw = np.linalg.solve(L, F)
+    return np.linalg.svd(Fw, compute_uv=False) ** 2
+
+
+@pytest.fixture(scope="session")
+def nl_system():
+    return make_nonlinear_system()

@@ -39,7 +39,7 @@ $\theta$ the cart must accelerate at $g\tan\theta$, which takes the force $(M+m)
 horizontal pole cannot be held by pushing its pivot at all), so the scale of the gravity force
 the cart force works against is $(M+m)\,g$: the force at which the pivot's acceleration equals
 $g$ (a 45° lean). With M = 1 kg and m = 0.1 kg it is 10.8 N, so the bound is 1/10.8 of it
-(< 1/5), and 1 N holds the pole statically only within arctan(1/10.8) = 0.093 rad of upright. A
+(< 1/5), and 1 N holds the pole statically only within arctan(1/10.8) = 0.092 rad of upright. A
 held push of 1 N from hanging tilts the pole's apparent vertical by about $\arctan(a/(Mg))$ =
 0.10 rad and so swings it by about 0.2 rad and no more. The pole's weight $mg$ = 0.98 N is not
 the relevant scale: for $m \ll M$ the pole's motion depends on $m$ only through $m/M$, and what
