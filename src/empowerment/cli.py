@@ -156,6 +156,45 @@ def cmd_systems(args) -> dict:
     return out
 
 
+def cmd_control(args) -> dict:
+    import jax
+    import numpy as np
+
+    import empowerment as emp
+    from empowerment import control
+
+    system = load_system(args.system)
+    if not isinstance(system, emp.ControlSystem):
+        raise UsageError("control needs a continuous-time system (a ControlSystem)")
+    changes = {k: getattr(args, k) for k in ("measure", "horizon", "dt", "power", "lookahead", "rule", "sim_noise")
+               if getattr(args, k) is not None}
+    ctl = control.default_controller(system.name, **changes)
+    if args.x0 is not None:
+        x0 = np.array(args.x0)
+    elif system.name in control.HANGING:
+        x0 = np.array(control.HANGING[system.name])
+    else:
+        raise UsageError(f"give --x0 for {system.name!r} (no built-in hanging state)")
+    if x0.shape != (system.state_dim,):
+        raise UsageError(f"--x0 needs {system.state_dim} values ({', '.join(system.state_names)}), got {x0.size}")
+    start = time.perf_counter()
+    episode = control.run_episode(system, x0, ctl, duration=args.duration, seed=args.seed)
+    jax.block_until_ready(episode)
+    wall = time.perf_counter() - start
+    result = control.summarize(system, episode, ctl) if system.name in control.GOAL_TOLERANCE else \
+        control.episode_metrics(episode, np.zeros(len(episode.times), bool), ctl.decision_dt)
+    result.update({"system": system.name, "x0": x0.tolist(), "duration_s": args.duration, "seed": args.seed,
+                   "wall_s": wall, "settings": ctl.settings(), "version": emp.__version__})
+    return result
+
+
+def _format_control(r: dict) -> str:
+    reached = "never" if r["reached_at_s"] is None else f"at {r['reached_at_s']:.2f} s"
+    return (f"{r['system']}: upright {reached}, held {r['held_s']:.2f} s, mean |a| over the last 5 s "
+            f"{r['mean_abs_action_last_5s']:.3g}  [{r['settings']['measure']}, {r['duration_s']:g} s episode, "
+            f"seed {r['seed']}, {r['wall_s']:.2f} s wall]")
+
+
 def _format_systems(r: dict) -> str:
     lines = []
     for name, s in r.items():
@@ -197,6 +236,29 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--units", choices=("nats", "bits"), default="nats", help="information units (default nats)")
     v.add_argument("--json", action="store_true", help="print JSON with every setting used")
     v.set_defaults(run=cmd_value, fmt=_format_value)
+
+    c = sub.add_parser(
+        "control", help="swing up a system with the empowerment-maximizing controller",
+        description="Run one episode of the greedy empowerment-maximizing controller (eq. EmpOptAction) "
+                    "from the hanging state and report when the system reaches upright.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  empowerment control pendulum --json\n"
+               "  empowerment control pendulum --measure kicked-cef --duration 30 --seed 3\n",
+    )
+    c.add_argument("system", metavar="SYSTEM", help="a built-in name or path/to/file.py:object")
+    c.add_argument("--measure", choices=MEASURES, default=None, help="the measure to climb (default: the system's)")
+    c.add_argument("--duration", type=_number, default=30.0, help="episode length in seconds (default 30)")
+    c.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    c.add_argument("--x0", type=_floats, default=None, help="initial state (default: hanging at rest)")
+    c.add_argument("--horizon", type=_number, default=None, help="t_e of the measure [s]")
+    c.add_argument("--dt", type=_number, default=None, help="Δt of the measure's discretization [s]")
+    c.add_argument("--power", type=_number, default=None, help="action energy budget P of the measure")
+    c.add_argument("--lookahead", type=_number, default=None, help="Δt', how long a candidate is held before scoring [s]")
+    c.add_argument("--rule", choices=("grid", "parabola", "gradient"), default=None, help="candidate rule")
+    c.add_argument("--sim-noise", dest="sim_noise", type=_number, default=None, help="process-noise intensity of the true plant")
+    c.add_argument("--json", action="store_true", help="print JSON with every setting used")
+    c.set_defaults(run=cmd_control, fmt=_format_control)
 
     s = sub.add_parser("systems", help="list the built-in systems and their parameters",
                        description="List the built-in systems, their state, action and parameters.")

@@ -290,3 +290,31 @@ def episode_metrics(episode: Episode, in_goal, dt: float, last_s: float = 5.0) -
         "mean_abs_action_last_5s": float(np.mean(np.abs(actions[-n_last:]))),
         "action_energy": float(np.sum(actions**2) * dt),
     }
+
+
+# ------------------------------------------------------------------------------- defaults
+
+#: The state "hanging at rest" of each built-in system (the start of every swing-up).
+HANGING = {"pendulum": (np.pi, 0.0), "double-pendulum": (np.pi, 0.0, 0.0, 0.0), "cart-pole": (0.0, np.pi, 0.0, 0.0)}
+
+#: Controller settings that work for each built-in system (measured in the README's table).
+DEFAULT_CONTROLLERS = {"pendulum": Controller()}
+
+
+def default_controller(system_name: str, **changes) -> Controller:
+    """The built-in defaults for `system_name` (the pendulum's for unknown systems), with `changes`."""
+    return DEFAULT_CONTROLLERS.get(system_name, Controller()).replace(**changes)
+
+
+def summarize(system: ControlSystem, episode: Episode, controller: Controller) -> dict:
+    """`episode_metrics` with the built-in goal region of `system` (upright within
+    `GOAL_TOLERANCE`), plus the goal's definition."""
+    if system.name not in GOAL_TOLERANCE:
+        raise EmpowermentError(f"no goal region defined for system {system.name!r}")
+    tol = GOAL_TOLERANCE[system.name]
+    err = np.asarray(upright_error(system.name, episode.states))
+    out = episode_metrics(episode, err < tol, controller.decision_dt)
+    out["goal"] = f"upright within {tol} rad"
+    if system.name == "cart-pole":
+        out["cart_excursion_m"] = float(np.max(np.abs(np.asarray(episode.states)[:, 0])))
+    return out

@@ -1,0 +1,94 @@
+"""Success rates of the empowerment controller over random starts near the bottom.
+
+For each system and measure: 64 episodes from the hanging state perturbed by uniform noise
+(angles ±0.3 rad, angular velocities ±0.3 rad/s), each with its own seed for the plant's
+process noise (intensity `--sim-noise`). Success = the goal of the controller issue
+(pendulum: upright within 20 s of a 30 s episode with mean |a| < 0.1 over the last 5 s;
+double pendulum: held >= 5 s within 60 s; cart-pole: held >= 5 s within 30 s).
+`--map` adds the pendulum's success map over horizon t_e × lookahead Δt'.
+
+    python bench/robustness.py [--systems pendulum] [--episodes 64] [--map]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+import numpy as np  # noqa: E402
+
+import empowerment as emp  # noqa: E402
+from empowerment import control  # noqa: E402
+
+DURATION = {"pendulum": 30.0, "double-pendulum": 60.0, "cart-pole": 30.0}
+ANGLES = {"pendulum": [0], "double-pendulum": [0, 1], "cart-pole": [1]}
+
+
+def random_starts(name, k, rng):
+    x0 = np.tile(np.array(control.HANGING[name], dtype=float), (k, 1))
+    d = x0.shape[1]
+    half = d // 2
+    x0[:, :half] += np.where(np.isin(np.arange(half), ANGLES[name]), rng.uniform(-0.3, 0.3, (k, half)), 0.0)
+    x0[:, half:] += np.where(np.isin(np.arange(half), ANGLES[name]), rng.uniform(-0.3, 0.3, (k, half)), 0.0)
+    return x0
+
+
+def success(name, m, duration):
+    if m["reached_at_s"] is None:
+        return False
+    if name == "pendulum":
+        return m["reached_at_s"] < 20.0 and m["mean_abs_action_last_5s"] < 0.1
+    return duration - m["reached_at_s"] >= 5.0
+
+
+def rate(system, ctl, x0s, seeds, duration):
+    eps = control.run_episodes(system, x0s, seeds, ctl, duration=duration)
+    ms = [control.summarize(system, jax.tree_util.tree_map(lambda a: a[i], eps), ctl) for i in range(len(seeds))]
+    ok = [success(system.name, m, duration) for m in ms]
+    reached = [m["reached_at_s"] for m, o in zip(ms, ok) if o]
+    return float(np.mean(ok)), (float(np.median(reached)) if reached else None), ms
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--systems", default="pendulum,double-pendulum,cart-pole")
+    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--sim-noise", type=float, default=1e-4,
+                   help="Wiener intensity of the plant noise [(N m)^2 s^-1 or N^2 s^-1]; 1e-4 is an rms torque of 0.1 per 10 ms step")
+    p.add_argument("--map", action="store_true")
+    args = p.parse_args()
+    rng = np.random.default_rng(2026)
+    print(f"| system | measure | success ({args.episodes} episodes) | median reach time [s] | wall [s] |")
+    print("|---|---|---|---|---|")
+    for name in args.systems.split(","):
+        system = emp.systems.get(name)
+        x0s = random_starts(name, args.episodes, rng)
+        seeds = np.arange(args.episodes)
+        for measure in emp.MEASURES:
+            ctl = control.default_controller(name, measure=measure, sim_noise=args.sim_noise)
+            t = time.perf_counter()
+            r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
+            print(f"| {name} | {measure} | {100 * r:.0f}% | {med if med is None else f'{med:.1f}'} | {time.perf_counter() - t:.1f} |", flush=True)
+    if args.map:
+        system = emp.systems.pendulum()
+        k = 16
+        x0s = random_starts("pendulum", k, rng)
+        horizons = [0.1, 0.2, 0.5, 1.0]
+        lookaheads = [0.0, 0.1, 0.2, 0.4, 0.8]
+        print(f"\nPendulum success rate (empowerment, {k} episodes each): rows t_e [s], columns lookahead Δt' [s]\n")
+        print("| t_e \\ Δt' | " + " | ".join(f"{la:g}" for la in lookaheads) + " |")
+        print("|---" * (len(lookaheads) + 1) + "|")
+        for te in horizons:
+            row = []
+            for la in lookaheads:
+                ctl = control.default_controller("pendulum", horizon=te, lookahead=la, sim_noise=args.sim_noise)
+                r, _, _ = rate(system, ctl, x0s, np.arange(k), DURATION["pendulum"])
+                row.append(f"{100 * r:.0f}%")
+            print(f"| {te:g} | " + " | ".join(row) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
