@@ -158,8 +158,13 @@ def _xla_mb(compiled) -> float | None:
         return None
 
 
-def timed(run, repeats: int):
+def log(msg):
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def timed(run, repeats: int, label: str = ""):
     """First call and `repeats` steady calls of `run()` (which must block until done)."""
+    log(f"{label}: first call")
     peak_reset = _reset_peak_rss()
     c0 = dict(_COMPILES)
     t = time.perf_counter()
@@ -167,6 +172,7 @@ def timed(run, repeats: int):
     first = time.perf_counter() - t
     first_compiles = _COMPILES["n"] - c0["n"]
     times, n_comp, s_comp = [], [], []
+    log(f"{label}: first call {first:.3f} s; {repeats} steady calls")
     for _ in range(repeats):
         c0 = dict(_COMPILES)
         t = time.perf_counter()
@@ -278,7 +284,7 @@ def bench_integrator(method: str, states: np.ndarray, T: int, devices, rows: lis
         return rate
 
     # 1. the library's landscape, as a user calls it
-    r_land = timed(lambda: emp.landscape(fn, states), ARGS.repeats)
+    r_land = timed(lambda: emp.landscape(fn, states), ARGS.repeats, f"{method} landscape")
     values = np.asarray(r_land["out"]).reshape(-1)
     shards, _ = shard(flat, devices)
     batched = jax.jit(jax.vmap(fn))
@@ -286,7 +292,7 @@ def bench_integrator(method: str, states: np.ndarray, T: int, devices, rows: lis
     rate_land = row("landscape", n, r_land, xla_fast)
 
     # 2. the same function compiled once, spread over the same devices
-    r_once = timed(lambda: run_sharded(batched, shards, n), ARGS.repeats)
+    r_once = timed(lambda: run_sharded(batched, shards, n), ARGS.repeats, f"{method} compiled once")
     diff_once = float(np.max(np.abs(r_once["out"] - values)))
     rate_once = row("compiled once", n, r_once, xla_fast, f"max|Δ| vs landscape {diff_once:.1e}")
 
@@ -299,7 +305,7 @@ def bench_integrator(method: str, states: np.ndarray, T: int, devices, rows: lis
         idx = np.unique(np.linspace(0, n - 1, min(m, n)).round().astype(int))
         bshards, nb = shard(flat[idx], devices)
         bfun = jax.jit(jax.vmap(make_baseline(dsys, T, power, obs_noise * np.eye(dsys.observed_dim), naive)))
-        r_b = timed(lambda: run_sharded(bfun, bshards, nb), ARGS.repeats)
+        r_b = timed(lambda: run_sharded(bfun, bshards, nb), ARGS.repeats, f"{method} {name}")
         ref = values[idx]
         rel = float(np.max(np.abs(r_b["out"] - ref) / np.maximum(np.abs(ref), 1e-300)))
         rate_b = row(name, nb, r_b, _xla_mb(bfun.lower(bshards[0]).compile()),

@@ -50,16 +50,15 @@ def explicit_linearization(dsys, x0, T):
     """Own linearization: nominal states and A_k, ∂step/∂a/√dt, ∂step/∂w/√dt by jax.jacfwd."""
     f = lambda x, a, w: dsys.step(x, a, w, dsys.params)  # noqa: E731
     za, zw = jnp.zeros(dsys.action_dim), jnp.zeros(dsys.noise_dim)
-    jx, ja, jw = (jax.jit(jax.jacfwd(f, argnums=i)) for i in range(3))
-    fj = jax.jit(f)
+    one = jax.jit(lambda x: (f(x, za, zw), jax.jacfwd(f, argnums=(0, 1, 2))(x, za, zw)))  # one compile
     x = jnp.asarray(x0, dtype=float)
     xs, As, Bs, Ws = [np.asarray(x)], [], [], []
     s = 1.0 / np.sqrt(dsys.dt)
     for _ in range(T):
-        As.append(np.asarray(jx(x, za, zw)))
-        Bs.append(np.asarray(ja(x, za, zw)) * s)
-        Ws.append(np.asarray(jw(x, za, zw)) * s)
-        x = fj(x, za, zw)
+        x, (A, B, W) = one(x)
+        As.append(np.asarray(A))
+        Bs.append(np.asarray(B) * s)
+        Ws.append(np.asarray(W) * s)
         xs.append(np.asarray(x))
     return np.array(xs), np.array(As), np.array(Bs), np.array(Ws)
 

@@ -152,9 +152,6 @@ def test_capacity_gradients(seed, P):
     assert float(dP) == pytest.approx(fd, rel=1e-6)  # O(h²) + O(eps/h) ≈ 1e-9 relative
 
 
-@pytest.mark.xfail(strict=True, reason="BUG (doubtful): at P = 0 no channel is active, so jax.grad "
-                   "w.r.t. the power gives 0 and `level` is 0, whereas the (one-sided) derivative "
-                   "of C(P) at P = 0+ is g_max/2 and the water level is 1/g_max")
 def test_capacity_gradient_at_zero_power():
     g = jnp.array([0.5, 3.0, 1.0])
     dP = jax.grad(lambda PP: emp.water_filling(g, PP).capacity)(0.0)

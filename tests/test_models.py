@@ -76,7 +76,9 @@ MODELS = {
 
 
 def _hanging(name):
-    return jnp.array([jnp.pi, 0.0, 0.0, 0.0]) if name == "double-pendulum" else jnp.array([0.0, jnp.pi, 0.0, 0.0])
+    if name == "double-pendulum":
+        return jnp.array([jnp.pi, 0.0, 0.0, 0.0])  # (θ₁, θ₂) = (π, 0): both links down
+    return jnp.array([0.0, jnp.pi, 0.0, 0.0])  # cart-pole: θ = π
 
 
 # ----------------------------------------------------------------------------------------------
@@ -117,10 +119,12 @@ def test_lagrangian_check_is_sensitive_to_parameters():
                                       I1=0.2, I2=0.45, g=9.81)
     x = jnp.array([0.4, -1.1, 0.7, 2.3])
     a = jnp.array([0.8])
-    want = jax.jit(lambda q, qd, a: _lagrangian_accel(_dp_bodies, sys.params, _dp_force, q, qd, a))(x[:2], x[2:], a)
+    accel = jax.jit(lambda q, qd, a: _lagrangian_accel(_dp_bodies, sys.params, _dp_force, q, qd, a))
+    want = accel(x[:2], x[2:], a)
     np.testing.assert_allclose(sys.vector_field(x, a, jnp.zeros(1))[2:], want, rtol=1e-10, atol=1e-10)
     sys = emp.systems.cart_pole(M=2.3, m=0.7, l=1.3, g=9.8)
-    want = jax.jit(lambda q, qd, a: _lagrangian_accel(_cp_bodies, sys.params, _cp_force, q, qd, a))(x[:2], x[2:], a)
+    accel = jax.jit(lambda q, qd, a: _lagrangian_accel(_cp_bodies, sys.params, _cp_force, q, qd, a))
+    want = accel(x[:2], x[2:], a)
     np.testing.assert_allclose(sys.vector_field(x, a, jnp.zeros(1))[2:], want, rtol=1e-10, atol=1e-10)
 
 
@@ -161,7 +165,7 @@ def test_equilibria_and_their_stability(name):
         return np.linalg.eigvals(np.asarray(jax.jacfwd(sys.drift)(x, p)))
 
     def lagrangian_eigs(x):
-        # small oscillations: M q̈ = −K q with M = ∂²T/∂q̇², K = ∂²V/∂q²  ⇒  λ² = eig(−M⁻¹K)
+        # small oscillations: M q̈ = −K q, M = ∂²T/∂q̇², K = ∂²V/∂q²  ⇒  λ² = eig(−M⁻¹K)
         q = x[:2]
         M = jax.hessian(lambda qd: _kinetic_potential(bodies, q, qd, p)[0])(jnp.zeros(2))
         K = jax.hessian(lambda z: _kinetic_potential(bodies, z, jnp.zeros(2), p)[1])(q)

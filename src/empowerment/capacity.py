@@ -63,14 +63,16 @@ def water_filling(gains, power) -> WaterFilling:
     inv = jnp.where(positive, 1.0 / jnp.where(positive, g, 1.0), 0.0)
     k = jnp.arange(1, n + 1, dtype=gains.dtype)
     level_k = (power + jnp.cumsum(inv)) / k
-    feasible = positive & (level_k > inv)
+    # Channels exactly at the water line (zero power) count as active: that changes no value
+    # and gives the one-sided derivative dC/dP = 1/(2ν) = g_max/2 at P = 0.
+    feasible = positive & (level_k >= inv)
     # The feasible k form a prefix 1..k*: nu_k - 1/g_k is non-increasing while active.
     n_active = jnp.sum(feasible)
     level = jnp.where(n_active > 0, level_k[jnp.maximum(n_active - 1, 0)], 0.0)
     active = jnp.arange(n) < n_active
     p_sorted = jnp.where(active, level - inv, 0.0)
-    safe_arg = jnp.where(active, level * jnp.where(positive, g, 1.0), 1.0)
-    capacity = 0.5 * jnp.sum(jnp.where(active, jnp.log(safe_arg), 0.0))
+    # ½ ln(1 + g σ) = ½ ln(ν g) on active channels; the log1p form is exactly 0 at zero power.
+    capacity = 0.5 * jnp.sum(jnp.where(active, jnp.log1p(jnp.where(positive, g, 0.0) * p_sorted), 0.0))
     # A non-finite gain means a broken linearization: propagate it, never report it as zero.
     capacity = jnp.where(jnp.all(jnp.isfinite(gains)), capacity, jnp.nan)
     powers = jnp.zeros_like(gains).at[order].set(p_sorted)

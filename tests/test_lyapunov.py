@@ -1,0 +1,120 @@
+"""Lyapunov spectra against exact spectra and published values.
+
+Convention under test: exponents per unit time, λ = lim (1/t) ln σ(M_t), largest first.
+"""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import empowerment as emp
+
+LAM = np.array([0.3, -0.5, -1.2])
+
+
+def diagonal_system(gain_index=None):
+    gain = (lambda x, p: jnp.eye(3)) if gain_index is None else (lambda x, p: jnp.eye(3)[:, gain_index:gain_index + 1])
+    return emp.ControlSystem(drift=lambda x, p: p * x, gain=gain, params=jnp.asarray(LAM),
+                             state_dim=3, action_dim=3 if gain_index is None else 1)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4"])
+def test_diagonal_flow_spectrum(method):
+    dt, n = 0.01, 500
+    d = emp.discretize(diagonal_system(), dt, method=method)
+    spec = np.asarray(emp.lyapunov_spectrum(d, jnp.array([1.0, -2.0, 0.5]), n))
+    z = LAM * dt
+    if method == "euler":
+        # The discrete map is x ← (1 + λdt)x exactly: exponent ln(1 + λdt)/dt, to round-off.
+        np.testing.assert_allclose(spec, np.sort(np.log1p(z) / dt)[::-1], rtol=1e-12)
+    else:
+        exact = np.log(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) / dt
+        np.testing.assert_allclose(spec, np.sort(exact)[::-1], rtol=1e-12)
+        # ... which is λ up to the RK4 truncation |z|^5/120/dt ≈ 2e-11.
+        np.testing.assert_allclose(spec, np.sort(LAM)[::-1], atol=1e-9)
+
+
+def test_lyapunov_spectrum_sorted_and_time_units():
+    # A map with dt = 0.5 s: exponents are per second, i.e. ln|μ|/dt, largest first.
+    mu = np.array([0.5, 2.0])
+    m = emp.discrete_map(lambda x, p: p * x, lambda x, p: jnp.eye(2), jnp.asarray(mu), state_dim=2, action_dim=2, dt=0.5)
+    spec = np.asarray(emp.lyapunov_spectrum(m, jnp.array([1.0, 1.0]), 10))
+    np.testing.assert_allclose(spec, [np.log(2.0) / 0.5, np.log(0.5) / 0.5], rtol=1e-13)
+
+
+def test_non_normal_and_rotating_linear_flows():
+    # Exponents of a linear flow are the real parts of the eigenvalues of A, whatever the
+    # eigenvectors: a rotation-contraction (complex pair) and a strongly non-normal shear.
+    for A, ref in [(np.array([[-0.1, 2.0], [-2.0, -0.1]]), [-0.1, -0.1]),
+                   (np.array([[0.2, 5.0], [0.0, -0.4]]), [0.2, -0.4])]:
+        sys = emp.ControlSystem(drift=lambda x, p: p @ x, gain=lambda x, p: jnp.eye(2), params=jnp.asarray(A),
+                                state_dim=2, action_dim=2)
+        d = emp.discretize(sys, 0.01)
+        n = 20000  # 200 s: the O(1/t) transient of the non-normal part is ≲ ln(25)/200 ≈ 0.016
+        spec = np.asarray(emp.lyapunov_spectrum(d, jnp.array([1.0, 1.0]), n))
+        np.testing.assert_allclose(spec, ref, atol=0.02)
+        # Σλ = ln|det A_d|/dt = tr A up to the RK4 truncation of det e^{A dt}, ~|λ dt|^5/5!/dt ≈ 3e-9.
+        assert spec.sum() == pytest.approx(np.trace(A), abs=1e-8)
+
+
+@pytest.mark.parametrize("k", [0, 1, 2])
+def test_controlled_spectrum_of_diagonal_system(k):
+    # Gain e_k: the response to one action stays on axis k and grows at λ_k, whatever the
+    # other exponents (e_2 is the most contracting direction: a generic frame would give λ_0).
+    dt, n = 0.01, 500
+    d = emp.discretize(diagonal_system(gain_index=k), dt, method="euler")
+    spec = np.asarray(emp.controlled_lyapunov_spectrum(d, jnp.array([0.3, 0.2, -0.4]), n))
+    assert spec.shape == (1,)
+    assert spec[0] == pytest.approx(np.log1p(LAM[k] * dt) / dt, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def lorenz_spectra():
+    d = emp.discretize(emp.systems.lorenz(), 0.01, method="rk4")
+    x0 = jnp.array([1.0, 1.0, 1.0])
+    spec = np.asarray(emp.lyapunov_spectrum(d, x0, 100_000, transient=1000))  # 1000 s
+    cspec = np.asarray(emp.controlled_lyapunov_spectrum(d, x0, 100_000, transient=1000))
+    return spec, cspec
+
+
+def test_lorenz_spectrum(lorenz_spectra):
+    spec, _ = lorenz_spectra
+    assert np.all(np.isfinite(spec))  # QR re-orthonormalization: no overflow over 1000 s
+    # Published (Sprott 2003): (0.9056, 0, -14.5723). Finite-time estimates over 1000 s scatter
+    # by ~0.5% between initial conditions, so: largest within 2%, the neutral one (flow
+    # direction) within 0.01, the most negative within 0.5%.
+    assert spec[0] == pytest.approx(0.9056, rel=0.02)
+    assert abs(spec[1]) < 0.01
+    assert spec[2] == pytest.approx(-14.5723, rel=0.005)
+    # Σλ = ⟨div f⟩ = -(σ + 1 + β) exactly; RK4 with dt = 0.01 changes det A by O(dt⁴).
+    assert spec.sum() == pytest.approx(-(10 + 1 + 8 / 3), abs=1e-3)
+
+
+def test_lorenz_controlled_spectrum_with_identity_gain(lorenz_spectra):
+    spec, cspec = lorenz_spectra
+    assert cspec.shape == (3,)
+    assert np.all(np.isfinite(cspec))
+    # g = I spans everything: same exponents. The two start from different orthonormal frames
+    # (I vs QR of the RK4 input Jacobian), which shifts a 1000-s average by O(1/1000).
+    np.testing.assert_allclose(cspec, spec, atol=1e-3)
+
+
+def test_henon_spectrum():
+    h = emp.systems.henon()
+    x0 = jnp.array([0.1, 0.1])
+    spec = np.asarray(emp.lyapunov_spectrum(h, x0, 100_000, transient=1000))
+    # Published (Sprott 2003): (0.41922, -1.62319); 1e5 iterations scatter by ~0.3%.
+    assert spec[0] == pytest.approx(0.41922, rel=0.01)
+    assert spec[1] == pytest.approx(-1.62319, rel=0.01)
+    # |det J| = b at every point, so Σλ = ln b to round-off.
+    assert spec.sum() == pytest.approx(np.log(0.3), abs=1e-9)
+    cspec = np.asarray(emp.controlled_lyapunov_spectrum(h, x0, 100_000, transient=1000))
+    # G = I exactly for the map, so B̃ = I and the frames coincide: identical results.
+    np.testing.assert_allclose(cspec, spec, rtol=1e-12)
+
+
+def test_diverging_dynamics_raise():
+    # x' = x² from x = 10 overflows: the spectrum must not be returned as a number.
+    m = emp.discrete_map(lambda x, p: x**2, lambda x, p: jnp.eye(1), None, state_dim=1, action_dim=1)
+    with pytest.raises(emp.NonFiniteDynamicsError):
+        emp.lyapunov_spectrum(m, jnp.array([10.0]), 50)
