@@ -26,8 +26,10 @@ Rows of the table (all in one process, float64, on the same devices):
   $\mathcal F = [\Phi(T,1)\tilde B_0,\ \Phi(T,2)\tilde B_1,\ \dots,\ \Phi(T,T)\tilde B_{T-1}]$
   (d_x × T·d_a = 2 × 500, forward column order; the paper's reverse order has the same
   singular values); whitening $L^{-1}C\mathcal F$ with $R = LL^\top$ (here R = I, C = I);
-  `jnp.linalg.svd` (singular values only); water-filling over $s_i^2$ with budget P.
-  Run with `jax.jit(jax.vmap(.))` on a subset of the grid (default 1024 states, spread over
+  `jnp.linalg.svd` (singular values only, one LAPACK call per state through `lax.map`: a
+  vmapped, batched SVD can deadlock jaxlib's CPU thread pool when several host devices reach
+  it at once); water-filling over $s_i^2$ with budget P.
+  Everything but the SVD is `jax.vmap`ped; the whole is `jax.jit`ted and run on a subset of the grid (default 1024 states, spread over
   the same devices), scaled to state-steps per second.
 * `baseline (naive)` — the same, but every $\Phi(T, r+1)$ formed separately by its own chain
   of Jacobian products ($T(T-1)/2$ 2×2 products per state, $O(T^2)$), the literal reading of
@@ -218,7 +220,8 @@ def water_fill(gains, power):
 
 
 def make_baseline(dsys, T: int, power: float, R, naive: bool):
-    """One state → empowerment through the explicit 2 × T sensitivity row and its SVD."""
+    """A batch of states (N, d_x) → empowerment (N,), through each state's explicit
+    2 × T sensitivity row and its SVD."""
     d, da, dw = dsys.state_dim, dsys.action_dim, dsys.noise_dim
     C = jnp.asarray(dsys.observation, dtype=float)
     R = jnp.asarray(R, dtype=float)
@@ -256,11 +259,17 @@ def make_baseline(dsys, T: int, power: float, R, naive: bool):
         blocks = Phi @ B                                                # (T, d, da): Φ(T,k+1) B̃_k
         F = jnp.transpose(blocks, (1, 0, 2)).reshape(d, T * da)         # [Φ(T,1)B̃_0 … Φ(T,T)B̃_{T-1}]
         L = jnp.linalg.cholesky(R)
-        Fw = jax.scipy.linalg.solve_triangular(L, C @ F, lower=True)    # whitened
-        s = jnp.linalg.svd(Fw, compute_uv=False)
-        return water_fill(s**2, power)
+        return jax.scipy.linalg.solve_triangular(L, C @ F, lower=True)  # whitened L⁻¹ C F
 
-    return one
+    def batched(x0s):
+        Fw = jax.vmap(one)(x0s)
+        # One LAPACK SVD per state (lax.map), not one batched call: with several CPU devices
+        # a batched SVD (jaxlib's ParallelBatchMap, which waits on the shared intra-op pool
+        # from inside a pool thread) can deadlock when all devices reach it at once.
+        s = jax.lax.map(lambda f: jnp.linalg.svd(f, compute_uv=False), Fw)
+        return jax.vmap(water_fill, in_axes=(0, None))(s**2, power)
+
+    return batched
 
 
 # ---------------------------------------------------------------- one integrator
@@ -304,7 +313,7 @@ def bench_integrator(method: str, states: np.ndarray, T: int, devices, rows: lis
             continue
         idx = np.unique(np.linspace(0, n - 1, min(m, n)).round().astype(int))
         bshards, nb = shard(flat[idx], devices)
-        bfun = jax.jit(jax.vmap(make_baseline(dsys, T, power, obs_noise * np.eye(dsys.observed_dim), naive)))
+        bfun = jax.jit(make_baseline(dsys, T, power, obs_noise * np.eye(dsys.observed_dim), naive))
         r_b = timed(lambda: run_sharded(bfun, bshards, nb), ARGS.repeats, f"{method} {name}")
         ref = values[idx]
         rel = float(np.max(np.abs(r_b["out"] - ref) / np.maximum(np.abs(ref), 1e-300)))

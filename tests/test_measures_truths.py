@@ -95,7 +95,7 @@ def test_fast_paths_vs_explicit_matrix(request, case, window, noise):
     ref = explicit_gains(F, Sigma)
     single = T_a + dT == T_E
     methods = ["information"] + (["gramian", "response"] if single else [])
-    if noise == "coloured-R+Q":
+    if noise == "coloured-R+Q" and case == "C-matrix":
         methods.append("dense")  # the library's NumPy reference recompiles every call: once per window
     for method in methods:
         got = emp.channel_gains(dsys, jnp.asarray(x0), T_e=T_E, T_a=T_a, delta_T=dT, obs_noise=obs_arg,

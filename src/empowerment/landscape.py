@@ -9,6 +9,7 @@ the CLI and the benchmarks set it to the number of cores (see `use_cpu_cores`).
 
 from __future__ import annotations
 
+import functools
 import os
 from typing import Callable, Mapping
 
@@ -57,6 +58,13 @@ def state_grid(axes: Mapping[int, np.ndarray], base_state) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _batched(fn):
+    # One compiled program per function object: calling `landscape` again with the same `fn`
+    # costs no tracing or compilation.
+    return jax.jit(jax.vmap(fn))
+
+
 def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
               progress: Callable[[int, int], None] | None = None) -> np.ndarray:
     """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
@@ -71,7 +79,7 @@ def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
     shape = states.shape[:-1]
     flat = states.reshape(-1, states.shape[-1])
     devices = list(jax.local_devices() if devices is None else devices)
-    batched = jax.jit(jax.vmap(fn))
+    batched = _batched(fn)
     out = np.empty(flat.shape[0])
     total = flat.shape[0]
     for start in range(0, total, chunk_size):
