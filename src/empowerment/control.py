@@ -298,7 +298,17 @@ def episode_metrics(episode: Episode, in_goal, dt: float, last_s: float = 5.0) -
 HANGING = {"pendulum": (np.pi, 0.0), "double-pendulum": (np.pi, 0.0, 0.0, 0.0), "cart-pole": (0.0, np.pi, 0.0, 0.0)}
 
 #: Controller settings that work for each built-in system (measured in the README's table).
-DEFAULT_CONTROLLERS = {"pendulum": Controller()}
+DEFAULT_CONTROLLERS = {
+    "pendulum": Controller(),
+    # Cart-pole: measured from HANGING at rest, 30 s, deterministic plant: upright (< 0.3 rad) from
+    # 16.54 s and held to the end (13.46 s), cart excursion 1.53 m. With sim_noise=1e-3, seeds 0-3:
+    # reached 15.5-17.8 s, held 12.2-14.5 s, excursion 1.2-7.2 m. (Observing the full state, or
+    # lookahead 0.2 s, stalls at a ~1.2 rad swing; empowerment/kicked-cef stay at rest.)
+    "cart-pole": Controller(measure="controlled-lyapunov", horizon=1.0, observation=(1, 3), lookahead=0.1,
+                            process_noise=0.1),
+    # Double pendulum: no entry. No setting tried reached upright and held it (best: 0.036 rad for
+    # 0.16 s); from 0.005 rad off upright the greedy rule falls in ~2.2 s in every setting tried.
+}
 
 
 def default_controller(system_name: str, **changes) -> Controller:
