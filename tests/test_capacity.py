@@ -212,9 +212,10 @@ def test_gaussian_channel_coloured_noise(shape, P):
         S = X @ X.T
         S *= P / np.trace(S)
         assert mutual_information(F, N, S) < C_lib
-    # Also below: putting all power on the best right singular vector of F without whitening
-    # (the right answer only for white noise), unless by chance optimal.
-    assert mutual_information(F, N, Sigma) >= mutual_information(F, N, P * np.outer(*[np.linalg.svd(F)[2][0]] * 2)) - 1e-12
+    # Also above beamforming on the top right singular vector of the *unwhitened* F (optimal
+    # only for white noise).
+    v = np.linalg.svd(F)[2][0]
+    assert C_lib >= mutual_information(F, N, P * np.outer(v, v)) - 1e-12
 
 
 def test_gaussian_channel_noise_is_a_variance():

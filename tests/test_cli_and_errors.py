@@ -177,3 +177,11 @@ def test_bad_observation():
         emp.systems.pendulum(observation=(0, 5))
     with pytest.raises(emp.EmpowermentError, match="observation"):
         emp.systems.pendulum(observation=np.ones((1, 3)))
+
+
+def test_as_black_box_refuses_a_different_noise_gain():
+    sys_ = emp.discretize(emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((1, 1)),
+                                            noise_gain=lambda x, p: 2.0 * jnp.ones((1, 1)), params=None,
+                                            state_dim=1, action_dim=1), dt=0.1)
+    with pytest.raises(emp.EmpowermentError, match="noise"):
+        emp.as_black_box(sys_)

@@ -2,8 +2,8 @@
 
 With the power budget P fixed as an energy ∫|a|²dt and B̃ = ∂step/∂a/√Δt, the discrete
 channel converges to the continuous one as Δt → 0:
-* Euler (the paper's discretization) converges at first order: halving... quartering Δt
-  quarters the error.
+* Euler (the paper's discretization) converges at first order: quartering Δt quarters the
+  error.
 * RK4 with inputs held over a step is the exact zero-order-hold channel up to O(Δt⁴); the ZOH
   Gramian itself is a midpoint-type sum of the continuous Gramian, so RK4 converges at
   **second** order (quartering Δt divides the error by 16), not first.

@@ -109,7 +109,9 @@ def test_henon_spectrum():
     # |det J| = b at every point, so Σλ = ln b to round-off.
     assert spec.sum() == pytest.approx(np.log(0.3), abs=1e-9)
     cspec = np.asarray(emp.controlled_lyapunov_spectrum(h, x0, 100_000, transient=1000))
-    # G = I exactly for the map, so B̃ = I and the frames coincide: identical results.
+    # G = I exactly for the map, so B̃ = I: the response Φ(s, 1)B̃_0 is the ordinary tangent
+    # dynamics started one step later, i.e. the ordinary spectrum after transient + 1 steps.
+    spec = np.asarray(emp.lyapunov_spectrum(h, x0, 100_000, transient=1001))
     np.testing.assert_allclose(cspec, spec, rtol=1e-12)
 
 

@@ -71,9 +71,10 @@ def controlled_lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, trans
     if transient:
         x0, _ = jax.lax.scan(lambda x, _: (system.step(x, zero_a, zero_w, system.params), None),
                              x0, None, length=transient)
-    _, _, B, _ = step_jacobians(system, x0, with_noise=False)
+    # The response to ã_0 is Φ(s, 1) B̃_0: take the gain at x_0, then propagate from x_1.
+    x1, _, B, _ = step_jacobians(system, x0, with_noise=False)
     Q0, _ = jnp.linalg.qr(B)
-    spec = _spectrum(system, x0, Q0, n_steps, 0)
+    spec = _spectrum(system, x1, Q0, n_steps, 0)
     return _finite_or_raise(spec)
 
 

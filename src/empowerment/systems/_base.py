@@ -287,7 +287,20 @@ class BlackBoxSystem:
 def as_black_box(system: DiscreteSystem, fd_step: float | None = None) -> BlackBoxSystem:
     """Wrap a `DiscreteSystem` as a black box (for checking finite differences against autodiff).
 
-    Only valid when the system's noise enters like its action (the default h = g)."""
+    Only valid when the system's noise enters like its action (the default h = g): checked
+    at a zero state and a random one, ∂step/∂w must equal ∂step/∂a."""
+    if system.noise_dim != system.action_dim:
+        raise EmpowermentError(
+            f"as_black_box needs noise entering like the action (noise_dim {system.noise_dim} "
+            f"!= action_dim {system.action_dim}); a BlackBoxSystem's noise is step(x, a + w)")
+    za = jnp.zeros(system.action_dim)
+    for x in (jnp.zeros(system.state_dim), jnp.asarray(np.random.default_rng(0).normal(size=system.state_dim))):
+        Ja = jax.jacfwd(lambda a: system.step(x, a, za, system.params))(za)
+        Jw = jax.jacfwd(lambda w: system.step(x, za, w, system.params))(za)
+        if not np.allclose(np.asarray(Ja), np.asarray(Jw), rtol=1e-9, atol=1e-12):
+            raise EmpowermentError(
+                "as_black_box needs noise entering like the action (h = g), but this system's "
+                "noise gain differs; a BlackBoxSystem's noise is step(x, a + w)")
     jitted = jax.jit(lambda x, a: system.step(x, a, jnp.zeros(system.noise_dim), system.params))
 
     def step(x, a):
