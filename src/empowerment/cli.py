@@ -2,6 +2,9 @@
 
     empowerment value pendulum --state 0,0 --measure empowerment --horizon 0.5 --dt 0.001 --json
     empowerment systems
+    empowerment landscape pendulum --grid 201x201 --out runs/pend
+    empowerment control pendulum --out runs/swing
+    empowerment reproduce --quick --out runs/quick
 """
 
 from __future__ import annotations
@@ -185,7 +188,70 @@ def cmd_control(args) -> dict:
         control.episode_metrics(episode, np.zeros(len(episode.times), bool), ctl.decision_dt)
     result.update({"system": system.name, "x0": x0.tolist(), "duration_s": args.duration, "seed": args.seed,
                    "wall_s": wall, "settings": ctl.settings(), "version": emp.__version__})
+    if args.out is not None:
+        from .experiments import episodes
+
+        files = episodes.write_episode(system, episode, result, {"controller": ctl.settings(), "x0": x0.tolist(),
+                                       "duration_s": args.duration, "seed": args.seed}, args.out, force=args.force)
+        result["files"] = [str(f) for f in files]
     return result
+
+
+def _grid(text: str) -> tuple[int, int]:
+    parts = text.lower().replace("×", "x").split("x")
+    try:
+        sizes = tuple(int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a grid like 201x201, got {text!r}") from None
+    if len(sizes) == 1:
+        sizes = sizes * 2
+    if len(sizes) != 2 or min(sizes) < 2:
+        raise argparse.ArgumentTypeError(f"expected two sizes >= 2 like 201x201, got {text!r}")
+    return sizes
+
+
+def _pair(text: str) -> tuple[int, int]:
+    try:
+        vals = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two state indices like 0,1, got {text!r}") from None
+    if len(vals) != 2:
+        raise argparse.ArgumentTypeError(f"expected two state indices like 0,1, got {text!r}")
+    return vals
+
+
+def cmd_landscape(args) -> dict:
+    from .experiments import landscapes
+
+    system = load_system(args.system)
+    ranges = None
+    if args.range is not None:
+        if len(args.range) != 4:
+            raise UsageError(f"--range needs four values lo1,hi1,lo2,hi2, got {len(args.range)}")
+        ranges = (args.range[:2], args.range[2:])
+    return landscapes.run_landscape(
+        system, args.out, force=args.force, progress=not args.no_progress, trajectory_s=args.trajectory,
+        seed=args.seed, measure=args.measure, axes=args.slice, ranges=ranges, grid=args.grid,
+        base_state=args.base, horizon=args.horizon, dt=args.dt, integrator=args.integrator, power=args.power,
+        obs_noise=args.obs_noise, process_noise=args.process_noise, units=args.units, chunk_size=args.chunk)
+
+
+def _format_landscape(r: dict) -> str:
+    at = ", ".join(f"{k}={v:.3g}" for k, v in r["argmax"].items())
+    return (f"{r['measure']} landscape of {r['system']} on {r['grid'][0]}x{r['grid'][1]}: "
+            f"max {r['max']:.4g} {r['units']} at ({at}), min {r['min']:.4g} {r['units']} "
+            f"[{r['wall_s']:.1f} s]; wrote {', '.join(r['files'])}")
+
+
+def cmd_reproduce(args) -> dict:
+    from .experiments import reproduce
+
+    return reproduce.reproduce(args.out, quick=args.quick, force=args.force, seed=args.seed)
+
+
+def _format_reproduce(r: dict) -> str:
+    return (f"reproduced {', '.join(r['figures'])} in {r['wall_s']:.1f} s"
+            f"{' (--quick)' if r['quick'] else ''}; report: {r['report']}")
 
 
 def _format_control(r: dict) -> str:
@@ -257,8 +323,64 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--lookahead", type=_number, default=None, help="Δt', how long a candidate is held before scoring [s]")
     c.add_argument("--rule", choices=("grid", "parabola", "gradient"), default=None, help="candidate rule")
     c.add_argument("--sim-noise", dest="sim_noise", type=_number, default=None, help="process-noise intensity of the true plant")
+    c.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR")
+    c.add_argument("--force", action="store_true", help="overwrite existing files in --out")
     c.add_argument("--json", action="store_true", help="print JSON with every setting used")
     c.set_defaults(run=cmd_control, fmt=_format_control)
+
+    la = sub.add_parser(
+        "landscape", help="a measure over a 2-D grid of states (netCDF + figure)",
+        description="Compute a measure over a 2-D grid of states, or a 2-D slice through a larger state with the "
+                    "other components at --base (default 0), as in the paper's Fig. 4. Writes DIR/landscape.nc "
+                    "(labelled netCDF), DIR/landscape.png and DIR/landscape.pdf. Finished chunks are kept in "
+                    "DIR/.partial.npz: an interrupted run, rerun with the same command, resumes from them.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  empowerment landscape pendulum --grid 201x201 --out runs/pend\n"
+               "  empowerment landscape pendulum --measure kicked-cef --dt 0.1 --power 40 --process-noise 1 "
+               "--trajectory 20 --out runs/cef\n"
+               "  empowerment landscape double-pendulum --slice 0,1 --grid 101x101 --dt 0.1 --out runs/dp01\n"
+               "  empowerment landscape pendulum --range=-1,1,-4,4 --grid 51x51 --out runs/zoom --force\n",
+    )
+    la.add_argument("system", metavar="SYSTEM", help="a built-in name or path/to/file.py:object")
+    la.add_argument("--measure", choices=MEASURES, default="empowerment", help="which measure (default: empowerment)")
+    la.add_argument("--grid", type=_grid, default=(201, 201), help="points per axis, e.g. 201x201 (default)")
+    la.add_argument("--slice", type=_pair, default=(0, 1), help="the two state indices spanned (default 0,1)")
+    la.add_argument("--range", type=_floats, default=None,
+                    help="lo1,hi1,lo2,hi2 in state units (default ±π rad, ±8 rad/s, ±2 m, ±4 m/s); "
+                         "write --range=-1,1,-4,4")
+    la.add_argument("--base", type=_floats, default=None, help="the other state components (default 0)")
+    la.add_argument("--horizon", type=_number, default=0.5, help="t_e [s] (default 0.5)")
+    la.add_argument("--dt", type=_number, default=None, help="Δt [s] (default 0.001 for continuous systems)")
+    la.add_argument("--integrator", choices=("rk4", "euler"), default="rk4", help="discretization (default rk4)")
+    la.add_argument("--power", type=_number, default=1.0, help="action energy budget P (default 1)")
+    la.add_argument("--obs-noise", type=_noise, default=1.0, help="observation-noise variance (default 1)")
+    la.add_argument("--process-noise", type=_noise, default=0.0, help="process-noise intensity (default 0)")
+    la.add_argument("--units", choices=("nats", "bits"), default="nats", help="information units (default nats)")
+    la.add_argument("--trajectory", type=_number, default=0.0, metavar="SECONDS",
+                    help="overlay an episode of the system's default controller from hanging (default: none)")
+    la.add_argument("--seed", type=int, default=0, help="seed of the overlaid episode (default 0)")
+    la.add_argument("--chunk", type=int, default=2048, help="states per compiled call and per saved chunk")
+    la.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    la.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    la.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
+    la.add_argument("--json", action="store_true", help="print JSON")
+    la.set_defaults(run=cmd_landscape, fmt=_format_landscape)
+
+    r = sub.add_parser(
+        "reproduce", help="regenerate the paper's figures and a report",
+        description="Regenerate Figs. 2-5 of the paper into DIR, with DIR/report.md setting each figure beside "
+                    "the paper's claim and the numbers measured.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  empowerment reproduce --quick --out runs/quick\n  empowerment reproduce --out runs/full\n",
+    )
+    r.add_argument("--quick", action="store_true", help="coarse grids and short episodes (under 2 minutes)")
+    r.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    r.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
+    r.add_argument("--json", action="store_true", help="print JSON")
+    r.set_defaults(run=cmd_reproduce, fmt=_format_reproduce)
 
     s = sub.add_parser("systems", help="list the built-in systems and their parameters",
                        description="List the built-in systems, their state, action and parameters.")

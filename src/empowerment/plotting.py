@@ -1,0 +1,224 @@
+"""Figures: landscapes with trajectories, episode traces, animations, Δt convergence.
+
+The only module that imports matplotlib (the `plots` extra); it draws, it computes nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .outputs import require
+
+_mpl = require("matplotlib")
+_mpl.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+plt.rcParams.update({"figure.constrained_layout.use": True, "font.size": 9, "axes.titlesize": 9})
+
+_SYMBOLS = {"theta": r"\theta", "theta1": r"\theta_1", "theta2": r"\theta_2", "x": "x", "y": "y", "z": "z"}
+MEASURE_LABELS = {"empowerment": "empowerment", "kicked-cef": "kicked CEF",
+                  "controlled-lyapunov": "controlled Lyapunov"}
+
+
+def symbol(name: str) -> str:
+    """Mathtext for a state name: theta_dot → $\\dot\\theta$, theta1 → $\\theta_1$."""
+    dot = name.endswith("_dot")
+    base = _SYMBOLS.get(name[:-4] if dot else name, name.replace("_", r"\_"))
+    return f"${chr(92)}dot{{{base}}}$" if dot else f"${base}$"
+
+
+def axis_label(name: str, unit: str) -> str:
+    return f"{symbol(name)} [{unit}]" if unit and unit != "1" else symbol(name)
+
+
+def measure_label(measure: str, units: str) -> str:
+    return f"{MEASURE_LABELS.get(measure, measure)} [{units}]"
+
+
+def close(fig):
+    plt.close(fig)
+
+
+def _wrap(v):
+    return np.pi - np.mod(np.pi - v, 2 * np.pi)
+
+
+def _path(x, y, wrap_x: bool, wrap_y: bool):
+    """Coordinates with angles wrapped to (−π, π] and NaN breaks where the wrap jumps."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if wrap_x:
+        x = _wrap(x)
+    if wrap_y:
+        y = _wrap(y)
+    jump = np.zeros(len(x), bool)
+    jump[1:] = (wrap_x & (np.abs(np.diff(x)) > np.pi)) | (wrap_y & (np.abs(np.diff(y)) > np.pi))
+    idx = np.flatnonzero(jump)
+    return np.insert(x, idx, np.nan), np.insert(y, idx, np.nan)
+
+
+def landscape_axes(ax, ds, *, trajectories=(), colorbar: bool = True, title: str | None = None,
+                   cmap: str = "viridis", vmin=None, vmax=None):
+    """Draw a landscape Dataset (from `experiments.landscapes.compute_landscape`) on `ax`.
+
+    `trajectories`: (label, states (n, d_x)) pairs, drawn in the slice's two coordinates
+    (angles wrapped), starting with a white circle and ending with a star."""
+    name = next(iter(ds.data_vars))
+    field = ds[name]
+    dx, dy = field.dims
+    X, Y = ds[dx].values, ds[dy].values
+    mesh = ax.pcolormesh(X, Y, field.values.T, shading="auto", cmap=cmap, vmin=vmin, vmax=vmax, rasterized=True)
+    ax.set_xlabel(axis_label(dx, ds[dx].attrs.get("units", "")))
+    ax.set_ylabel(axis_label(dy, ds[dy].attrs.get("units", "")))
+    ix, iy = int(ds[dx].attrs["state_index"]), int(ds[dy].attrs["state_index"])
+    colours = ["white", "tab:red", "tab:orange", "magenta"]
+    for k, (label, states) in enumerate(trajectories):
+        s = np.asarray(states)
+        ux, uy = ds[dx].attrs.get("units"), ds[dy].attrs.get("units")
+        px, py = _path(s[:, ix], s[:, iy], ux == "rad", uy == "rad")
+        c = colours[k % len(colours)]
+        ax.plot(px, py, color="black", lw=2.2, alpha=0.6)
+        ax.plot(px, py, color=c, lw=1.0, label=label)
+        ax.plot(px[0], py[0], "o", mfc=c, mec="black", ms=6)
+        ax.plot(px[-1], py[-1], "*", mfc=c, mec="black", ms=10)
+    ax.set_xlim(X.min(), X.max())
+    ax.set_ylim(Y.min(), Y.max())
+    if trajectories:
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    if title is not None:
+        ax.set_title(title)
+    if colorbar:
+        cb = ax.figure.colorbar(mesh, ax=ax)
+        cb.set_label(measure_label(ds.attrs.get("measure", name), field.attrs.get("units", "")))
+    return mesh
+
+
+def landscape_figure(ds, *, trajectories=(), title: str | None = None):
+    fig, ax = plt.subplots(figsize=(5.2, 4.0))
+    if title is None:
+        title = (f"{MEASURE_LABELS.get(ds.attrs['measure'], ds.attrs['measure'])} of {ds.attrs['system']}, "
+                 f"$t_e$ = {float(ds.attrs['horizon_s']):g} s, $\\Delta t$ = {float(ds.attrs['dt_s']):g} s, "
+                 f"P = {float(ds.attrs['power']):g}")
+    landscape_axes(ax, ds, trajectories=trajectories, title=title)
+    return fig
+
+
+def trace_axes(axes, episode, system, *, label: str | None = None, color=None, score_units: str = "nats"):
+    """State (angles wrapped), action and score over time on three axes."""
+    t = np.asarray(episode.times)
+    s = np.asarray(episode.states)
+    a = np.asarray(episode.actions)
+    for i, (n, u) in enumerate(zip(system.state_names, system.state_units)):
+        v = _wrap(s[:, i]) if u == "rad" else s[:, i]
+        axes[0].plot(t, v, lw=1, color=color if system.state_dim == 1 else None,
+                     label=f"{axis_label(n, u)}" + (f" ({label})" if label and i == 0 else ""))
+    axes[0].set_ylabel("state [SI]")
+    axes[0].legend(loc="upper right", fontsize=7, ncol=min(4, system.state_dim))
+    for j in range(a.shape[1]):
+        axes[1].step(t[:-1], a[:, j], where="post", lw=0.8, color=color, label=label)
+    axes[1].set_ylabel(f"action [{system.action_units or '1'}]")
+    axes[2].plot(t[1:], np.asarray(episode.scores), lw=1, color=color, label=label)
+    axes[2].set_ylabel(f"score [{score_units}]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+
+
+def episode_figure(episode, system, *, title: str | None = None, reached_at=None):
+    """State, action and the controller's score over time."""
+    fig, axes = plt.subplots(3, 1, figsize=(6.5, 5.5), sharex=True)
+    trace_axes(axes, episode, system)
+    if reached_at is not None:
+        for ax in axes:
+            ax.axvline(reached_at, color="k", ls="--", lw=0.8)
+        axes[0].annotate(f"upright from {reached_at:.2f} s", (reached_at, 0), xytext=(4, 4),
+                         textcoords="offset points", fontsize=7)
+    if title:
+        axes[0].set_title(title)
+    return fig
+
+
+def _links(system_name: str, x, params):
+    """Joint positions (k, 2) of a built-in system at state x (θ from upright)."""
+    if system_name == "pendulum":
+        l = float(getattr(params, "l", 1.0))
+        return np.array([[0.0, 0.0], [l * np.sin(x[0]), l * np.cos(x[0])]])
+    if system_name == "double-pendulum":
+        l1 = float(getattr(params, "l1", 1.0))
+        l2 = float(getattr(params, "l2", 1.0))
+        p1 = np.array([l1 * np.sin(x[0]), l1 * np.cos(x[0])])
+        p2 = p1 + [l2 * np.sin(x[0] + x[1]), l2 * np.cos(x[0] + x[1])]
+        return np.array([[0.0, 0.0], p1, p2])
+    if system_name == "cart-pole":
+        l = float(getattr(params, "l", 0.5))
+        c = np.array([x[0], 0.0])
+        return np.array([c, c + [l * np.sin(x[1]), l * np.cos(x[1])]])
+    raise ValueError(f"no drawing for system {system_name!r}")
+
+
+def can_animate(system_name: str) -> bool:
+    return system_name in ("pendulum", "double-pendulum", "cart-pole")
+
+
+def animate(episode, system, path, *, fps: int = 20, max_frames: int = 150, dpi: int = 80):
+    """A GIF of the system moving (PillowWriter), frames subsampled to at most `max_frames`."""
+    require("PIL")
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    t = np.asarray(episode.times)
+    s = np.asarray(episode.states)
+    frames = np.unique(np.linspace(0, len(t) - 1, min(max_frames, len(t))).astype(int))
+    pts = np.array([_links(system.name, s[k], system.params) for k in frames])
+    reach = np.abs(pts[..., 1]).max() * 1.15 + 0.05
+    xs = pts[..., 0]
+    fig, ax = plt.subplots(figsize=(4, 3.2))
+    ax.set_aspect("equal")
+    ax.set_xlim(min(xs.min(), -reach) - 0.1, max(xs.max(), reach) + 0.1)
+    ax.set_ylim(-reach, reach)
+    ax.set_xlabel("horizontal [m]")
+    ax.set_ylabel("vertical [m]")
+    if system.name == "cart-pole":
+        ax.axhline(0, color="0.6", lw=1)
+    line, = ax.plot([], [], "o-", color="tab:blue", lw=3, ms=6, mfc="tab:red")
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=8)
+
+    def draw(i):
+        line.set_data(pts[i, :, 0], pts[i, :, 1])
+        label.set_text(f"t = {t[frames[i]]:.2f} s")
+        return line, label
+
+    anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    plt.close(fig)
+
+
+def convergence_figure(dts, values, *, units: str = "nats", title: str | None = None, reference=None):
+    """Fig. 3: the measure at one state against Δt, and its change under fourfold refinement."""
+    dts, values = np.asarray(dts, float), np.asarray(values, float)
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(8, 3.3))
+    a0.semilogx(dts, values, "o-")
+    a0.set_xlabel(r"$\Delta t$ [s]")
+    a0.set_ylabel(f"measure at the landscape maximum [{units}]")
+    a0.invert_xaxis()
+    a0.grid(alpha=0.3, which="both")
+    diffs = np.abs(np.diff(values))
+    a1.loglog(dts[1:], diffs, "s-", label=r"$|C(\Delta t) - C(4\Delta t)|$")
+    if diffs.size >= 2 and np.all(diffs > 0):
+        slope = np.polyfit(np.log(dts[1:]), np.log(diffs), 1)[0]
+        a1.set_title(f"fitted order {slope:.2f}")
+    a1.set_xlabel(r"$\Delta t$ [s]")
+    a1.set_ylabel(f"change on refining fourfold [{units}]")
+    a1.invert_xaxis()
+    a1.grid(alpha=0.3, which="both")
+    a1.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def figure(*args, **kw):
+    """`plt.figure` re-exported for the experiments' composite figures."""
+    return plt.figure(*args, **kw)
+
+
+def subplots(*args, **kw):
+    return plt.subplots(*args, **kw)
