@@ -147,13 +147,13 @@ def make_policy(system: ControlSystem, controller: Controller):
             return x
         if c.lookahead_noise == 0:
             return jax.lax.scan(lambda y, _: (rollout.step(y, a, jnp.zeros(dw), rollout.params), None),
-                                x, None, length=n_look)[0]
+                                x, None, length=n_look, unroll=min(n_look, 10))[0]
         w = noise_scale * jax.random.normal(key, (n_look, dw))
 
         def body(y, wk):
             return rollout.step(y, a, wk, rollout.params), None
 
-        y, _ = jax.lax.scan(body, x, w)
+        y, _ = jax.lax.scan(body, x, w, unroll=min(n_look, 10))
         return y
 
     def score(x, a, key):

@@ -66,6 +66,7 @@ def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: 
         step=step, params=system.params, state_dim=system.state_dim,
         action_dim=system.action_dim, noise_dim=system.noise_dim, dt=dt,
         observation=system.observation, action_bound=system.action_bound, integrator=label,
+        noise_like_action=system.noise_gain is None,
         name=system.name, state_names=system.state_names, state_units=system.state_units,
         action_units=system.action_units, description=system.description,
     )

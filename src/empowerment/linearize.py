@@ -51,7 +51,8 @@ def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
     params = system.params
     zw = jnp.zeros(dw, dtype=jnp.result_type(x))
 
-    if with_noise:
+    shared = with_noise and getattr(system, "noise_like_action", False)
+    if with_noise and not shared:
         def fz(z):
             return system.step(z[:d], z[d:d + da], z[d + da:], params)
         z = jnp.concatenate([x, jnp.zeros(da + dw, dtype=jnp.result_type(x))])
@@ -64,6 +65,8 @@ def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
     scale = 1.0 / np.sqrt(system.dt)
     A = J[:, :d]
     B = J[:, d:d + da] * scale
+    if shared:  # h = g: the noise Jacobian is the action's
+        return x_next, A, B, B
     W = J[:, d + da:] * scale if with_noise else None
     return x_next, A, B, W
 

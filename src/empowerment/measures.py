@@ -124,18 +124,19 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
     Q, q_zero = _checks.covariance("process_noise", process_noise, system.noise_dim, allow_zero=True,
                                    scalar_meaning="process-noise intensity")
     Q = None if q_zero else Q
+    q_iso = np.ndim(process_noise) == 0
     if isinstance(system, BlackBoxSystem) or method == "dense":
         if method == "dense" and not _checks.is_concrete((x0, R, Q, system.params)):
             raise EmpowermentError("method='dense' is a NumPy reference; it cannot run under jit/vmap/grad")
         lin = linearize(system, x0, T_e)
-        return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin)
+        return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin, q_iso=q_iso)
     if _checks.is_concrete((x0, R, Q, system)):
         # Called eagerly: reuse one compiled program per (system, window, method).
-        return _gains_jit(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method)
-    return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method)
+        return _gains_jit(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, q_iso=q_iso)
+    return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, q_iso=q_iso)
 
 
-def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None):
+def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None, q_iso=False):
     """The gains for validated inputs (Q None: no process noise)."""
     C = jnp.asarray(system.observation, dtype=float)
     if method == "dense":
@@ -146,7 +147,7 @@ def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None):
         Sigma = observed_noise_covariance(lin, T_e, s1, C, R, Q)
         return whitened_gains(jnp.asarray(F_obs), jnp.asarray(Sigma))
     if method == "gramian":
-        Ga, Gw = final_state_gramians(system, x0, T_e, T_a, Q, lin=lin)
+        Ga, Gw = final_state_gramians(system, x0, T_e, T_a, Q, lin=lin, q_isotropic=q_iso)
         N = R if Gw is None else R + C @ Gw @ C.T
         return generalized_eigvals(C @ Ga @ C.T, N)
     if method == "response":
@@ -158,7 +159,7 @@ def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None):
     return symmetric_eigvals(J)
 
 
-_gains_jit = jax.jit(_gains, static_argnames=("T_e", "T_a", "delta_T", "method", "lin"))
+_gains_jit = jax.jit(_gains, static_argnames=("T_e", "T_a", "delta_T", "method", "lin", "q_iso"))
 
 
 def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, power=1.0,

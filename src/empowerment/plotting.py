@@ -24,7 +24,10 @@ def symbol(name: str) -> str:
     """Mathtext for a state name: theta_dot → $\\dot\\theta$, theta1 → $\\theta_1$."""
     dot = name.endswith("_dot")
     base = _SYMBOLS.get(name[:-4] if dot else name, name.replace("_", r"\_"))
-    return f"${chr(92)}dot{{{base}}}$" if dot else f"${base}$"
+    if not dot:
+        return f"${base}$"
+    head, _, sub = base.partition("_")
+    return f"$\\dot{{{head}}}_{sub}$" if sub else f"$\\dot{{{head}}}$"
 
 
 def axis_label(name: str, unit: str) -> str:
@@ -108,8 +111,8 @@ def trace_axes(axes, episode, system, *, label: str | None = None, color=None, s
     s = np.asarray(episode.states)
     a = np.asarray(episode.actions)
     for i, (n, u) in enumerate(zip(system.state_names, system.state_units)):
-        v = _wrap(s[:, i]) if u == "rad" else s[:, i]
-        axes[0].plot(t, v, lw=1, color=color if system.state_dim == 1 else None,
+        tt, v = _path(t, s[:, i], False, u == "rad")
+        axes[0].plot(tt, v, lw=1, color=color if system.state_dim == 1 else None,
                      label=f"{axis_label(n, u)}" + (f" ({label})" if label and i == 0 else ""))
     axes[0].set_ylabel("state [SI]")
     axes[0].legend(loc="upper right", fontsize=7, ncol=min(4, system.state_dim))
@@ -117,7 +120,7 @@ def trace_axes(axes, episode, system, *, label: str | None = None, color=None, s
         axes[1].step(t[:-1], a[:, j], where="post", lw=0.8, color=color, label=label)
     axes[1].set_ylabel(f"action [{system.action_units or '1'}]")
     axes[2].plot(t[1:], np.asarray(episode.scores), lw=1, color=color, label=label)
-    axes[2].set_ylabel(f"score [{score_units}]")
+    axes[2].set_ylabel(f"score (expected measure) [{score_units}]", fontsize=8)
     axes[2].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
@@ -159,7 +162,7 @@ def can_animate(system_name: str) -> bool:
     return system_name in ("pendulum", "double-pendulum", "cart-pole")
 
 
-def animate(episode, system, path, *, fps: int = 20, max_frames: int = 150, dpi: int = 80):
+def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi: int = 72):
     """A GIF of the system moving (PillowWriter), frames subsampled to at most `max_frames`."""
     require("PIL")
     from matplotlib.animation import FuncAnimation, PillowWriter

@@ -32,6 +32,7 @@ import numpy as np
 from .linearize import Linearization, step_jacobians
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
+UNROLL_STEPS = 10  # time steps per loop iteration of the fused scan (amortizes loop overhead)
 
 
 # ---------------------------------------------------------------- marching along the trajectory
@@ -51,7 +52,8 @@ def _march(system, x, k0: int, n: int, carry, update, with_noise: bool, lin: Lin
             xn, A, B, W = step_jacobians(system, jnp.stack(xt), with_noise)
             return (tuple(xn[i] for i in range(d)), update(inner, k, A, B, W)), None
 
-        (xt, carry), _ = jax.lax.scan(body, (tuple(x[i] for i in range(d)), carry), ks)
+        (xt, carry), _ = jax.lax.scan(body, (tuple(x[i] for i in range(d)), carry), ks,
+                                      unroll=min(UNROLL_STEPS, n))
         return jnp.stack(xt), carry
 
     def body(inner, kABW):
@@ -122,13 +124,19 @@ def _sym_ops(d: int):
 
 # ---------------------------------------------------------------- fast paths
 
-def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None):
+def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None,
+                         q_isotropic: bool = False):
     r"""Controllability and process-noise Gramians of the state at step T_e.
 
     $G_a = \sum_{r<T_a}\Phi(T_e, r+1)\tilde B_r\tilde B_r^\top\Phi(T_e, r+1)^\top$ and
     $G_w = \sum_{r<T_e}\Phi(T_e, r+1)\tilde W_r Q\tilde W_r^\top\Phi(T_e, r+1)^\top$ (None if
     `Q` is None), both (d_x, d_x), by the forward recursion in $O(T_e d^3)$.
+
+    With `q_isotropic` (Q = q·I) and noise entering like the action, $G_w = q\,G_{all}$ where
+    $G_{all}$ is the action Gramian over all $T_e$ steps: no separate noise recursion.
     """
+    if Q is not None and q_isotropic and lin is None and getattr(system, "noise_like_action", False):
+        return _gramians_noise_like_action(system, x0, T_e, T_a, Q[0, 0])
     d = system.state_dim
     ops = _sym_ops(d) if lin is None else _Dense(d)
     dtype = jnp.result_type(x0, float)
@@ -153,6 +161,22 @@ def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
     x, carry = _march(system, x, T_a, T_e - T_a, carry, make_update(False), with_noise, lin)
     Ga, Gw = carry
     return ops.full(Ga), (ops.full(Gw) if with_noise else None)
+
+
+def _gramians_noise_like_action(system, x0, T_e, T_a, q):
+    ops = _sym_ops(system.state_dim)
+    dtype = jnp.result_type(x0, float)
+
+    def drive(c, k, A, B, W):
+        return ops.sandwich_add(A, c, [B])
+
+    def both(c, k, A, B, W):
+        Ga, Gall = c
+        return ops.sandwich_add(A, Ga, []), ops.sandwich_add(A, Gall, [B])
+
+    x, Ga = _march(system, x0, 0, T_a, ops.zeros(dtype), drive, False, None)
+    x, (Ga, Gall) = _march(system, x, T_a, T_e - T_a, (Ga, Ga), both, False, None)
+    return ops.full(Ga), q * ops.full(Gall)
 
 
 def final_state_response(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None):

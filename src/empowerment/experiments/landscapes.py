@@ -50,10 +50,29 @@ class TextProgress:
         self.stream.flush()
 
 
+_FN_CACHE: dict = {}
+
+
 def measure_function(system, *, measure: str, horizon: float, dt: float | None, integrator: str = "rk4",
                      power: float = 1.0, obs_noise=1.0, process_noise=0.0, units: str = "nats"):
     """`(fn, dsys, settings)`: the one-state function of the named measure on `system`
-    discretized at `dt` (a discrete system keeps its own step)."""
+    discretized at `dt` (a discrete system keeps its own step).
+
+    The same system object and settings give the same `fn` object, so `emp.landscape` reuses
+    its compiled program (e.g. across the slices of one figure)."""
+    key = (id(system), measure, horizon, dt, integrator, power, repr(obs_noise), repr(process_noise), units)
+    hit = _FN_CACHE.get(key)
+    if hit is not None and hit[0] is system:
+        return hit[1]
+    result = _measure_function(system, measure=measure, horizon=horizon, dt=dt, integrator=integrator, power=power,
+                               obs_noise=obs_noise, process_noise=process_noise, units=units)
+    if len(_FN_CACHE) > 32:
+        _FN_CACHE.clear()
+    _FN_CACHE[key] = (system, result)
+    return result
+
+
+def _measure_function(system, *, measure, horizon, dt, integrator, power, obs_noise, process_noise, units):
     import empowerment as emp
 
     if isinstance(system, emp.ControlSystem):

@@ -142,8 +142,10 @@ class DiscreteSystem:
     $|a|^2 dt$; process noise of intensity $Q$ is $w \sim \mathcal N(0, Q/dt)$. For a map with
     `dt = 1` this reads $\sum_k |a_k|^2 \le P$ and $w_k \sim \mathcal N(0, Q)$.
 
-    **Arguments:** as `ControlSystem`, plus `step`, `dt` (seconds) and `integrator`
-    (a label: "euler", "rk4", "map", ...).
+    **Arguments:** as `ControlSystem`, plus `step`, `dt` (seconds), `integrator`
+    (a label: "euler", "rk4", "map", ...) and `noise_like_action`: True when the noise enters
+    exactly like the action (step(x, a, w) depends on a + w only; h = g), which lets the
+    noise Gramian reuse the action's Jacobians.
     """
 
     step: Callable[[jax.Array, jax.Array, jax.Array, PyTree], jax.Array]
@@ -155,6 +157,7 @@ class DiscreteSystem:
     observation: Any = None
     action_bound: float | None = None
     integrator: str = "map"
+    noise_like_action: bool = False
     name: str = "system"
     state_names: tuple[str, ...] | None = None
     state_units: tuple[str, ...] | None = None
@@ -202,7 +205,7 @@ jax.tree_util.register_dataclass(
 jax.tree_util.register_dataclass(
     DiscreteSystem,
     data_fields=["params", "observation"],
-    meta_fields=["step", "dt", "integrator", *_META_COMMON],
+    meta_fields=["step", "dt", "integrator", "noise_like_action", *_META_COMMON],
 )
 
 
@@ -231,7 +234,7 @@ def discrete_map(
         return F(x, p) + G(x, p) @ a + Hn(x, p) @ w
 
     return DiscreteSystem(step=step, params=params, state_dim=state_dim, action_dim=action_dim,
-                          noise_dim=noise_dim, dt=dt, integrator="map", **info)
+                          noise_dim=noise_dim, dt=dt, integrator="map", noise_like_action=H is None, **info)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,78 @@
+"""Fig. 4: the double pendulum's landscape in 2-D slices through its 4-D state (the other
+components at 0), and the greedy controller's traversal from hanging drawn over the (θ₁, θ₂) slice.
+
+Paper's claim: the measure is maximal at the upright state in every slice, and climbing it
+drives the double pendulum upright. This library's greedy controller does not balance the
+double pendulum (see `control.DEFAULT_CONTROLLERS`): the episode is drawn as it is."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import control, outputs, plotting, systems
+from ._shared import controller_landscape, episode, fmt_time, save
+
+SLICES = ((0, 1), (2, 3), (0, 2))
+
+
+def compute(quick: bool = False, seed: int = 0) -> dict:
+    dp = systems.double_pendulum()
+    ctl = control.default_controller("double-pendulum")
+    grid = (25, 25) if quick else (101, 101)
+    slices = [controller_landscape(dp, ctl, axes=ax, grid=grid) for ax in SLICES]
+    duration = 5.0 if quick else 30.0
+    ep, summary, wall = episode(dp, ctl, duration, seed)
+    return {"system": dp, "controller": ctl, "slices": slices, "episode": ep, "summary": summary,
+            "duration": duration}
+
+
+def plot(data):
+    fig, axes = plotting.subplots(2, 3, figsize=(12, 7), height_ratios=[1.6, 1])
+    ep = data["episode"]
+    for k, ds in enumerate(data["slices"]):
+        traj = [("traversal from hanging", ep.states)] if k == 0 else ()
+        plotting.landscape_axes(axes[0, k], ds, trajectories=traj,
+                                title=f"slice ({', '.join(plotting.symbol(d) for d in ds[next(iter(ds.data_vars))].dims)}),"
+                                      " others 0")
+    err = np.asarray(control.upright_error("double-pendulum", ep.states))
+    axes[1, 0].plot(ep.times, err, lw=1)
+    axes[1, 0].axhline(control.GOAL_TOLERANCE["double-pendulum"], color="k", ls="--", lw=0.8, label="goal tolerance")
+    axes[1, 0].set_ylabel("distance from upright [rad]")
+    axes[1, 0].legend(fontsize=7)
+    for i, n in enumerate(("theta1_dot", "theta2_dot")):
+        axes[1, 1].plot(ep.times, ep.states[:, 2 + i], lw=1, label=plotting.axis_label(n, "rad/s"))
+    axes[1, 1].set_ylabel("angular velocity [rad/s]")
+    axes[1, 1].legend(fontsize=7)
+    axes[1, 2].step(ep.times[:-1], ep.actions[:, 0], where="post", lw=0.8, color="tab:red")
+    axes[1, 2].set_ylabel("action (shoulder torque) [N m]")
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+    c = data["controller"]
+    fig.suptitle(f"Fig. 4: double pendulum, {plotting.MEASURE_LABELS[c.measure]} ($t_e$ = {c.horizon:g} s, "
+                 f"$\\Delta t$ = {c.dt:g} s, P = {c.power:g}); the greedy controller does not balance it "
+                 f"(upright: {fmt_time(data['summary']['reached_at_s'])})")
+    return fig
+
+
+def run(out, quick: bool = False, seed: int = 0) -> dict:
+    data = compute(quick, seed)
+    files = save(plot(data), out, "fig4", outputs)
+    lines = []
+    for ds in data["slices"]:
+        f = ds[next(iter(ds.data_vars))]
+        i = np.unravel_index(int(np.argmax(f.values)), f.shape)
+        at = ", ".join(f"{d}={float(ds[d][j]):.2f}" for d, j in zip(f.dims, i))
+        lines.append(f"| ({', '.join(f.dims)}) | {float(f.values[i]):.3f} nats at ({at}) | {float(f.values.min()):.3f} nats |")
+    s = data["summary"]
+    err = np.asarray(control.upright_error("double-pendulum", data["episode"].states))
+    report = ("## Fig. 4: double pendulum slices and traversal\n\n"
+              "Paper: the measure peaks at upright in every slice, and the greedy controller brings the double "
+              "pendulum upright.\n\n"
+              f"Measured ({data['slices'][0].attrs['grid']} grid per slice, others at 0):\n\n"
+              "| slice | maximum | minimum |\n|---|---|---|\n" + "\n".join(lines) +
+              f"\n\nTraversal ({data['duration']:g} s from hanging, seed {0}): upright {fmt_time(s['reached_at_s'])}, "
+              f"closest approach to upright {float(err.min()):.3f} rad. **Not reproduced:** this library's greedy "
+              "controller does not balance the double pendulum in any setting tried; the episode is drawn as it is.\n\n"
+              "![Fig. 4](fig4.png)\n")
+    return {"files": files, "report": report, "numbers": {"summary": s, "min_upright_error_rad": float(err.min())}}

@@ -1,0 +1,46 @@
+"""`reproduce(out, quick)`: every figure of the paper into `out`, and `report.md` setting
+each beside the paper's claim and the numbers measured."""
+
+from __future__ import annotations
+
+import time
+
+from .. import outputs
+from . import fig2, fig3, fig4, fig5
+
+FIGURES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5}
+
+
+def targets():
+    return [f"{n}.{ext}" for n in FIGURES for ext in ("png", "pdf")] + ["report.md", "numbers.json"]
+
+
+def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 0, figures=None,
+              progress=None) -> dict:
+    """Run the figure modules (all, or those named in `figures`), write their PNG/PDF, then
+    `report.md` and `numbers.json`. Refuses existing files unless `force`."""
+    import sys
+
+    import empowerment as emp
+
+    out = outputs.check_targets(out_dir, targets(), force)
+    names = list(FIGURES) if figures is None else list(figures)
+    start = time.perf_counter()
+    sections, numbers, timings, files = [], {}, {}, []
+    for n in names:
+        t0 = time.perf_counter()
+        print(f"reproduce: {n} ...", file=progress or sys.stderr, flush=True)
+        r = FIGURES[n].run(out, quick=quick, seed=seed)
+        timings[n] = time.perf_counter() - t0
+        sections.append(r["report"] + f"\n({timings[n]:.1f} s)\n")
+        numbers[n] = r["numbers"]
+        files += [str(f) for f in r["files"]]
+    wall = time.perf_counter() - start
+    head = (f"# Reproduced figures{' (--quick: coarse grids, short episodes)' if quick else ''}\n\n"
+            f"`empowerment reproduce {'--quick ' if quick else ''}--out {out}`, empowerment {emp.__version__}, "
+            f"seed {seed}: {wall:.1f} s in all (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n\n")
+    files.append(str(outputs.write_text(out / "report.md", head + "\n".join(sections))))
+    files.append(str(outputs.write_json(out / "numbers.json", {"quick": quick, "seed": seed, "wall_s": wall,
+                                                                "timings_s": timings, "figures": numbers})))
+    return {"figures": names, "files": files, "report": str(out / "report.md"), "wall_s": wall, "quick": quick,
+            "timings_s": timings}
