@@ -1,0 +1,149 @@
+"""Figures and output files: labelled netCDF, refusal to overwrite, atomic writes, resume,
+reproducibility, and a smoke run of `reproduce --quick` (slow)."""
+
+import json
+
+import numpy as np
+import pytest
+
+xr = pytest.importorskip("xarray")
+pytest.importorskip("matplotlib")
+
+from empowerment import cli, outputs, systems  # noqa: E402
+from empowerment.experiments import landscapes  # noqa: E402
+
+ARGS = ["landscape", "pendulum", "--grid", "6x5", "--dt", "0.05", "--horizon", "0.5", "--no-progress"]
+
+
+def run_cli(argv):
+    return cli.main(argv)
+
+
+def test_landscape_netcdf_contents_and_attrs(tmp_path, capsys):
+    assert run_cli(ARGS + ["--measure", "kicked-cef", "--power", "2", "--out", str(tmp_path)]) == 0
+    for name in landscapes.LANDSCAPE_FILES:
+        assert (tmp_path / name).stat().st_size > 0
+    assert not (tmp_path / landscapes.PARTIAL).exists()
+    ds = xr.open_dataset(tmp_path / "landscape.nc", engine="scipy")
+    field = ds["kicked_cef"]
+    assert field.dims == ("theta", "theta_dot") and field.shape == (6, 5)
+    assert field.attrs["units"] == "nats" and field.attrs["measure"] == "kicked-cef"
+    assert ds["theta"].attrs["units"] == "rad" and ds["theta_dot"].attrs["units"] == "rad/s"
+    np.testing.assert_allclose(ds["theta"].values[[0, -1]], [-np.pi, np.pi])
+    np.testing.assert_allclose(ds["theta_dot"].values[[0, -1]], [-8, 8])
+    a = ds.attrs
+    assert a["system"] == "pendulum" and a["measure_units"] == "nats" and a["library_version"]
+    assert a["power"] == 2.0 and a["dt_s"] == 0.05 and a["T_e"] == 10 and a["T_a"] == 1
+    assert json.loads(a["settings_json"])["horizon_s"] == 0.5
+    # the numbers are the library's own value at a grid point
+    import empowerment as emp
+
+    x = np.array([ds["theta"].values[2], ds["theta_dot"].values[3]])
+    pend = emp.discretize(systems.pendulum(), dt=0.05)
+    np.testing.assert_allclose(field.values[2, 3], emp.kicked_cef(pend, x, T_e=10, power=2.0), rtol=1e-12)
+    ds.close()
+
+
+def test_refuses_existing_without_force(tmp_path, capsys):
+    (tmp_path / "landscape.nc").write_bytes(b"precious")
+    assert run_cli(ARGS + ["--out", str(tmp_path)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "landscape.nc").read_bytes() == b"precious"
+    assert run_cli(ARGS + ["--out", str(tmp_path), "--force"]) == 0
+    assert (tmp_path / "landscape.nc").read_bytes() != b"precious"
+
+
+def test_atomic_write_leaves_no_partial_file(tmp_path):
+    target = tmp_path / "x.nc"
+    target.write_text("old")
+
+    def fail(tmp):
+        with open(tmp, "w") as f:
+            f.write("half")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        outputs.atomic_write(target, fail)
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.nc"]
+
+
+SETTINGS = dict(measure="empowerment", grid=(7, 6), horizon=0.5, dt=0.05, chunk_size=8)
+
+
+def test_resume_from_partial_gives_same_numbers(tmp_path, monkeypatch):
+    pend = systems.pendulum()
+    fresh = landscapes.compute_landscape(pend, **SETTINGS)["empowerment"].values
+    partial = tmp_path / ".partial.npz"
+    import empowerment as emp
+
+    calls = {"n": 0}
+    original = emp.landscape
+
+    def interrupted(fn, states, **kw):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return original(fn, states, **kw)
+
+    monkeypatch.setattr(emp, "landscape", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        landscapes.compute_landscape(pend, partial_path=partial, **SETTINGS)
+    values, done = np.load(partial)["values"], np.load(partial)["done"]
+    assert done.sum() == 16 and np.isfinite(values[done]).all()
+
+    calls["n"] = -100  # no more interruptions; count the chunks actually computed
+    resumed = landscapes.compute_landscape(pend, partial_path=partial, **SETTINGS)["empowerment"].values
+    assert calls["n"] == -100 + 6 - 2  # 42 states in chunks of 8: 6 chunks, 2 already done
+    np.testing.assert_array_equal(resumed, fresh)
+
+
+def test_partial_with_other_settings_is_ignored(tmp_path):
+    pend = systems.pendulum()
+    partial = tmp_path / ".partial.npz"
+    outputs.save_partial(partial, "other run", np.zeros(42), np.ones(42, bool))
+    out = landscapes.compute_landscape(pend, partial_path=partial, **SETTINGS)["empowerment"].values
+    assert np.all(out > 0)
+
+
+def test_same_command_and_seed_same_numbers(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        assert run_cli(ARGS + ["--out", str(d)]) == 0
+    va = xr.open_dataset(a / "landscape.nc", engine="scipy")["empowerment"].values
+    vb = xr.open_dataset(b / "landscape.nc", engine="scipy")["empowerment"].values
+    np.testing.assert_array_equal(va, vb)
+
+
+def test_double_pendulum_slice(tmp_path):
+    ds = landscapes.compute_landscape(systems.double_pendulum(), axes=(0, 1), grid=(3, 4), horizon=0.2, dt=0.1)
+    f = ds["empowerment"]
+    assert f.dims == ("theta1", "theta2") and list(ds.attrs["slice_axes"]) == [0, 1]
+    assert list(ds.attrs["base_state"]) == [0, 0, 0, 0]
+
+
+def test_control_out_writes_episode(tmp_path):
+    out = tmp_path / "ep"
+    argv = ["control", "pendulum", "--duration", "0.5", "--lookahead", "0.1", "--out", str(out)]
+    assert run_cli(argv) == 0
+    for name in ("episode.nc", "episode.json", "episode.png", "episode.pdf", "episode.gif"):
+        assert (out / name).stat().st_size > 0, name
+    ds = xr.open_dataset(out / "episode.nc", engine="scipy")
+    assert ds["theta"].attrs["units"] == "rad" and ds["action"].attrs["units"] == "N m"
+    assert ds.sizes["time"] == 51 and ds.sizes["step"] == 50
+    first = ds["theta"].values.copy()
+    ds.close()
+    assert run_cli(argv) == 2  # refuses to overwrite
+    assert run_cli(argv + ["--force"]) == 0
+    again = xr.open_dataset(out / "episode.nc", engine="scipy")["theta"].values
+    np.testing.assert_array_equal(first, again)
+
+
+@pytest.mark.slow
+def test_reproduce_quick(tmp_path):
+    assert run_cli(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    for n in ("fig2", "fig3", "fig4", "fig5"):
+        assert (tmp_path / f"{n}.png").exists() and f"{n}.png" in report
+    numbers = json.loads((tmp_path / "numbers.json").read_text())
+    assert numbers["figures"]["fig2"]["empowerment"]["reached_at_s"] is not None
