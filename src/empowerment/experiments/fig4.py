@@ -18,9 +18,9 @@ SLICES = ((0, 1), (2, 3), (0, 2))
 def compute(quick: bool = False, seed: int = 0) -> dict:
     dp = systems.double_pendulum()
     ctl = control.default_controller("double-pendulum")
-    grid = (25, 25) if quick else (101, 101)
+    grid = (21, 21) if quick else (101, 101)
     slices = [controller_landscape(dp, ctl, axes=ax, grid=grid) for ax in SLICES]
-    duration = 5.0 if quick else 30.0
+    duration = 2.0 if quick else 30.0
     ep, summary, wall = episode(dp, ctl, duration, seed)
     return {"system": dp, "controller": ctl, "slices": slices, "episode": ep, "summary": summary,
             "duration": duration}
@@ -72,7 +72,8 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
               f"Measured ({data['slices'][0].attrs['grid']} grid per slice, others at 0):\n\n"
               "| slice | maximum | minimum |\n|---|---|---|\n" + "\n".join(lines) +
               f"\n\nTraversal ({data['duration']:g} s from hanging, seed {0}): upright {fmt_time(s['reached_at_s'])}, "
-              f"closest approach to upright {float(err.min()):.3f} rad. **Not reproduced:** this library's greedy "
+              f"closest approach to upright {float(err.min()):.3f} rad (from hanging at rest the three candidates "
+              "score symmetrically, so the parabola rule applies ≈ 0 and the pendulum stays hanging). **Not reproduced:** this library's greedy "
               "controller does not balance the double pendulum in any setting tried; the episode is drawn as it is.\n\n"
               "![Fig. 4](fig4.png)\n")
     return {"files": files, "report": report, "numbers": {"summary": s, "min_upright_error_rad": float(err.min())}}
