@@ -12,10 +12,12 @@ Rows of the table (all in one process, float64, on the same devices):
   `emp.landscape(lambda x: emp.empowerment(dsys, x, T_e=500, power=1.0), states)`.
   Whatever `landscape` does per call (tracing, compiling, splitting over devices, copying the
   result back) is in its time.
-* `compiled once` — the same one-state function, `jax.jit(jax.vmap(fn))`, compiled once per
-  device on equal (padded) shards of the grid and dispatched asynchronously to every device:
-  the cost of the computation alone, i.e. what `landscape` would take if it reused its
-  compiled function. Diagnostic only; the targets are judged on `landscape`.
+* `compiled once` — the same one-state function, `jax.jit(jax.vmap(fn))` built here, compiled
+  once per device on equal (padded) shards of the grid, inputs already on the devices, and
+  dispatched asynchronously to every device: the computation alone, so the gap to
+  `landscape` is what `landscape` adds per call (splitting, transfers, and any re-tracing or
+  re-compiling; see the compiles/call column). Diagnostic only; the targets are judged on
+  `landscape`.
 * `baseline (cumprod)` — an independent plain-JAX implementation of the paper's recipe, per
   state: the nominal trajectory $\bar x_0..\bar x_{T-1}$ (`lax.scan` of the same step
   function with a = w = 0); step Jacobians $A_k = \partial_x\mathrm{step}$,
@@ -39,7 +41,10 @@ Both baselines are checked against `landscape` on their subsets (assert: max rel
 difference ≤ 1e-9).
 
 Timings: the first call and at least 5 steady-state calls; "compile s" = first − best steady
-call; run s = best / median steady call; state-steps/s = states · T / best. The number of XLA
+call; run s = best / median steady call; state-steps/s = states · T / best. "CPU s" is the
+process CPU time (all threads) of the cheapest steady call: on a machine shared with other
+jobs the wall-clock time is inflated while CPU s is not, and the script then also prints the
+idle-machine estimate CPU s ÷ devices (labelled as an estimate). The number of XLA
 compilations inside each steady call is counted (jax.monitoring), so a path that recompiles
 every call is visible. Peak memory: `getrusage(RUSAGE_SELF).ru_maxrss` for each phase (reset
 between phases through /proc/self/clear_refs where the kernel allows it, else the process
@@ -107,9 +112,10 @@ else:
     flags = os.environ.get("XLA_FLAGS", "")
     m = re.search(_COUNT_FLAG + r"=(\d+)", flags)
     if m is None or int(m.group(1)) != ARGS.devices:
-        if _set and m is not None:
-            _device_notes.append(f"NOTE: use_cpu_cores({ARGS.devices}) wrote count={m.group(1)}, "
-                                 f"not {ARGS.devices}; overriding XLA_FLAGS here")
+        if m is not None:
+            _device_notes.append(f"NOTE: XLA_FLAGS had count={m.group(1)}"
+                                 + (f" (written by use_cpu_cores({ARGS.devices}))" if _set else "")
+                                 + f"; replaced by {ARGS.devices} for --devices")
         flags = re.sub(_COUNT_FLAG + r"=\d+\s*", "", flags).strip()
         os.environ["XLA_FLAGS"] = f"{flags} {_COUNT_FLAG}={ARGS.devices}".strip()
 
@@ -173,17 +179,18 @@ def timed(run, repeats: int, label: str = ""):
     out = run()
     first = time.perf_counter() - t
     first_compiles = _COMPILES["n"] - c0["n"]
-    times, n_comp, s_comp = [], [], []
+    times, cpus, n_comp, s_comp = [], [], [], []
     log(f"{label}: first call {first:.3f} s; {repeats} steady calls")
     for _ in range(repeats):
         c0 = dict(_COMPILES)
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         run()
         times.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - cpu)
         n_comp.append(_COMPILES["n"] - c0["n"])
         s_comp.append(_COMPILES["s"] - c0["s"])
     best = min(times)
-    return dict(out=out, first=first, best=best, median=float(np.median(times)),
+    return dict(out=out, first=first, best=best, median=float(np.median(times)), cpu=min(cpus),
                 compile=max(first - best, 0.0), first_compiles=first_compiles,
                 steady_compiles=float(np.mean(n_comp)), steady_compile_s=float(np.mean(s_comp)),
                 rss=_maxrss_mb(), rss_reset=peak_reset)
@@ -286,7 +293,7 @@ def bench_integrator(method: str, states: np.ndarray, T: int, devices, rows: lis
     def row(name, n_states, r, xla_mb=None, note=""):
         rate = n_states * T / r["best"]
         rows.append(dict(integrator=method, method=name, states=n_states, compile=r["compile"],
-                         best=r["best"], median=r["median"], rate=rate, rss=r["rss"],
+                         best=r["best"], median=r["median"], rate=rate, rss=r["rss"], cpu=r["cpu"],
                          rss_reset=r["rss_reset"], xla_mb=xla_mb, steady_compiles=r["steady_compiles"],
                          steady_compile_s=r["steady_compile_s"], first_compiles=r["first_compiles"],
                          note=note))
@@ -356,7 +363,7 @@ def main():
         results[method] = bench_integrator(method, states, T, devices, rows)
 
     head = (f"{'integrator':<10} {'method':<19} {'states':>6} {'compile s':>9} {'best s':>8} "
-            f"{'median s':>8} {'M st-steps/s':>12} {'× baseline':>10} {'peak RSS MB':>11} "
+            f"{'median s':>8} {'CPU s':>7} {'M st-steps/s':>12} {'× baseline':>10} {'peak RSS MB':>11} "
             f"{'XLA MB/dev':>10} {'compiles/call':>13}")
     print(head)
     print("-" * len(head))
@@ -366,7 +373,7 @@ def main():
         xla = f"{r['xla_mb']:.2f}" if r["xla_mb"] is not None else "n/a"
         comp = f"{r['steady_compiles']:.0f} ({r['steady_compile_s']:.2f}s)"
         print(f"{r['integrator']:<10} {r['method']:<19} {r['states']:>6} {r['compile']:>9.3f} "
-              f"{r['best']:>8.4f} {r['median']:>8.4f} {r['rate'] / 1e6:>12.2f} {ratio:>10.1f} "
+              f"{r['best']:>8.4f} {r['median']:>8.4f} {r['cpu']:>7.3f} {r['rate'] / 1e6:>12.2f} {ratio:>10.1f} "
               f"{r['rss']:>11.0f} {xla:>10} {comp:>13}")
     print()
     for r in rows:
@@ -376,6 +383,8 @@ def main():
     print(f"  peak RSS: ru_maxrss per row ({'reset before each row' if reset_ok else 'process peak so far; reset not permitted'});"
           f" XLA MB/dev: memory_analysis() args+outputs+temps of one device's compiled function")
     print("  compile s = first call − best steady call; compiles/call = XLA compilations inside each steady call")
+    print(f"  CPU s = least process CPU time (all threads) of a steady call; on an idle machine with "
+          f"{len(devices)} device(s) busy, best s ≈ CPU s / {len(devices)} or less")
     print()
 
     print("== targets (judged on `landscape`, the library call; baseline = cumprod)")
@@ -392,6 +401,11 @@ def main():
             ratio = rate / res["cumprod"]["rate"]
             line += f"; {ratio:.1f}× baseline: >= 100× {'MET' if ratio >= 100 else 'NOT MET'}"
         print(line)
+        land_row = next(r for r in rows if r["integrator"] == method and r["method"] == "landscape")
+        if load0[0] > 0.5:
+            est = n * T / (land_row["cpu"] / len(devices))
+            print(f"         machine was loaded: optimistic idle-machine estimate from CPU time "
+                  f"{est / 1e6:.1f} M state-steps/s (states·T ÷ (CPU s ÷ {len(devices)} devices); not a measurement)")
         once = res["rate_once"]
         extra = f"         compiled once: {once / 1e6:.2f} M state-steps/s ({n * T / once:.3f} s)"
         if "cumprod" in res:

@@ -34,6 +34,7 @@ from .measures import MEASURES, generalized_empowerment, named_window
 from .systems._base import ControlSystem
 
 RULES = ("grid", "parabola", "gradient")
+EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,7 +148,7 @@ def make_policy(system: ControlSystem, controller: Controller):
             return x
         if c.lookahead_noise == 0:
             return jax.lax.scan(lambda y, _: (rollout.step(y, a, jnp.zeros(dw), rollout.params), None),
-                                x, None, length=n_look, unroll=min(n_look, 10))[0]
+                                x, None, length=n_look)[0]
         w = noise_scale * jax.random.normal(key, (n_look, dw))
 
         def body(y, wk):
@@ -157,6 +158,8 @@ def make_policy(system: ControlSystem, controller: Controller):
         return y
 
     def score(x, a, key):
+        if c.lookahead_noise == 0:  # deterministic rollout: one sample, no random numbers
+            return measure(reached(x, a, key))
         keys = jax.random.split(key, c.noise_samples)
         return jnp.mean(jax.vmap(lambda k: measure(reached(x, a, k)))(keys))
 
@@ -207,7 +210,17 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller = Con
     if keys.shape[0] != x0s.shape[0]:
         raise EmpowermentError(f"need one seed per initial state: {keys.shape[0]} seeds for {x0s.shape[0]} states")
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
-    return _episodes_jit(system, x0s, keys, controller=controller, n=n)
+    # Episodes are independent: split them evenly over the local devices (one per core with
+    # `use_cpu_cores`), dispatch asynchronously, and gather.
+    devices = jax.local_devices()
+    parts = np.array_split(np.arange(x0s.shape[0]), min(len(devices), x0s.shape[0]))
+    # Slice on the host: indexing a device array would queue behind the first device's work.
+    x0s_host, keys_host = np.asarray(x0s), np.asarray(keys)
+    outs = [_episodes_jit(system, jax.device_put(x0s_host[idx], dev), jax.device_put(keys_host[idx], dev),
+                          controller=controller, n=n) for idx, dev in zip(parts, devices)]
+    if len(outs) == 1:
+        return outs[0]
+    return jax.tree_util.tree_map(lambda *leaves: jnp.concatenate([np.asarray(v) for v in leaves]), *outs)
 
 
 def _episode(system, x0, key, *, controller, n):
@@ -218,14 +231,19 @@ def _episode(system, x0, key, *, controller, n):
     plant = discretize(system, dt=c.decision_dt, method=c.sim_integrator, substeps=c.sim_substeps)
     plant_noise = np.sqrt(c.sim_noise / c.decision_dt)
 
+    noisy_plant = c.sim_noise > 0
+
     def body(x, k):
-        k_policy, k_plant = jax.random.split(k)
+        k_policy, k_plant = jax.random.split(k) if noisy_plant else (k, None)
         a, s = policy(x, k_policy)
-        w = plant_noise * jax.random.normal(k_plant, (system.noise_dim,))
+        if noisy_plant:
+            w = plant_noise * jax.random.normal(k_plant, (system.noise_dim,))
+        else:
+            w = jnp.zeros(system.noise_dim, dtype=x.dtype)
         xn = plant.step(x, a, w, plant.params)
         return xn, (xn, a, s)
 
-    _, (xs, actions, scores) = jax.lax.scan(body, x0, jax.random.split(key, n))
+    _, (xs, actions, scores) = jax.lax.scan(body, x0, jax.random.split(key, n), unroll=EPISODE_UNROLL)
     times = jnp.arange(n + 1) * c.decision_dt
     return Episode(times, jnp.concatenate([x0[None], xs]), actions, scores)
 

@@ -121,9 +121,11 @@ class ControlSystem:
     def vector_field(self, x, a, w, params=None):
         r"""$\dot x = f(x) + g(x)a + h(x)w$ with the inputs held constant."""
         p = self.params if params is None else params
-        dx = self.drift(x, p) + self.gain(x, p) @ a
-        h = self.gain if self.noise_gain is None else self.noise_gain
-        return dx + h(x, p) @ w
+        # g a as multiply-and-sum: XLA fuses it with the drift (a tiny `dot` is a separate kernel).
+        if self.noise_gain is None:
+            return self.drift(x, p) + jnp.sum(self.gain(x, p) * (a + w), axis=-1)
+        return (self.drift(x, p) + jnp.sum(self.gain(x, p) * a, axis=-1)
+                + jnp.sum(self.noise_gain(x, p) * w, axis=-1))
 
     def replace(self, **changes) -> "ControlSystem":
         """A copy with some fields changed (e.g. `params=...`, `observation=(0,)`)."""
