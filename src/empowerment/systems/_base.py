@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._checks import EmpowermentError
+from .._checks import EmpowermentError, positive_float
 
 PyTree = Any
 
@@ -69,6 +69,15 @@ def _names(names, n, default):
     return names
 
 
+def _normalize_common(system):
+    """Shared `__post_init__` work: the observation as a matrix, names and units as tuples."""
+    d = system.state_dim
+    object.__setattr__(system, "observation", observation_matrix(system.observation, d))
+    object.__setattr__(system, "state_names", _names(system.state_names, d, "x"))
+    units = ("",) * d if system.state_units is None else _names(system.state_units, d, "")
+    object.__setattr__(system, "state_units", units)
+
+
 @dataclasses.dataclass(frozen=True)
 class ControlSystem:
     r"""A continuous-time control-affine system $dx = f(x)dt + g(x)da + h(x)dW$.
@@ -104,9 +113,7 @@ class ControlSystem:
 
     def __post_init__(self):
         _check_dims(self.state_dim, self.action_dim)
-        object.__setattr__(self, "observation", observation_matrix(self.observation, self.state_dim))
-        object.__setattr__(self, "state_names", _names(self.state_names, self.state_dim, "x"))
-        object.__setattr__(self, "state_units", _names(self.state_units, self.state_dim, "") if self.state_units is not None else ("",) * self.state_dim)
+        _normalize_common(self)
         if self.noise_gain is None:
             object.__setattr__(self, "noise_dim", self.action_dim)
         elif self.noise_dim is None:
@@ -168,12 +175,8 @@ class DiscreteSystem:
 
     def __post_init__(self):
         _check_dims(self.state_dim, self.action_dim)
-        from .._checks import positive_float
-
         object.__setattr__(self, "dt", positive_float("dt", self.dt))
-        object.__setattr__(self, "observation", observation_matrix(self.observation, self.state_dim))
-        object.__setattr__(self, "state_names", _names(self.state_names, self.state_dim, "x"))
-        object.__setattr__(self, "state_units", _names(self.state_units, self.state_dim, "") if self.state_units is not None else ("",) * self.state_dim)
+        _normalize_common(self)
         if self.noise_dim is None:
             object.__setattr__(self, "noise_dim", self.action_dim)
 
@@ -267,13 +270,9 @@ class BlackBoxSystem:
 
     def __post_init__(self):
         _check_dims(self.state_dim, self.action_dim)
-        from .._checks import positive_float
-
         object.__setattr__(self, "dt", positive_float("dt", self.dt))
         object.__setattr__(self, "fd_step", positive_float("fd_step", self.fd_step))
-        object.__setattr__(self, "observation", observation_matrix(self.observation, self.state_dim))
-        object.__setattr__(self, "state_names", _names(self.state_names, self.state_dim, "x"))
-        object.__setattr__(self, "state_units", _names(self.state_units, self.state_dim, "") if self.state_units is not None else ("",) * self.state_dim)
+        _normalize_common(self)
 
     @property
     def noise_dim(self) -> int:
