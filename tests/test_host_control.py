@@ -1,0 +1,32 @@
+"""The host loop must reproduce the compiled episode when the plant is the same JAX model."""
+
+import jax
+import numpy as np
+import pytest
+
+import empowerment as emp
+from empowerment import control
+from empowerment.host_control import run_host_episode
+
+
+def test_host_loop_matches_compiled_episode():
+    # Same plant (RK4, 10 substeps), same policy, same keys: the states must agree to rounding.
+    pend = emp.systems.pendulum()
+    ctl = control.default_controller("pendulum")
+    x0 = np.array(control.HANGING["pendulum"])
+    compiled = control.run_episode(pend, x0, ctl, duration=1.0, seed=3)
+    plant = emp.discretize(pend, dt=ctl.decision_dt, method=ctl.sim_integrator, substeps=ctl.sim_substeps)
+    step = jax.jit(lambda x, a: plant.step(x, a, np.zeros(1), plant.params))
+    policy = jax.jit(control.make_policy(pend, ctl))
+    host = run_host_episode(step, policy, x0, decision_dt=ctl.decision_dt, duration=1.0, seed=3)
+    assert host.states.shape == (101, 2) and host.actions.shape == (100, 1)
+    np.testing.assert_allclose(host.states, np.asarray(compiled.states), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(host.actions, np.asarray(compiled.actions), rtol=0, atol=1e-10)
+
+
+def test_host_loop_names_the_step_of_a_nonfinite_plant():
+    def step(x, a):
+        return x + 1 if x[0] < 2 else x * np.nan
+
+    with pytest.raises(emp.NonFiniteDynamicsError, match="decision step 2"):
+        run_host_episode(step, lambda x, k: (np.zeros(1), 0.0), np.zeros(1), decision_dt=0.1, duration=1.0)
