@@ -185,3 +185,55 @@ def test_as_black_box_refuses_a_different_noise_gain():
                                             state_dim=1, action_dim=1), dt=0.1)
     with pytest.raises(emp.EmpowermentError, match="noise"):
         emp.as_black_box(sys_)
+
+
+# ------------------------------------------------------------------------------- TOML settings
+
+def test_config_file_gives_the_same_value_as_flags_and_flags_win(tmp_path, capsys):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(textwrap.dedent("""
+        system = "pendulum"
+        json = true
+        [value]
+        state = [0.5, 0.1]
+        measure = "kicked-cef"
+        dt = 0.01
+        obs-noise = [[1.0, 0.0], [0.0, 2.0]]
+    """))
+    assert main(["value", "--config", str(cfg)]) == 0
+    from_file = json.loads(capsys.readouterr().out)
+    assert main(["value", "pendulum", "--state", "0.5,0.1", "--measure", "kicked-cef", "--dt", "0.01",
+                 "--obs-noise", "1,0;0,2", "--json"]) == 0
+    from_flags = json.loads(capsys.readouterr().out)
+    assert from_file["value"] == from_flags["value"] and from_file["measure"] == "kicked-cef"
+    # A flag on the command line overrides the file.
+    assert main(["value", "--config", str(cfg), "--measure", "empowerment"]) == 0
+    assert json.loads(capsys.readouterr().out)["measure"] == "empowerment"
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("bogus = 1", "unknown setting 'bogus'"),
+    ("[value]\nstate = 'a'", "state: expected comma-separated numbers"),
+    ("[value]\nmeasure = 'entropy'", "measure must be one of"),
+    ("[value]\njson = 1", "json must be true or false"),
+    ("state = [0, 0", "not valid TOML"),
+])
+def test_bad_config_exits_2_naming_the_setting(tmp_path, text, needle, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    assert main(["value", "pendulum", "--state", "0,0", "--config", str(cfg)]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_missing_config_file_exits_2(tmp_path, capsys):
+    assert main(["value", "pendulum", "--state", "0,0", "--config", str(tmp_path / "none.toml")]) == 2
+    assert "--config file not found" in capsys.readouterr().err
+
+
+def test_shipped_example_settings_file_runs(capsys):
+    from pathlib import Path
+
+    cfg = Path(__file__).resolve().parents[1] / "examples" / "settings.toml"
+    assert main(["value", "--config", str(cfg), "--dt", "0.01", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["system"] == "pendulum" and out["config_file"] == str(cfg)

@@ -15,6 +15,7 @@ import json
 import math
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -198,7 +199,7 @@ def cmd_control(args) -> dict:
 
 
 def _grid(text: str) -> tuple[int, int]:
-    parts = text.lower().replace("×", "x").split("x")
+    parts = text.lower().replace("×", "x").replace(",", "x").split("x")
     try:
         sizes = tuple(int(p) for p in parts)
     except ValueError:
@@ -271,6 +272,74 @@ def _format_systems(r: dict) -> str:
     return "\n".join(lines)
 
 
+
+# ------------------------------------------------------------------------------- TOML settings
+
+def _config_text(value) -> str:
+    """A TOML value as the text its command-line flag takes: lists comma-separated, a matrix
+    (list of lists) with rows separated by ';'."""
+    if isinstance(value, list):
+        if value and all(isinstance(v, list) for v in value):
+            return ";".join(",".join(str(x) for x in row) for row in value)
+        return ",".join(str(v) for v in value)
+    return str(value)
+
+
+def _load_config(path: Path, command: str) -> dict:
+    """Settings for `command` from a TOML file: top-level keys, overridden by those in a table
+    named after the command (e.g. `[control]`). Keys are flag names without the dashes
+    (`obs-noise` or `obs_noise`)."""
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise UsageError(f"--config file not found: {path}") from None
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise UsageError(f"--config {path} is not valid TOML: {exc}") from None
+    settings = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    section = data.get(command, {})
+    if not isinstance(section, dict):
+        raise UsageError(f"--config {path}: [{command}] must be a table")
+    settings.update(section)
+    return settings
+
+
+def _apply_config(subparser: argparse.ArgumentParser, settings: dict, path: Path) -> None:
+    """Make the file's settings the subcommand's defaults, so flags given on the command line
+    still override them. Each value goes through the same parser its flag uses."""
+    actions = {a.dest: a for a in subparser._actions if a.dest not in ("help", "config")}
+    defaults = {}
+    for key, value in settings.items():
+        dest = key.replace("-", "_")
+        action = actions.get(dest)
+        if action is None:
+            allowed = ", ".join(sorted(d.replace("_", "-") for d in actions))
+            raise UsageError(f"--config {path}: unknown setting {key!r} for this command; allowed: {allowed}")
+        if isinstance(action, argparse._StoreTrueAction):
+            if not isinstance(value, bool):
+                raise UsageError(f"--config {path}: {key} must be true or false, got {value!r}")
+            defaults[dest] = value
+            continue
+        text = _config_text(value)
+        try:
+            converted = action.type(text) if action.type is not None else text
+        except (argparse.ArgumentTypeError, ValueError) as exc:
+            raise UsageError(f"--config {path}: {key}: {exc}") from None
+        if action.choices is not None and converted not in action.choices:
+            raise UsageError(f"--config {path}: {key} must be one of {', '.join(map(str, action.choices))}, "
+                             f"got {converted!r}")
+        defaults[dest] = converted
+        action.required = False  # the file provides it
+        if action.nargs is None and not action.option_strings:
+            action.nargs = "?"  # a positional (SYSTEM) given by the file may be left out on the line
+    subparser.set_defaults(**defaults)
+
+
+def _config_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, default=None, metavar="FILE.toml",
+                        help="read settings from a TOML file (keys are the flag names; flags given here win)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .measures import MEASURES
 
@@ -301,6 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--process-noise", type=_noise, default=0.0, help="process-noise (Wiener) intensity, or a covariance (default 0)")
     v.add_argument("--units", choices=("nats", "bits"), default="nats", help="information units (default nats)")
     v.add_argument("--json", action="store_true", help="print JSON with every setting used")
+    _config_option(v)
     v.set_defaults(run=cmd_value, fmt=_format_value)
 
     c = sub.add_parser(
@@ -310,7 +380,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
                "  empowerment control pendulum --json\n"
-               "  empowerment control pendulum --measure kicked-cef --duration 30 --seed 3\n",
+               "  empowerment control pendulum --measure kicked-cef --duration 30 --seed 3\n"
+               "  empowerment control --config examples/settings.toml --seed 1   (flags override the file)\n",
     )
     c.add_argument("system", metavar="SYSTEM", help="a built-in name or path/to/file.py:object")
     c.add_argument("--measure", choices=MEASURES, default=None, help="the measure to climb (default: the system's)")
@@ -327,6 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR")
     c.add_argument("--force", action="store_true", help="overwrite existing files in --out")
     c.add_argument("--json", action="store_true", help="print JSON with every setting used")
+    _config_option(c)
     c.set_defaults(run=cmd_control, fmt=_format_control)
 
     la = sub.add_parser(
@@ -366,6 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     la.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
     la.add_argument("--json", action="store_true", help="print JSON")
+    _config_option(la)
     la.set_defaults(run=cmd_landscape, fmt=_format_landscape)
 
     r = sub.add_parser(
@@ -380,13 +453,29 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     r.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
     r.add_argument("--json", action="store_true", help="print JSON")
+    _config_option(r)
     r.set_defaults(run=cmd_reproduce, fmt=_format_reproduce)
 
     s = sub.add_parser("systems", help="list the built-in systems and their parameters",
                        description="List the built-in systems, their state, action and parameters.")
     s.add_argument("--json", action="store_true", help="print JSON")
+    _config_option(s)
     s.set_defaults(run=cmd_systems, fmt=_format_systems)
     return p
+
+
+def _settings_from_file(parser: argparse.ArgumentParser, argv: list[str]) -> None:
+    """If `--config FILE` is among `argv`, load it into the chosen subcommand's defaults."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--config", type=Path, default=None)
+    known, _ = pre.parse_known_args(argv)
+    if known.config is None:
+        return
+    subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    command = next((t for t in argv if t in subparsers.choices), None)
+    if command is None:
+        raise UsageError("--config needs a command (value, control, landscape, reproduce, systems)")
+    _apply_config(subparsers.choices[command], _load_config(known.config, command), known.config)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -399,12 +488,20 @@ def main(argv: list[str] | None = None) -> int:
     from ._checks import EmpowermentError
 
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        _settings_from_file(parser, argv)
+    except UsageError as exc:
+        print(f"empowerment: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     args = parser.parse_args(argv)  # exits with code 2 on malformed input
     try:
         result = args.run(args)
     except (UsageError, EmpowermentError) as exc:
         print(f"empowerment {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    if getattr(args, "config", None) is not None:
+        result["config_file"] = str(args.config)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
