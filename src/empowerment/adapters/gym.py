@@ -1,0 +1,351 @@
+r"""Gymnasium adapter: the empowerment controller on Gymnasium's own `Pendulum-v1` and
+`Acrobot-v1`, and a wrapper that exposes empowerment as an intrinsic reward.
+
+The environment steps itself (its integrator, its clipping, its discrete actions); the
+controller scores its candidates on a *matching model*: a continuous-time `ControlSystem` in
+the environment's own state coordinates, with parameters read from the environment
+(`matching_model`). The tests compare the model's vector field with the environment's at
+thousands of random states and actions, and one full environment step with the model stepped
+the environment's way.
+
+**Pendulum-v1** (`gymnasium.envs.classic_control.PendulumEnv`), state $(\theta, \dot\theta)$ =
+`env.unwrapped.state`, θ from the **upright** vertical (θ = 0 upright, not wrapped by the env),
+a uniform rod of mass m and length ℓ pivoted at one end (inertia mℓ²/3, gravity torque
+mgℓ/2 sin θ):
+
+$$\ddot\theta = \frac{3g}{2\ell}\sin\theta + \frac{3}{m\ell^2}u,\qquad |u| \le u_{\max}$$
+
+The env steps it by semi-implicit Euler with `dt`: $\dot\theta' = \mathrm{clip}(\dot\theta +
+\ddot\theta\,dt, \pm v_{\max})$, $\theta' = \theta + \dot\theta'\,dt$, with u clipped to
+±`max_torque`. Defaults g = 10, m = 1, ℓ = 1, u_max = 2 N·m (against 5 N·m of gravity torque
+at the horizontal), v_max = 8 rad/s, dt = 0.05 s. The model is our built-in
+`systems.pendulum` (same angle convention, $\ddot\theta = (g'/\ell')\sin\theta + u/(m'\ell'^2)$)
+with the equivalent point-mass parameters $\ell' = 2\ell/3$, $m' = 3m/4$, $g' = g$
+($g'/\ell' = 3g/2\ell$, $m'\ell'^2 = m\ell^2/3$), action bound u_max. The velocity clip is not
+modelled (a swing from hanging reaches ≈ 7.7 rad/s at the default parameters, below 8).
+
+**Acrobot-v1** (`AcrobotEnv`), state $(\theta_1, \theta_2, \dot\theta_1, \dot\theta_2)$ =
+`env.unwrapped.state`, θ₁ of link 1 from **hanging down** (θ = 0 hanging; tip height
+$-\cos\theta_1 - \cos(\theta_1+\theta_2)$), θ₂ relative to link 1. The dynamics are the book
+equations (`book_or_nips = "book"`; "nips" is refused), which our `systems.double_pendulum`
+implements with θ₁ from the **upright** vertical: the model is that system evaluated at
+$(\theta_1 - \pi, \theta_2, \dot\theta_1, \dot\theta_2)$ (a shift that leaves the velocities,
+the vector field and the gain unchanged), with m₁, m₂ = `LINK_MASS_1/2`, ℓ₁, ℓ₂ =
+`LINK_LENGTH_1/2`, ℓ_c1, ℓ_c2 = `LINK_COM_POS_1/2`, I₁ = I₂ = `LINK_MOI`, g = 9.8 (hard-coded in
+the env). The env takes one RK4 step of `dt` = 0.2 s per action, wraps both angles to [−π, π]
+and clips the velocities to ±4π, ±9π; actions are indices into `AVAIL_TORQUE` = (−1, 0, +1)
+N·m, so a continuous action is applied as the nearest available torque (`torque_index`).
+The env terminates when the tip height exceeds 1 (`run_controller` keeps stepping and reports
+when that first happened).
+
+Goal regions, on the environment's state: pendulum |θ| < 0.2 rad from upright; acrobot both
+links within 0.3 rad of upright ($|\theta_1 - \pi|$ and $|\theta_1 + \theta_2 - \pi|$, wrapped).
+
+gymnasium is an optional extra (`pip install 'empowerment[gym]'`), imported only when a
+function here runs; `EmpowermentReward` is created on first access.
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import _checks
+from .._checks import EmpowermentError
+from ..control import Controller, episode_metrics, make_policy, upright_error
+from ..discretize import discretize
+from ..host_control import run_host_episode
+from ..measures import generalized_empowerment, named_window
+from ..systems._base import ControlSystem
+from ..systems.double_pendulum import _drift as _dp_drift
+from ..systems.double_pendulum import _gain as _dp_gain
+from ..systems.double_pendulum import DoublePendulumParams
+from ..systems.pendulum import pendulum
+from . import require
+
+SUPPORTED_ENVS = ("Pendulum-v1", "Acrobot-v1")
+
+#: The built-in system each env's model is, and the shift from the env's state to its coordinates.
+BUILTIN = {"Pendulum-v1": "pendulum", "Acrobot-v1": "double-pendulum"}
+_SHIFT = {"Pendulum-v1": np.zeros(2), "Acrobot-v1": np.array([np.pi, 0.0, 0.0, 0.0])}
+
+#: Hanging at rest in each env's own coordinates (the start of every swing-up).
+HANGING = {"Pendulum-v1": (np.pi, 0.0), "Acrobot-v1": (0.0, 0.0, 0.0, 0.0)}
+
+GOAL_TOLERANCE = {"Pendulum-v1": 0.2, "Acrobot-v1": 0.3}
+
+#: Controller settings per env id (decision_dt = the env's dt), found by experiment; the
+#: measured results are in the comments and in the README.
+DEFAULT_CONTROLLERS = {
+    # Pendulum-v1, from hanging at rest, 30 s: upright (< 0.2 rad) for good from 3.30 s with
+    # empowerment, kicked CEF and controlled Lyapunov alike (mean |a| over the last 5 s < 1e-13);
+    # 16/16 starts perturbed by ±0.3 reach it within 3.6 s. The pendulum's defaults (t_e = 0.5 s,
+    # lookahead 0.4 s) never get above 1.15 rad here; t_e ≤ 0.3 s with lookahead 0.1-0.4 s all work,
+    # and t_e = 0.5 s works with P ≤ 10 and lookahead 0.2 s.
+    "Pendulum-v1": Controller(decision_dt=0.05, horizon=0.2, lookahead=0.2),
+    # Acrobot-v1: not solved. Torques are the env's {-1, 0, +1}, so "grid" over exactly those.
+    # From hanging at rest, 30 s: closest approach 0.69 rad from upright, env termination
+    # (tip height > 1) first at 28.4 s; in 60 s: closest 0.038 rad (at 54.8 s), in the goal for at
+    # most 0.2 s at a time. Kicked CEF and controlled Lyapunov with these settings never leave
+    # rest, nor does empowerment with t_e = 1.5 or 2.5 s. From 6 starts within ±0.1 of hanging
+    # (the env's own reset range), 5 met the env's termination within 30 s (closest 0.42-1.49 rad).
+    "Acrobot-v1": Controller(decision_dt=0.2, rule="grid", horizon=2.0, lookahead=0.4),
+}
+
+
+def _gym():
+    return require("gymnasium", "gym")
+
+
+def _env_id(env) -> str:
+    """The env id of a Gymnasium env (wrapped or not) or an id string; refuse unsupported ones."""
+    if isinstance(env, str):
+        env_id = env
+    else:
+        spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+        env_id = getattr(spec, "id", None)
+        if env_id is None:
+            raise EmpowermentError(f"cannot tell which environment {env!r} is (it has no spec.id); "
+                                   f"supported: {', '.join(SUPPORTED_ENVS)}")
+    if env_id.startswith("gym:"):
+        env_id = env_id[4:]
+    if env_id not in SUPPORTED_ENVS:
+        raise EmpowermentError(f"no matching model for Gymnasium environment {env_id!r}; "
+                               f"supported: {', '.join(SUPPORTED_ENVS)}")
+    return env_id
+
+
+def _acrobot_drift(x, p):
+    # The env's θ₁ is from hanging; the built-in double pendulum's from upright.
+    return _dp_drift(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+
+
+def _acrobot_gain(x, p):
+    return _dp_gain(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+
+
+def matching_model(env) -> ControlSystem:
+    """The continuous-time model of `env` (a Gymnasium env or an env id) in the env's own state
+    coordinates, with the env's parameters; see the module docstring for the equations."""
+    if isinstance(env, str):
+        gym = _gym()
+        env_id = _env_id(env)
+        made = gym.make(env_id)
+        try:
+            return matching_model(made)
+        finally:
+            made.close()
+    env_id = _env_id(env)
+    u = env.unwrapped
+    if env_id == "Pendulum-v1":
+        m, l, g = float(u.m), float(u.l), float(u.g)
+        return pendulum(m=0.75 * m, l=2.0 * l / 3.0, g=g, action_bound=float(u.max_torque)).replace(
+            name="gym:Pendulum-v1",
+            description=f"Gymnasium Pendulum-v1 (uniform rod m={m}, l={l}, g={g}) as the point-mass pendulum "
+                        f"m'=3m/4, l'=2l/3; theta from upright",
+        )
+    if u.book_or_nips != "book":
+        raise EmpowermentError(f"Acrobot-v1 with book_or_nips={u.book_or_nips!r} has no matching model "
+                               "(only the book dynamics)")
+    params = DoublePendulumParams(
+        m1=float(u.LINK_MASS_1), m2=float(u.LINK_MASS_2), l1=float(u.LINK_LENGTH_1), l2=float(u.LINK_LENGTH_2),
+        lc1=float(u.LINK_COM_POS_1), lc2=float(u.LINK_COM_POS_2), I1=float(u.LINK_MOI), I2=float(u.LINK_MOI),
+        g=9.8)  # g is hard-coded in AcrobotEnv._dsdt
+    return ControlSystem(
+        drift=_acrobot_drift, gain=_acrobot_gain, params=params, state_dim=4, action_dim=1,
+        action_bound=float(np.max(np.abs(u.AVAIL_TORQUE))), name="gym:Acrobot-v1",
+        state_names=("theta1", "theta2", "theta1_dot", "theta2_dot"), state_units=("rad", "rad", "rad/s", "rad/s"),
+        action_units="N m",
+        description="Gymnasium Acrobot-v1 (book dynamics), theta1 from hanging, theta2 relative to link 1: "
+                    "the built-in double pendulum at theta1 - pi",
+    )
+
+
+def to_builtin(env_id: str, states) -> np.ndarray:
+    """States in the env's coordinates → the coordinates of the matching built-in system
+    (`BUILTIN[env_id]`): θ₁ − π for Acrobot-v1, unchanged for Pendulum-v1."""
+    env_id = _env_id(env_id)
+    return np.asarray(states, dtype=float) - _SHIFT[env_id]
+
+
+def torque_index(torques, a: float) -> int:
+    """The index of the available torque nearest to `a` (Acrobot's discrete actions)."""
+    return int(np.argmin(np.abs(np.asarray(torques, dtype=float) - float(a))))
+
+
+def default_controller(env_id: str, **changes) -> Controller:
+    """The default controller of `env_id`, with `changes` (decision_dt stays the env's dt)."""
+    env_id = _env_id(env_id)
+    base = DEFAULT_CONTROLLERS[env_id]
+    if "decision_dt" in changes and not np.isclose(float(changes["decision_dt"]), base.decision_dt):
+        raise EmpowermentError(f"decision_dt is the environment's dt ({base.decision_dt} s for {env_id}); "
+                               f"got {changes['decision_dt']}")
+    return base.replace(**changes)
+
+
+def _stepper(env_id, base):
+    """`step(x, a) -> x'` on the real (unwrapped) env; `x` is ignored (the env keeps its state)."""
+    if env_id == "Pendulum-v1":
+        def step(x, a):
+            base.step(np.asarray(a, dtype=np.float64).reshape(1))
+            return np.array(base.state, dtype=float)
+    else:
+        torques = list(base.AVAIL_TORQUE)
+
+        def step(x, a):
+            base.step(torque_index(torques, a[0]))
+            return np.array(base.state, dtype=float)
+    return step
+
+
+def summarize(env_id: str, episode, controller: Controller) -> dict:
+    """`control.episode_metrics` on the env's states with the env's goal region, plus the
+    closest approach to upright and, for Acrobot-v1, when the env's termination condition
+    (tip height > 1) first held."""
+    env_id = _env_id(env_id)
+    states = np.asarray(episode.states)
+    err = np.asarray(upright_error(BUILTIN[env_id], to_builtin(env_id, states)))
+    tol = GOAL_TOLERANCE[env_id]
+    out = episode_metrics(episode, err < tol, controller.decision_dt)
+    out["goal"] = f"upright within {tol} rad" + (" (both links)" if env_id == "Acrobot-v1" else "")
+    out["closest_to_upright_rad"] = float(np.min(err))
+    out["closest_at_s"] = float(np.asarray(episode.times)[int(np.argmin(err))])
+    if env_id == "Acrobot-v1":
+        tip = -np.cos(states[:, 0]) - np.cos(states[:, 0] + states[:, 1])
+        hit = np.flatnonzero(tip > 1.0)
+        out["env_terminated_at_s"] = None if hit.size == 0 else float(np.asarray(episode.times)[hit[0]])
+        out["max_tip_height_m"] = float(np.max(tip))
+    for key in ("reached_at_s", "held_s", "closest_at_s", "env_terminated_at_s"):  # 3.3, not 3.3000000000000003
+        if out.get(key) is not None:
+            out[key] = round(out[key], 9)
+    return out
+
+
+def run_controller(env_id: str, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0,
+                   x0=None):
+    """Run the greedy empowerment controller on the Gymnasium environment `env_id` itself.
+
+    Builds the env with `gymnasium.make(env_id)`, resets it with `seed`, sets its internal state
+    to `x0` (in the env's coordinates; default hanging at rest, `HANGING[env_id]`) and runs
+    `host_control.run_host_episode`: each decision (every env `dt`) the policy
+    `make_policy(matching_model(env), controller)` scores candidates on the model, and the
+    action is applied by `env.unwrapped.step` (no time limit; Acrobot keeps going after
+    `terminated`; its continuous action is applied as the nearest available torque, and that
+    torque is what the episode records). `changes` overrides fields of
+    `default_controller(env_id)`.
+
+    Returns `(episode, summary)`: the episode holds the env's states, and the summary
+    `summarize`'s metrics plus env_id, x0, duration_s, seed, compile_s (first policy call),
+    wall_s (the episode loop) and settings.
+    """
+    gym = _gym()
+    env_id = _env_id(env_id)
+    controller = default_controller(env_id, **(changes or {}))
+    duration = _checks.positive_float("duration", duration)
+    env = gym.make(env_id)
+    try:
+        env.reset(seed=seed)
+        base = env.unwrapped
+        if not np.isclose(float(base.dt), controller.decision_dt):
+            raise EmpowermentError(f"{env_id} has dt = {base.dt} s but the controller decides every "
+                                   f"{controller.decision_dt} s")
+        model = matching_model(env)
+        start = HANGING[env_id] if x0 is None else x0
+        start = np.asarray(_checks.state_vector(start, model.state_dim, "x0"), dtype=float)
+        base.state = start.copy()
+        raw = jax.jit(make_policy(model, controller))
+        if env_id == "Acrobot-v1":
+            torques = np.asarray(base.AVAIL_TORQUE, dtype=float)
+
+            def policy(x, key):
+                a, s = raw(x, key)
+                return np.array([torques[torque_index(torques, np.asarray(a)[0])]]), s
+        else:
+            policy = raw
+        t0 = time.perf_counter()
+        jax.block_until_ready(raw(start, jax.random.PRNGKey(0)))
+        compile_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        episode = run_host_episode(_stepper(env_id, base), policy, start, decision_dt=controller.decision_dt,
+                                   duration=duration, seed=seed)
+        wall_s = time.perf_counter() - t0
+    finally:
+        env.close()
+    summary = summarize(env_id, episode, controller)
+    summary.update(env_id=env_id, x0=start.tolist(), duration_s=duration, seed=seed,
+                   compile_s=round(compile_s, 3), wall_s=round(wall_s, 3), settings=controller.settings())
+    return episode, summary
+
+
+def measure_function(env, controller: Controller | None = None, **changes):
+    """The jitted `x -> measure [nats]` of the controller's measure settings (measure, horizon,
+    dt, integrator, power, noises, observation) on `matching_model(env)`, x in the env's
+    coordinates. Default settings: `default_controller(env)`."""
+    env_id = _env_id(env)
+    c = (default_controller(env_id) if controller is None else controller).replace(**changes)
+    system = matching_model(env)
+    if c.observation is not None:
+        system = system.replace(observation=c.observation)
+    model = discretize(system, dt=c.dt, method=c.integrator)
+    T_e = _checks.steps_from_seconds("horizon", c.horizon, c.dt)
+    T_a, delta_T = named_window(c.measure, T_e)
+    return jax.jit(lambda x: generalized_empowerment(model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=c.power,
+                                                     obs_noise=c.obs_noise, process_noise=c.process_noise))
+
+
+def _make_reward_wrapper(gym):
+    class EmpowermentReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
+        """Exposes the measure of the environment's current internal state as an intrinsic reward.
+
+        After every `reset` and `step`, the measure (empowerment by default; any measure
+        setting of `Controller` via `controller` or keyword `changes`, e.g. `measure="kicked-cef"`)
+        of `env.unwrapped.state` on the matching model is put in `info["empowerment"]` [nats];
+        with `scale` ≠ 0, `step` adds `scale * value` to the reward. Works for any env with a
+        matching model (`SUPPORTED_ENVS`), wrapped or not.
+        """
+
+        def __init__(self, env, scale: float = 0.0, controller: Controller | None = None, **changes):
+            # Recorded so that `env.spec` can recreate the wrapped env (gymnasium's check_env does).
+            gym.utils.RecordConstructorArgs.__init__(self, scale=scale, controller=controller, **changes)
+            gym.Wrapper.__init__(self, env)
+            self.scale = float(scale)
+            if not np.isfinite(self.scale):
+                raise EmpowermentError(f"scale must be finite, got {scale!r}")
+            self.env_id = _env_id(env)
+            self._measure = measure_function(env, controller, **changes)
+
+        def empowerment(self) -> float:
+            """The measure of the current internal state [nats]."""
+            return float(self._measure(jnp.asarray(np.asarray(self.env.unwrapped.state, dtype=float))))
+
+        def reset(self, **kwargs):
+            obs, info = self.env.reset(**kwargs)
+            info = dict(info)
+            info["empowerment"] = self.empowerment()
+            return obs, info
+
+        def step(self, action):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            value = self.empowerment()
+            info = dict(info)
+            info["empowerment"] = value
+            if self.scale != 0.0:
+                reward = float(reward) + self.scale * value
+            return obs, reward, terminated, truncated, info
+
+    return EmpowermentReward
+
+
+_LAZY = {}
+
+
+def __getattr__(name):
+    # `EmpowermentReward` subclasses gymnasium.Wrapper, so it is built on first access.
+    if name == "EmpowermentReward":
+        if name not in _LAZY:
+            _LAZY[name] = _make_reward_wrapper(_gym())
+        return _LAZY[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
