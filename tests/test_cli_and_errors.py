@@ -237,3 +237,20 @@ def test_shipped_example_settings_file_runs(capsys):
     assert main(["value", "--config", str(cfg), "--dt", "0.01", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["system"] == "pendulum" and out["config_file"] == str(cfg)
+
+
+def test_control_gym_pendulum_from_the_command_line(tmp_path, capsys):
+    pytest.importorskip("gymnasium")
+    out = tmp_path / "gym"
+    assert main(["control", "gym:Pendulum-v1", "--duration", "6", "--json", "--out", str(out)]) == 0
+    r = json.loads(capsys.readouterr().out)
+    # Gymnasium's own Pendulum-v1 (|u| <= 2 N m, dt 0.05 s) is upright for good well before 6 s.
+    assert r["system"] == "gym:Pendulum-v1" and r["reached_at_s"] is not None and r["reached_at_s"] < 4.5
+    assert r["settings"]["decision_dt"] == 0.05
+    assert {p.name for p in out.iterdir()} >= {"episode.nc", "episode.json", "episode.png", "episode.gif"}
+
+
+def test_control_gym_unknown_env_exits_2(capsys):
+    pytest.importorskip("gymnasium")
+    assert main(["control", "gym:CartPole-v1"]) == 2
+    assert "Pendulum-v1" in capsys.readouterr().err

@@ -57,10 +57,19 @@ def _noise(text: str):
 
 
 def load_system(spec: str):
-    """A built-in system by name, or `path/to/file.py:object` (a system or a zero-argument
-    function returning one)."""
+    """A built-in system by name, `path/to/file.py:object` (a system or a zero-argument
+    function returning one), `gym:ENV_ID` (the environment's matching model) or
+    `mujoco:MODEL` (a shipped MJCF model's name or a model file, as a black box)."""
     from . import systems
 
+    if spec.startswith("gym:"):
+        from .adapters import gym
+
+        return gym.matching_model(spec[len("gym:"):])
+    if spec.startswith("mujoco:"):
+        from .adapters import mujoco
+
+        return mujoco.load(spec[len("mujoco:"):])
     if ":" in spec and spec.split(":", 1)[0].endswith(".py"):
         path, name = spec.split(":", 1)
         file = Path(path)
@@ -160,6 +169,52 @@ def cmd_systems(args) -> dict:
     return out
 
 
+def _controller_changes(args) -> dict:
+    return {k: getattr(args, k) for k in ("measure", "horizon", "dt", "power", "lookahead", "rule", "sim_noise")
+            if getattr(args, k) is not None}
+
+
+def _control_simulator(args) -> dict:
+    """`control gym:ENV` / `control mujoco:MODEL`: the simulator itself is the plant."""
+    import numpy as np
+
+    import empowerment as emp
+    from . import systems
+
+    prefix, name = args.system.split(":", 1)
+    x0 = None if args.x0 is None else np.array(args.x0)
+    if prefix == "gym":
+        from .adapters import gym as adapter
+
+        system = adapter.matching_model(name)  # names and units of the env's state, for the outputs
+        builtin = adapter.BUILTIN[adapter._env_id(name)]
+    else:
+        from .adapters import mujoco as adapter
+
+        system = adapter.load(name)
+        builtin = adapter.builtin_name(name)
+    episode, result = adapter.run_controller(name, changes=_controller_changes(args), duration=args.duration,
+                                             seed=args.seed, x0=x0)
+    result.setdefault("system", args.system)
+    result.setdefault("duration_s", args.duration)
+    result.setdefault("seed", args.seed)
+    result.setdefault("version", emp.__version__)
+    if args.out is not None:
+        from .experiments import episodes
+
+        # The animation draws the matching built-in system, in its own coordinates.
+        animate_as = None
+        if builtin is not None:
+            states = (adapter.to_builtin(name, episode.states) if prefix == "gym"
+                      else np.asarray(episode.states)[:, :systems.get(builtin).state_dim])
+            animate_as = (systems.get(builtin), episode._replace(states=states))
+        files = episodes.write_episode(system, episode, result, {"controller": result["settings"],
+                                       "x0": result.get("x0"), "duration_s": args.duration, "seed": args.seed},
+                                       args.out, force=args.force, animate_as=animate_as)
+        result["files"] = [str(f) for f in files]
+    return result
+
+
 def cmd_control(args) -> dict:
     import jax
     import numpy as np
@@ -167,12 +222,12 @@ def cmd_control(args) -> dict:
     import empowerment as emp
     from empowerment import control
 
+    if args.system.startswith(("gym:", "mujoco:")):
+        return _control_simulator(args)
     system = load_system(args.system)
     if not isinstance(system, emp.ControlSystem):
-        raise UsageError("control needs a continuous-time system (a ControlSystem)")
-    changes = {k: getattr(args, k) for k in ("measure", "horizon", "dt", "power", "lookahead", "rule", "sim_noise")
-               if getattr(args, k) is not None}
-    ctl = control.default_controller(system.name, **changes)
+        raise UsageError("control needs a continuous-time system (a ControlSystem), gym:ENV or mujoco:MODEL")
+    ctl = control.default_controller(system.name, **_controller_changes(args))
     if args.x0 is not None:
         x0 = np.array(args.x0)
     elif system.name in control.HANGING:
@@ -381,9 +436,12 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n"
                "  empowerment control pendulum --json\n"
                "  empowerment control pendulum --measure kicked-cef --duration 30 --seed 3\n"
+               "  empowerment control gym:Pendulum-v1 --json            (Gymnasium steps the pendulum)\n"
+               "  empowerment control mujoco:pendulum --out runs/mj     (MuJoCo's physics; or mujoco:path/to/model.xml)\n"
                "  empowerment control --config examples/settings.toml --seed 1   (flags override the file)\n",
     )
-    c.add_argument("system", metavar="SYSTEM", help="a built-in name or path/to/file.py:object")
+    c.add_argument("system", metavar="SYSTEM",
+                   help="a built-in name, path/to/file.py:object, gym:Pendulum-v1, gym:Acrobot-v1 or mujoco:MODEL")
     c.add_argument("--measure", choices=MEASURES, default=None, help="the measure to climb (default: the system's)")
     c.add_argument("--duration", type=_number, default=30.0, help="episode length in seconds (default 30)")
     c.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

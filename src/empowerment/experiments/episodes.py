@@ -35,9 +35,12 @@ def episode_dataset(system, episode, summary: dict, settings: dict):
 
 
 def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, force: bool = False,
-                  gif: bool = True, max_frames: int = 150) -> list[Path]:
+                  gif: bool = True, max_frames: int = 150, animate_as=None) -> list[Path]:
     """Write `episode.nc`, `episode.json` (summary and settings), `episode.png/.pdf` and
-    `episode.gif` into `out_dir` atomically, refusing existing files unless `force`."""
+    `episode.gif` into `out_dir` atomically, refusing existing files unless `force`.
+
+    `animate_as`: `(built-in system, episode in its coordinates)` to draw the GIF with, for a
+    simulator whose own state is stored (e.g. Gymnasium's Acrobot measures θ₁ from hanging)."""
     from .. import plotting
 
     out = outputs.check_targets(out_dir, EPISODE_FILES, force)
@@ -48,7 +51,8 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
                                   title=f"{system.name}: greedy {measure} controller")
     files += [outputs.save_figure(fig, out / "episode.png", dpi=150), outputs.save_figure(fig, out / "episode.pdf")]
     plotting.close(fig)
-    if gif and plotting.can_animate(system.name):
+    drawn_system, drawn = (system, episode) if animate_as is None else animate_as
+    if gif and plotting.can_animate(drawn_system.name):
         files.append(outputs.atomic_write(out / "episode.gif",
-                                          lambda tmp: plotting.animate(episode, system, tmp, max_frames=max_frames)))
+                                          lambda tmp: plotting.animate(drawn, drawn_system, tmp, max_frames=max_frames)))
     return files
