@@ -13,7 +13,8 @@ So $\sum_k \Phi \tilde B_k \tilde B_k^\top \Phi^\top$ is a Riemann sum of the co
 controllability Gramian and converges as $\Delta t \to 0$.
 
 JAX systems are differentiated exactly (forward-mode autodiff of the same step that advances the
-trajectory); black-box systems by central finite differences (see `BlackBoxSystem`).
+trajectory); black-box systems by their own `jacobians` (e.g. MuJoCo's) or by central finite
+differences (see `BlackBoxSystem`).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import NonFiniteDynamicsError, step_count
+from ._checks import EmpowermentError, NonFiniteDynamicsError, step_count
 from .systems._base import BlackBoxSystem, DiscreteSystem
 
 
@@ -35,6 +36,9 @@ class Linearization(NamedTuple):
     - `A`: (T, d_x, d_x), $A_k = \\partial \\bar x_{k+1}/\\partial \\bar x_k$.
     - `B`: (T, d_x, d_a), $\\tilde B_k$ (action, divided by $\\sqrt{\\Delta t}$).
     - `W`: (T, d_x, d_w), $\\tilde W_k$ (process noise, divided by $\\sqrt{\\Delta t}$).
+
+    For a `BlackBoxSystem` with a tangent space (MuJoCo: 2nv + na), `A`, `B` and `W` have the
+    tangent size d_t in place of d_x; `states` keep the simulator's coordinates.
     """
 
     states: jax.Array
@@ -88,8 +92,9 @@ def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
 def linearize(system, x0, n_steps: int) -> Linearization:
     """Nominal trajectory and step Jacobians for `n_steps` steps from `x0`.
 
-    Autodiff for a `DiscreteSystem` (works under jit/vmap/grad); finite differences for a
-    `BlackBoxSystem` (eager, NumPy)."""
+    Autodiff for a `DiscreteSystem` (works under jit/vmap/grad); for a `BlackBoxSystem` (eager,
+    NumPy) its own `jacobians` or else finite differences. A black box's `states` are in its own
+    coordinates (state_dim) and its A, B, W in its tangent space (tangent_dim)."""
     n_steps = step_count("n_steps", n_steps, 1)
     if isinstance(system, BlackBoxSystem):
         return _linearize_fd(system, np.asarray(x0, dtype=float), n_steps)
@@ -115,25 +120,39 @@ def finite_difference_jacobian(fun, z: np.ndarray, rel_step: float) -> np.ndarra
 
 
 def _linearize_fd(system: BlackBoxSystem, x0: np.ndarray, n_steps: int) -> Linearization:
-    d, da = system.state_dim, system.action_dim
+    """The black box's nominal trajectory (states in its own coordinates, (T+1, d_x)) and its
+    Jacobians in its tangent space ((T, d_t, d_t) and (T, d_t, d_a)): from `system.jacobians`
+    when given, else central differences of `system.step` with `system.fd_step`."""
+    d, dt_, da = system.state_dim, system.tangent_dim, system.action_dim
     zero_a = np.zeros(da)
     scale = 1.0 / np.sqrt(system.dt)
     xs, As, Bs = [x0], [], []
     x = x0
     for k in range(n_steps):
-        J = finite_difference_jacobian(lambda z: system.step(z[:d], z[d:]), np.concatenate([x, zero_a]), system.fd_step)
-        x_next = np.asarray(system.step(x, zero_a), dtype=float)
+        if system.jacobians is not None:
+            x_next, A, B = system.jacobians(x, zero_a)
+            x_next = np.asarray(x_next, dtype=float)
+            A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+            if A.shape != (dt_, dt_) or B.shape != (dt_, da):
+                raise EmpowermentError(
+                    f"black-box jacobians must return A of shape ({dt_}, {dt_}) and B of shape ({dt_}, {da}) "
+                    f"(tangent_dim {dt_}, action_dim {da}); returned {A.shape} and {B.shape} at step {k}")
+        else:
+            J = finite_difference_jacobian(lambda z: system.step(z[:d], z[d:]), np.concatenate([x, zero_a]),
+                                           system.fd_step)
+            x_next = np.asarray(system.step(x, zero_a), dtype=float)
+            A, B = J[:, :d], J[:, d:]
         if x_next.shape != (d,):
             raise NonFiniteDynamicsError(
                 f"black-box step must return shape ({d},), returned {x_next.shape} at step {k}"
             )
-        if not (np.all(np.isfinite(x_next)) and np.all(np.isfinite(J))):
+        if not (np.all(np.isfinite(x_next)) and np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise NonFiniteDynamicsError(
                 f"black-box dynamics returned a non-finite value at step {k} "
                 f"(t = {k * system.dt:.6g} s) from state {x.tolist()}"
             )
-        As.append(J[:, :d])
-        Bs.append(J[:, d:] * scale)
+        As.append(A)
+        Bs.append(B * scale)
         xs.append(x_next)
         x = x_next
     B = jnp.asarray(np.stack(Bs))

@@ -22,6 +22,8 @@ Set `jax.config.update("jax_enable_x64", True)` for float64 (the CLI and tests d
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -102,8 +104,9 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
 
     **Arguments:**
 
-    - `system`: a `DiscreteSystem` (or `BlackBoxSystem`).
-    - `x0`: the state, shape (d_x,).
+    - `system`: a `DiscreteSystem` (or `BlackBoxSystem`: linearized on the host by its own
+      `jacobians` or finite differences; its observation acts on its tangent space).
+    - `x0`: the state, shape (d_x,) (a black box's own coordinates, `state_dim`).
     - `T_e`, `T_a`, `delta_T`: the window in steps (see module docstring).
     - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I) or a (d_y, d_y)
       covariance R, at every observed step; must be positive definite.
@@ -125,8 +128,19 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
                                    scalar_meaning="process-noise intensity")
     Q = None if q_zero else Q
     q_iso = np.ndim(process_noise) == 0
-    if isinstance(system, BlackBoxSystem) or method == "dense":
-        if method == "dense" and not _checks.is_concrete((x0, R, Q, system.params)):
+    if isinstance(system, BlackBoxSystem):
+        if not _checks.is_concrete((x0, R, Q)):
+            raise EmpowermentError("a BlackBoxSystem is stepped on the host: its measures cannot run under "
+                                   "jit/vmap/grad (use landscape(), which evaluates it one state at a time)")
+        lin = linearize(system, x0, T_e)
+        view = _TangentView(system.tangent_dim, system.action_dim, system.noise_dim, np.asarray(system.observation))
+        if method == "dense":
+            return _gains(view, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin, q_iso=q_iso)
+        # One compiled program per (sizes, window, method); the trajectory's Jacobians are traced.
+        return _gains_lin_jit(view.observation, x0, R, Q, lin, dims=view[:3], T_e=T_e, T_a=T_a, delta_T=delta_T,
+                              method=method, q_iso=q_iso)
+    if method == "dense":
+        if not _checks.is_concrete((x0, R, Q, system.params)):
             raise EmpowermentError("method='dense' is a NumPy reference; it cannot run under jit/vmap/grad")
         lin = linearize(system, x0, T_e)
         return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin, q_iso=q_iso)
@@ -162,6 +176,25 @@ def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None, q_iso=False
 _gains_jit = jax.jit(_gains, static_argnames=("T_e", "T_a", "delta_T", "method", "lin", "q_iso"))
 
 
+class _TangentView(NamedTuple):
+    """What the response recursions read of a system when its Jacobians are given: for a
+    black box the sizes of its tangent space (MuJoCo: 2nv + na), not of its state vector."""
+
+    state_dim: int
+    action_dim: int
+    noise_dim: int
+    observation: object
+
+
+def _gains_from_lin(C, x0, R, Q, lin, *, dims, T_e, T_a, delta_T, method, q_iso):
+    return _gains(_TangentView(*dims, C), x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method,
+                  lin=lin, q_iso=q_iso)
+
+
+_capacity_jit = jax.jit(capacity_from_gains, static_argnames=("units",))
+_gains_lin_jit = jax.jit(_gains_from_lin, static_argnames=("dims", "T_e", "T_a", "delta_T", "method", "q_iso"))
+
+
 def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, power=1.0,
                             obs_noise=1.0, process_noise=0.0, units: str = "nats",
                             method: str = "auto"):
@@ -176,7 +209,10 @@ def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0,
     power = _checks.nonnegative_scalar("power", power)
     gains = channel_gains(system, x0, T_e=T_e, T_a=T_a, delta_T=delta_T, obs_noise=obs_noise,
                           process_noise=process_noise, method=method)
-    value = capacity_from_gains(gains, power, units)
+    if isinstance(system, BlackBoxSystem):  # host values: one compiled call, not op-by-op water-filling
+        value = _capacity_jit(gains, power, units=units)
+    else:
+        value = capacity_from_gains(gains, power, units)
     if _checks.is_concrete(value) and not np.isfinite(np.asarray(value)):
         _raise_nonfinite(system, x0, T_e)
     return value

@@ -245,14 +245,42 @@ def discrete_map(
 @dataclasses.dataclass(frozen=True)
 class BlackBoxSystem:
     r"""A simulator step `step(x, a) -> x'` that JAX cannot trace (plain NumPy, C, a foreign
-    simulator). Process noise enters like the action, $x' = \text{step}(x, a + w)$.
+    simulator). Process noise enters like the action, $x' = \text{step}(x, a + w)$, so the
+    noise Jacobian is the action's ($\tilde W = \tilde B$).
 
-    It is linearized by central finite differences,
+    **Linearization.** Without `jacobians`, by central finite differences of `step`,
     $\partial_j \text{step} \approx [\text{step}(z + h e_j) - \text{step}(z - h e_j)]/2h$, with
-    $h = $ `fd_step` $\cdot \max(1, |z_j|)$. The default `fd_step` $= \epsilon^{1/3} \approx 6\cdot
-    10^{-6}$ balances the $O(h^2)$ truncation error against the $O(\epsilon/h)$ rounding error,
-    giving Jacobians accurate to about $10^{-10}$ relative for a smooth step computed in float64.
-    Measures on it are not differentiable and are evaluated one state at a time.
+    $h = $ `fd_step` $\cdot \max(1, |z_j|)$ over $z = (x, a)$. The default `fd_step`
+    $= \epsilon^{1/3} \approx 6\cdot 10^{-6}$ balances the truncation error
+    $h^2 |\partial^3 \text{step}|/6$ against the rounding error $\epsilon |\text{step}|/h$. For a
+    smooth step computed in float64 the rounding term dominates: every entry of
+    $\partial\text{step}/\partial(x, a)$ is off by about $\epsilon|x'|/h \approx 4\cdot 10^{-11}|x'|$
+    (measured on the built-in pendulum, double pendulum and cart-pole: below
+    $10^{-9}\max(1, |x'|)$, tests/test_black_box.py), and measures agree with autodiff to
+    $10^{-7}$ relative or better. A step that is itself computed less accurately (an iterative
+    solver with a tolerance τ) needs a larger `fd_step`: the rounding term becomes τ/h.
+
+    With `jacobians(x, a) -> (x_next, A, B)` the simulator's own derivatives of one step are used
+    instead (e.g. MuJoCo's `mjd_transitionFD`): $A = \partial x'/\partial x$ and
+    $B = \partial x'/\partial a$ per unit action (not divided by $\sqrt{\Delta t}$; `linearize`
+    does that), at the given `a`.
+
+    **Tangent space.** The state vector `x` is in the simulator's own coordinates (`state_dim`
+    numbers, e.g. MuJoCo's qpos, qvel, act of size nq + nv + na, with unit quaternions for ball
+    and free joints), but the Jacobians may live in a tangent space of a different size
+    `tangent_dim` (MuJoCo: 2 nv + na, a rotation's tangent is 3 numbers, its quaternion 4). Then
+    A is (tangent_dim × tangent_dim), B (tangent_dim × d_a), and the `observation` matrix C is
+    (d_y × tangent_dim): what is observed are tangent-space deviations. `tangent_dim` defaults
+    to `state_dim`; a different one needs `jacobians` (finite differences of `step` in `x`
+    would be in the simulator's coordinates).
+
+    Measures on a black box are not differentiable and are evaluated one state at a time
+    (`landscape` does so on the host with progress).
+
+    **Arguments:** `step`, `state_dim`, `action_dim`, `dt` (seconds per step), `observation`
+    (None, tangent-space indices, or a (d_y, tangent_dim) matrix), `action_bound`, `fd_step`,
+    `jacobians`, `tangent_dim`, `integrator` (a label), names and documentation as
+    `ControlSystem` (`state_names`, `state_units` name the `state_dim` coordinates of `x`).
     """
 
     step: Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -267,12 +295,38 @@ class BlackBoxSystem:
     state_units: tuple[str, ...] | None = None
     action_units: str = ""
     description: str = ""
+    jacobians: Callable[[np.ndarray, np.ndarray], tuple] | None = None
+    tangent_dim: int | None = None
+    integrator: str = "black-box"
 
     def __post_init__(self):
         _check_dims(self.state_dim, self.action_dim)
         object.__setattr__(self, "dt", positive_float("dt", self.dt))
         object.__setattr__(self, "fd_step", positive_float("fd_step", self.fd_step))
-        _normalize_common(self)
+        if self.tangent_dim is None:
+            object.__setattr__(self, "tangent_dim", int(self.state_dim))
+        t = self.tangent_dim
+        if isinstance(t, bool) or not isinstance(t, (int, np.integer)) or t < 1:
+            raise EmpowermentError(f"tangent_dim must be a positive integer, got {t!r}")
+        object.__setattr__(self, "tangent_dim", int(t))
+        if self.jacobians is None and t != self.state_dim:
+            raise EmpowermentError(
+                f"tangent_dim {t} != state_dim {self.state_dim} needs a `jacobians` function: finite "
+                "differences of step(x, a) would be taken in the state's own coordinates")
+        if self.jacobians is not None and not callable(self.jacobians):
+            raise EmpowermentError(f"jacobians must be a callable (x, a) -> (x_next, A, B), got {self.jacobians!r}")
+        d = self.state_dim
+        try:
+            obs = observation_matrix(self.observation, t)
+        except EmpowermentError as exc:
+            if t == d:
+                raise
+            raise EmpowermentError(f"{exc} (the observation acts on the tangent space of size {t}, "
+                                   f"not on the {d} state coordinates)") from None
+        object.__setattr__(self, "observation", obs)
+        object.__setattr__(self, "state_names", _names(self.state_names, d, "x"))
+        units = ("",) * d if self.state_units is None else _names(self.state_units, d, "")
+        object.__setattr__(self, "state_units", units)
 
     @property
     def noise_dim(self) -> int:
@@ -286,6 +340,10 @@ class BlackBoxSystem:
         from .._checks import steps_from_seconds
 
         return steps_from_seconds("duration", seconds, self.dt)
+
+    def replace(self, **changes) -> "BlackBoxSystem":
+        """A copy with some fields changed (e.g. `observation=(0,)`)."""
+        return dataclasses.replace(self, **changes)
 
 
 def as_black_box(system: DiscreteSystem, fd_step: float | None = None) -> BlackBoxSystem:
