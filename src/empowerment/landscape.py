@@ -66,18 +66,25 @@ def _batched(fn):
 
 
 def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
-              progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+              progress: Callable[[int, int], None] | None = None, host: bool = False) -> np.ndarray:
     """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
 
     States are flattened, cut into chunks of at most `chunk_size`, and each chunk is split
     evenly over `devices` (default: all local devices) and run asynchronously.
     `progress(done, total)` is called after each chunk. A non-finite value is re-evaluated
-    eagerly at its state, so the error says which state and why."""
+    eagerly at its state, so the error says which state and why.
+
+    `host=True` is the path for a function JAX cannot trace (a measure of a `BlackBoxSystem`,
+    e.g. a MuJoCo model): `fn` is called on one state at a time on the host, with
+    `progress(done, total)` after every `max(1, total // 100)` states, and an error names
+    the state it was raised at."""
     states = np.asarray(states, dtype=float)
     if states.ndim < 1:
         raise EmpowermentError("states must have shape (..., d_x)")
     shape = states.shape[:-1]
     flat = states.reshape(-1, states.shape[-1])
+    if host:
+        return _landscape_host(fn, flat, progress).reshape(shape)
     devices = list(jax.local_devices() if devices is None else devices)
     batched = _batched(fn)
     out = np.empty(flat.shape[0])
@@ -95,3 +102,21 @@ def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
         fn(jnp.asarray(x))  # eager: raises an error that names the cause
         raise EmpowermentError(f"{bad.size} of {total} states gave a non-finite value, first at state {x.tolist()}")
     return out.reshape(shape)
+
+
+def _landscape_host(fn, flat, progress):
+    total = flat.shape[0]
+    out = np.empty(total)
+    every = max(1, total // 100)
+    for i, x in enumerate(flat):
+        try:
+            out[i] = float(fn(x))
+        except EmpowermentError as exc:
+            raise type(exc)(f"at state {x.tolist()} (grid point {i} of {total}): {exc}") from None
+        if progress is not None and ((i + 1) % every == 0 or i + 1 == total):
+            progress(i + 1, total)
+    bad = np.flatnonzero(~np.isfinite(out))
+    if bad.size:
+        raise EmpowermentError(f"{bad.size} of {total} states gave a non-finite value, first at state "
+                               f"{flat[bad[0]].tolist()}")
+    return out

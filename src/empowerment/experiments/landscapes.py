@@ -19,6 +19,7 @@ import numpy as np
 from .. import _checks
 from .._checks import EmpowermentError
 from .. import outputs
+from ..systems._base import BlackBoxSystem
 
 #: Default half-widths of a landscape axis by the unit of its state component.
 DEFAULT_RANGES = {"rad": (-math.pi, math.pi), "rad/s": (-8.0, 8.0), "m": (-2.0, 2.0), "m/s": (-4.0, 4.0)}
@@ -79,7 +80,10 @@ def _measure_function(system, *, measure, horizon, dt, integrator, power, obs_no
         dsys = emp.discretize(system, dt=1e-3 if dt is None else dt, method=integrator)
     else:
         if dt is not None and abs(dt - system.dt) > 1e-12 * system.dt:
-            raise EmpowermentError(f"dt {dt} differs from the discrete system's own step dt = {system.dt}")
+            kind = "black box" if isinstance(system, emp.BlackBoxSystem) else "discrete system"
+            hint = (" (a MuJoCo model's step is frame_skip x timestep: choose the frame skip, not --dt)"
+                    if isinstance(system, emp.BlackBoxSystem) else "")
+            raise EmpowermentError(f"dt {dt} differs from the {kind}'s own step dt = {system.dt}{hint}")
         dsys = system
     T_e = _checks.steps_from_seconds("horizon", horizon, dsys.dt)
     T_a, delta_T = emp.named_window(measure, T_e)
@@ -99,7 +103,7 @@ def _measure_function(system, *, measure, horizon, dt, integrator, power, obs_no
 
 def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, int] = (0, 1),
                       ranges=None, grid: tuple[int, int] = (201, 201), base_state=None,
-                      horizon: float = 0.5, dt: float | None = 1e-3, integrator: str = "rk4",
+                      horizon: float = 0.5, dt: float | None = None, integrator: str = "rk4",
                       power: float = 1.0, obs_noise=1.0, process_noise=0.0, units: str = "nats",
                       chunk_size: int = 2048, partial_path=None,
                       progress: Callable[[int, int], None] | None = None):
@@ -108,9 +112,14 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
     **Arguments:** `axes` the two state indices spanned (the other components are taken from
     `base_state`, default zeros: a slice as in the paper's Fig. 4); `ranges` ((lo, hi), (lo, hi))
     in the state's units (default by unit: ±π rad, ±8 rad/s, ±2 m, ±4 m/s); `grid` points per
-    axis; measure settings as `generalized_empowerment` with `horizon` t_e [s]; `chunk_size`
+    axis; measure settings as `generalized_empowerment` with `horizon` t_e [s] and `dt` (None:
+    1 ms for a continuous system, a discrete system's own step); `chunk_size`
     states per compiled call; `partial_path` a file where finished chunks are kept (a rerun
     with the same settings resumes from it); `progress(done, total)` after each chunk.
+
+    A `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`) keeps its own step (`dt` must
+    be None or equal it) and is evaluated on the host one state at a time (`landscape(...,
+    host=True)`), with progress within each chunk; its grid spans its own state coordinates.
     """
     import empowerment as emp
 
@@ -139,7 +148,9 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
     total = flat.shape[0]
     chunk_size = max(1, min(int(chunk_size), total))
 
-    key = json.dumps({"system": dsys.name, "params": repr(dsys.params), "settings": settings, "axes": axes,
+    host = isinstance(dsys, emp.BlackBoxSystem)  # stepped on the host: one state at a time
+    params = repr(dsys.params) if not host else dsys.description
+    key = json.dumps({"system": dsys.name, "params": params, "settings": settings, "axes": axes,
                       "ranges": ranges, "grid": grid, "base": base.tolist(), "chunk": chunk_size}, sort_keys=True)
     values, done = np.full(total, np.nan), np.zeros(total, bool)
     if partial_path is not None:
@@ -151,9 +162,13 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
         hi = min(lo + chunk_size, total)
         if not done[lo:hi].all():
             chunk = flat[lo:hi]
-            if hi - lo < chunk_size:  # pad so every chunk has one shape: one compiled program
-                chunk = np.concatenate([chunk, np.repeat(chunk[-1:], chunk_size - (hi - lo), axis=0)])
-            values[lo:hi] = emp.landscape(fn, chunk, chunk_size=chunk_size)[: hi - lo]
+            if host:
+                inner = None if progress is None else (lambda k, n, lo=lo: progress(lo + k, total))
+                values[lo:hi] = emp.landscape(fn, chunk, host=True, progress=inner)
+            else:
+                if hi - lo < chunk_size:  # pad so every chunk has one shape: one compiled program
+                    chunk = np.concatenate([chunk, np.repeat(chunk[-1:], chunk_size - (hi - lo), axis=0)])
+                values[lo:hi] = emp.landscape(fn, chunk, chunk_size=chunk_size)[: hi - lo]
             done[lo:hi] = True
             if partial_path is not None:
                 outputs.save_partial(partial_path, key, values, done)
@@ -174,7 +189,7 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
         "measure_units": units, "library": "empowerment", "library_version": emp.__version__,
         "state_names": ",".join(dsys.state_names), "state_units": ",".join(dsys.state_units),
         "slice_axes": list(axes), "base_state": base.tolist(), "grid": list(grid),
-        "params": repr(dsys.params), "wall_s": wall,
+        "params": params, "wall_s": wall,
         "settings_json": json.dumps(settings),
         **{k: (json.dumps(v) if isinstance(v, list) else v) for k, v in settings.items() if k not in ("measure", "units")},
     })
@@ -203,7 +218,13 @@ def run_landscape(system, out_dir, *, force: bool = False, progress: bool = True
     """`compute_landscape` resumable in `out_dir/.partial.npz`, then `write_landscape`.
 
     `trajectory_s` > 0 overlays an episode of that length of the system's default controller
-    (with the same measure) from the hanging state."""
+    (with the same measure) from the hanging state (built-in systems only).
+
+    `system` may be a `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`): evaluated on
+    the host one state at a time at its own step (a `dt` that differs is an error)."""
+    if trajectory_s > 0 and isinstance(system, BlackBoxSystem):
+        raise EmpowermentError("--trajectory overlays a JAX episode of a built-in system; for a black box run "
+                               "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
     out = outputs.check_targets(out_dir, LANDSCAPE_FILES, force)
     partial = out / PARTIAL
     bar = TextProgress(f"{settings.get('measure', 'empowerment')} landscape") if progress else None
