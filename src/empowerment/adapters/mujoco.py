@@ -1,0 +1,472 @@
+r"""MuJoCo models as black-box systems: any MJCF model becomes a `BlackBoxSystem`.
+
+    from empowerment.adapters import mujoco as emj
+    pend = emj.load("pendulum", frame_skip=10)           # a shipped model, dt = 10 x 0.01 s
+    emp.empowerment(pend, np.array([0.0, 0.0]), T_e=5, power=40.0, process_noise=1.0)
+    sys_ = emj.mujoco_system("path/to/model.xml")         # any MJCF file (or an MjModel)
+
+**State and tangent space.** The state vector is MuJoCo's own, $x = (q, v, \text{act})$ of size
+$n_q + n_v + n_a$ (a ball joint's $q$ is a unit quaternion, 4 numbers; a free joint's is
+position and quaternion, 7). The linearization lives in MuJoCo's tangent space of size
+$2n_v + n_a$: a deviation $\delta x = (\delta q, \delta v, \delta\text{act})$ with $\delta q$ in
+velocity coordinates ($q' = q \oplus \delta q$ by `mj_integratePos`), exactly the convention of
+MuJoCo's `mjd_transitionFD`. So `A` is $(2n_v+n_a)^2$, `B` is $(2n_v+n_a) \times n_u$ and an
+observation matrix is $(d_y \times (2n_v+n_a))$; observation indices count tangent
+components ($\delta q_0..\delta q_{n_v-1}$, then $\delta v$, then $\delta\text{act}$). For
+hinge and slide joints only (the shipped models) the two coincide.
+
+**One step** of the system is `frame_skip` calls of `mj_step` with `ctrl = a` held, on a private
+`MjData`, from the state set by `qpos, qvel, act = x` (time, warm start and applied forces
+reset to zero, so `step` is a function of `(x, a)` only); `dt = frame_skip * timestep`.
+MuJoCo clamps `ctrl` to each actuator's `ctrlrange` when `ctrllimited`; the default
+`action_bound` is the largest $b$ with $[-b, b]$ inside every actuator's range (None if some
+actuator is unlimited), so the controller's candidates are never clamped.
+
+**Derivatives** (`derivatives=`):
+
+* `"transitionFD"` — MuJoCo's `mjd_transitionFD(m, d, eps, centered)` per `mj_step`,
+  chained over the frame skip: $A = A_k\cdots A_1$, $B = \sum_j A_k\cdots A_{j+1}B_j$.
+* `"fd"` — the same centered tangent-space differences (perturb $q$ by `mj_integratePos`,
+  difference by `mj_differentiatePos`) taken by this adapter around the whole frame-skipped
+  step. Needed for the RK4 integrator, which `mjd_transitionFD` refuses
+  ("mjd_transitionFD: RK4 integrator is not supported", MuJoCo 4.0.1).
+* `"auto"` (default) — `"fd"` for RK4 models, `"transitionFD"` otherwise.
+
+Both use the absolute step `eps` (default $10^{-6}$): centered differences have truncation
+error $\approx eps^2|\partial^3 f|/6 \approx 10^{-13}$ and rounding error
+$\approx \epsilon_{mach}|f|/eps \approx 10^{-10}$ relative to the step's scale, so Jacobians are
+good to about $10^{-10}$ for a smooth step (contacts and constraints make the step only
+piecewise smooth: Jacobians across a contact switch are meaningless at any step size).
+`eps` is absolute because MuJoCo's is: with large coordinates (positions of many metres)
+prefer a larger one.
+
+**Shipped models** (`load("pendulum" | "acrobot" | "cart-pole")`, files in
+`empowerment/models/`): the built-in `pendulum`, `double-pendulum` (the book acrobot) and
+`cart-pole` with the same parameters, explicit point-mass/inertia `inertial` elements (the
+geoms are drawn only: no mass, no contacts), no damping, a motor with `ctrlrange` ±1, RK4 at
+0.01 s. Their XML pose ($q = 0$) is upright, with joint axes chosen so that $q$ *is* the
+built-in's angles with the same signs: the coordinate map is the identity, and one MuJoCo step
+equals one step of `discretize(builtin, dt=0.01, method="rk4")` to rounding (MuJoCo's RK4 with
+no constraints is the classical RK4 on $(q, v)$). RK4 because it agrees with our RK4 this
+exactly; 0.01 s because it divides the controller's decision step (0.01 s) and measure step
+(0.1 s), and its RK4 error per second ($\approx (\omega h)^4 \sim 10^{-6}$ for these
+systems' $\omega \lesssim 5$ rad/s) is far below what the measures resolve.
+
+MuJoCo is the optional extra `mujoco` (`pip install 'empowerment[mujoco]'`), imported only
+when a function here is called.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import _checks
+from .._checks import EmpowermentError
+from ..systems._base import BlackBoxSystem
+from . import require
+
+#: Shipped models: name -> (file in empowerment/models, the built-in system it matches).
+SHIPPED = {"pendulum": ("pendulum.xml", "pendulum"), "acrobot": ("acrobot.xml", "double-pendulum"),
+           "cart-pole": ("cart-pole.xml", "cart-pole")}
+ALIASES = {"double-pendulum": "acrobot", "cartpole": "cart-pole"}
+DERIVATIVES = ("auto", "transitionFD", "fd")
+
+
+def _mujoco():
+    return require("mujoco", "mujoco")
+
+
+# ------------------------------------------------------------------------------ models
+
+def shipped_model_path(name: str) -> Path:
+    """The packaged MJCF file of a shipped model ("pendulum", "acrobot", "cart-pole")."""
+    from importlib import resources
+
+    key = ALIASES.get(name, name)
+    if key not in SHIPPED:
+        raise EmpowermentError(f"unknown shipped MuJoCo model {name!r}; shipped models: {', '.join(SHIPPED)}")
+    return Path(str(resources.files("empowerment") / "models" / SHIPPED[key][0]))
+
+
+def model_path(spec) -> Path:
+    """A shipped model's name, or a path to an MJCF (.xml) or compiled (.mjb) model file."""
+    text = str(spec)
+    if ALIASES.get(text, text) in SHIPPED:
+        return shipped_model_path(text)
+    path = Path(text).expanduser()
+    if not path.is_file():
+        raise EmpowermentError(f"MuJoCo model file not found: {text!r} (or give a shipped model: "
+                               f"{', '.join(SHIPPED)})")
+    return path
+
+
+def builtin_name(spec) -> str | None:
+    """The built-in system a shipped model matches (by name or by its packaged file), else None."""
+    if isinstance(spec, (str, Path)):
+        text = str(spec)
+        key = ALIASES.get(text, text)
+        if key in SHIPPED:
+            return SHIPPED[key][1]
+        try:
+            resolved = Path(text).expanduser().resolve()
+        except OSError:  # pragma: no cover
+            return None
+        for name, (file, builtin) in SHIPPED.items():
+            if shipped_model_path(name).resolve() == resolved:
+                return builtin
+    return None
+
+
+def load_model(spec):
+    """(MjModel, path or None) from an `MjModel`, a path, or a shipped model's name."""
+    mujoco = _mujoco()
+    if isinstance(spec, mujoco.MjModel):
+        return spec, None
+    path = model_path(spec)
+    try:
+        if path.suffix == ".mjb":
+            return mujoco.MjModel.from_binary_path(str(path)), path
+        return mujoco.MjModel.from_xml_path(str(path)), path
+    except Exception as exc:  # MuJoCo's compiler error names the element and line
+        raise EmpowermentError(f"MuJoCo could not load {str(path)!r}: {exc}") from None
+
+
+def load(spec, **options) -> BlackBoxSystem:
+    """`mujoco_system` of a shipped model's name ("pendulum", "acrobot", "cart-pole") or a
+    model file path: what `empowerment ... mujoco:SPEC` uses. `options` as `mujoco_system`."""
+    model, path = load_model(spec)
+    if "name" not in options:
+        stem = str(spec) if path is None or ALIASES.get(str(spec), str(spec)) in SHIPPED else path.stem
+        options["name"] = f"mujoco:{ALIASES.get(stem, stem)}"
+    return mujoco_system(model, _path=path, **options)
+
+
+# ------------------------------------------------------------------------------ naming
+
+def _coordinate_names(model):
+    """Names and units of (qpos, qvel, act), and the names of the tangent space (2nv + na),
+    from the joint names."""
+    mujoco = _mujoco()
+    J = mujoco.mjtJoint
+    qn, qu, tn, vn, vu = [], [], [], [], []
+    for j in range(model.njnt):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+        t = model.jnt_type[j]
+        if t == J.mjJNT_FREE:
+            qn += [f"{name}_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+            qu += ["m"] * 3 + [""] * 4
+            tn += [f"{name}_{c}" for c in ("x", "y", "z", "rx", "ry", "rz")]
+            vn += [f"{name}_{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")]
+            vu += ["m/s"] * 3 + ["rad/s"] * 3
+        elif t == J.mjJNT_BALL:
+            qn += [f"{name}_{c}" for c in ("qw", "qx", "qy", "qz")]
+            qu += [""] * 4
+            tn += [f"{name}_{c}" for c in ("rx", "ry", "rz")]
+            vn += [f"{name}_{c}" for c in ("wx", "wy", "wz")]
+            vu += ["rad/s"] * 3
+        else:
+            slide = t == J.mjJNT_SLIDE
+            qn.append(name)
+            qu.append("m" if slide else "rad")
+            tn.append(name)
+            vn.append(f"{name}_dot")
+            vu.append("m/s" if slide else "rad/s")
+    an = [f"act{i}" for i in range(model.na)]
+    return qn + vn + an, qu + vu + [""] * model.na, tn + vn + an
+
+
+def _default_bound(model):
+    if model.nu == 0:
+        raise EmpowermentError("the MuJoCo model has no actuators (nu = 0): there is no action to measure")
+    limited = np.asarray(model.actuator_ctrllimited, dtype=bool)
+    if not limited.all():
+        return None
+    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    b = float(np.min(np.minimum(-lo, hi)))
+    return b if b > 0 else None
+
+
+# ------------------------------------------------------------------------------ the system
+
+class _Stepper:
+    """A private MjData and the step / Jacobian functions of one frame-skipped step."""
+
+    def __init__(self, model, frame_skip, eps, centered, derivatives):
+        mujoco = _mujoco()
+        self.mj = mujoco
+        self.m = model
+        self.d = mujoco.MjData(model)
+        self.fs = frame_skip
+        self.eps = eps
+        self.centered = centered
+        self.derivatives = derivatives
+        self.nq, self.nv, self.na, self.nu = model.nq, model.nv, model.na, model.nu
+        self.nt = 2 * model.nv + model.na
+        self.limited = np.asarray(model.actuator_ctrllimited, dtype=bool)
+        self.ctrl_lo = np.where(self.limited, model.actuator_ctrlrange[:, 0], -np.inf)
+        self.ctrl_hi = np.where(self.limited, model.actuator_ctrlrange[:, 1], np.inf)
+
+    def _set(self, x, a):
+        d, nq, nv = self.d, self.nq, self.nv
+        d.time = 0.0
+        d.qpos[:] = x[:nq]
+        d.qvel[:] = x[nq:nq + nv]
+        if self.na:
+            d.act[:] = x[nq + nv:]
+        d.ctrl[:] = a
+        d.qacc_warmstart[:] = 0.0
+        d.qfrc_applied[:] = 0.0
+        d.xfrc_applied[:] = 0.0
+
+    def _get(self):
+        d = self.d
+        return np.concatenate([d.qpos, d.qvel, d.act]) if self.na else np.concatenate([d.qpos, d.qvel])
+
+    def _check(self, x, a):
+        x = np.asarray(x, dtype=float).reshape(-1)
+        a = np.asarray(a, dtype=float).reshape(-1)
+        if x.shape != (self.nq + self.nv + self.na,):
+            raise EmpowermentError(f"MuJoCo state must have nq + nv + na = {self.nq + self.nv + self.na} "
+                                   f"values (qpos, qvel, act), got {x.shape}")
+        if a.shape != (self.nu,):
+            raise EmpowermentError(f"MuJoCo action must have nu = {self.nu} values, got {a.shape}")
+        return x, a
+
+    def step(self, x, a):
+        x, a = self._check(x, a)
+        self._set(x, a)
+        self.mj.mj_step(self.m, self.d, self.fs)
+        return self._get()
+
+    def jacobians(self, x, a):
+        x, a = self._check(x, a)
+        if self.derivatives == "transitionFD":
+            return self._transition_fd(x, a)
+        return self._own_fd(x, a)
+
+    def _transition_fd(self, x, a):
+        mj, m, d, nt = self.mj, self.m, self.d, self.nt
+        A = np.eye(nt)
+        B = np.zeros((nt, self.nu))
+        Ak, Bk = np.zeros((nt, nt)), np.zeros((nt, self.nu))
+        self._set(x, a)
+        for _ in range(self.fs):
+            mj.mjd_transitionFD(m, d, self.eps, self.centered, Ak, Bk, None, None)
+            A = Ak @ A
+            B = Ak @ B + Bk
+            mj.mj_step(m, d)
+        return self._get(), A, B
+
+    def _tangent_diff(self, x1, x2):
+        """x2 ⊖ x1 in the tangent space (2nv + na)."""
+        nq, nv = self.nq, self.nv
+        dq = np.empty(nv)
+        self.mj.mj_differentiatePos(self.m, dq, 1.0, x1[:nq], x2[:nq])
+        return np.concatenate([dq, x2[nq:] - x1[nq:]])
+
+    def _perturbed(self, x, j, h):
+        """x ⊕ h e_j for tangent component j."""
+        nq, nv = self.nq, self.nv
+        y = x.copy()
+        if j < nv:
+            dq = np.zeros(nv)
+            dq[j] = h
+            q = y[:nq].copy()
+            self.mj.mj_integratePos(self.m, q, dq, 1.0)
+            y[:nq] = q
+        else:
+            y[nq + (j - nv)] += h
+        return y
+
+    def _own_fd(self, x, a):
+        nt, nu, h = self.nt, self.nu, self.eps
+        x_next = self.step(x, a)
+        A = np.empty((nt, nt))
+        B = np.empty((nt, nu))
+        for j in range(nt):
+            xp = self.step(self._perturbed(x, j, h), a)
+            if self.centered:
+                xm = self.step(self._perturbed(x, j, -h), a)
+                A[:, j] = self._tangent_diff(xm, xp) / (2 * h)
+            else:
+                A[:, j] = self._tangent_diff(x_next, xp) / h
+        for i in range(nu):
+            # one-sided inside the ctrlrange when a centered difference would be clamped
+            up, down = a[i] + h <= self.ctrl_hi[i], a[i] - h >= self.ctrl_lo[i]
+            e = np.zeros(nu)
+            e[i] = h
+            if self.centered and up and down:
+                B[:, i] = self._tangent_diff(self.step(x, a - e), self.step(x, a + e)) / (2 * h)
+            elif up:
+                B[:, i] = self._tangent_diff(x_next, self.step(x, a + e)) / h
+            else:
+                B[:, i] = self._tangent_diff(self.step(x, a - e), x_next) / h
+        return x_next, A, B
+
+
+def resolve_derivatives(model, derivatives: str = "auto") -> str:
+    """"fd" or "transitionFD" for `derivatives` on `model` ("auto": "fd" for RK4 models)."""
+    mujoco = _mujoco()
+    _checks.choice("derivatives", derivatives, DERIVATIVES)
+    rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    if derivatives == "auto":
+        return "fd" if rk4 else "transitionFD"
+    if derivatives == "transitionFD" and rk4:
+        raise EmpowermentError("mjd_transitionFD does not support MuJoCo's RK4 integrator; use derivatives='fd' "
+                               "(or 'auto') for this model")
+    return derivatives
+
+
+def mujoco_system(model_or_path, *, frame_skip: int = 1, observation=None, action_bound="ctrlrange",
+                  eps: float = 1e-6, centered: bool = True, derivatives: str = "auto", name: str | None = None,
+                  _path=None) -> BlackBoxSystem:
+    """A MuJoCo model (an `MjModel`, or a path to an MJCF file) as a `BlackBoxSystem`.
+
+    **Arguments:**
+
+    - `frame_skip`: `mj_step` calls per step; `dt = frame_skip * model.opt.timestep`.
+    - `observation`: None (the whole tangent space), tangent-space indices, or a matrix
+      (d_y × (2nv + na)); see the module docstring for the tangent-space order.
+    - `action_bound`: |a_i| ≤ this for controllers; default from the actuators' `ctrlrange`
+      (the largest symmetric box inside every range; None if some actuator is unlimited).
+      MuJoCo itself clamps `ctrl` to `ctrlrange`.
+    - `eps`, `centered`: the finite-difference step and scheme of the derivatives (absolute
+      step, as MuJoCo's `mjd_transitionFD`; Jacobian error ≈ 1e-10, see the module docstring).
+    - `derivatives`: "auto", "transitionFD" or "fd" (see the module docstring).
+    - `name`: the system's name (default "mujoco:<file stem>").
+
+    The state is (qpos, qvel, act) of size nq + nv + na; the Jacobians are in the tangent
+    space of size 2nv + na (`tangent_dim`)."""
+    mujoco = _mujoco()
+    if isinstance(model_or_path, mujoco.MjModel):
+        model, path = model_or_path, _path
+    else:
+        model, path = load_model(model_or_path)
+    if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) or frame_skip < 1:
+        raise EmpowermentError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+    eps = _checks.positive_float("eps", eps)
+    derivatives = resolve_derivatives(model, derivatives)
+    bound = _default_bound(model) if isinstance(action_bound, str) and action_bound == "ctrlrange" else action_bound
+    stepper = _Stepper(model, int(frame_skip), eps, bool(centered), derivatives)
+    names, units, tangent = _coordinate_names(model)
+    integ = {int(v): k for k, v in mujoco.mjtIntegrator.__members__.items()}.get(int(model.opt.integrator), "?")
+    integ = integ.replace("mjINT_", "").lower()
+    label = f"mujoco-{integ}" + (f"x{frame_skip}" if frame_skip > 1 else "")
+    if name is None:
+        name = f"mujoco:{path.stem}" if path is not None else "mujoco"
+    desc = (f"MuJoCo model {str(path) if path is not None else '(MjModel)'}: nq={model.nq}, nv={model.nv}, "
+            f"na={model.na}, nu={model.nu}; {frame_skip} x mj_step of {model.opt.timestep:g} s ({integ}) per step; "
+            f"derivatives {derivatives} (eps={eps:g}, {'centered' if centered else 'forward'}); "
+            f"tangent space: {', '.join(tangent)}")
+    system = BlackBoxSystem(
+        step=stepper.step, state_dim=model.nq + model.nv + model.na, action_dim=model.nu,
+        dt=frame_skip * float(model.opt.timestep), observation=observation, action_bound=bound,
+        name=name, state_names=tuple(names), state_units=tuple(units),
+        action_units="ctrl", description=desc, jacobians=stepper.jacobians,
+        tangent_dim=stepper.nt, integrator=label,
+    )
+    return system
+
+
+# ------------------------------------------------------------------------------ control
+
+def _frame_skip(name: str, seconds: float, timestep: float) -> int:
+    n = round(seconds / timestep)
+    if n < 1 or abs(n * timestep - seconds) > 1e-9 * max(1.0, seconds):
+        raise EmpowermentError(f"controller {name} = {seconds} s is not a whole number of MuJoCo timesteps "
+                               f"({timestep} s)")
+    return int(n)
+
+
+def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0, x0=None,
+                   measure_substeps: int | None = None):
+    """The greedy empowerment-maximizing controller on a MuJoCo model, in MuJoCo's physics:
+    what `empowerment control mujoco:SPEC` runs. Returns `(Episode, summary)`.
+
+    `spec`: a shipped model ("pendulum", "acrobot", "cart-pole") or a model file. The
+    controller is the matching built-in's default (`control.default_controller`; the
+    pendulum's for other models) with `changes` (a dict of `Controller` fields). Three
+    black boxes of the model mirror `control.make_policy`:
+
+    - the **measure**'s, with steps of `controller.dt` made of `measure_substeps` MuJoCo steps
+      (the model's timestep set to dt / measure_substeps). Default: 1 for the shipped models,
+      one RK4 step per Δt exactly like the built-in controller's measure model
+      (`discretize(system, dt)`), which is 10× cheaper than ten 0.01 s steps; for other
+      models the model's own timestep (measure_substeps = dt / timestep), since an arbitrary
+      model (contacts, stiff joints) need not be stable at a step of dt;
+    - the **lookahead rollout**'s, `lookahead_dt / timestep` MuJoCo steps per step;
+    - the **plant**, `decision_dt / timestep` MuJoCo steps per decision. `sim_integrator` and
+      `sim_substeps` do not apply (the plant is MuJoCo's own integrator). `sim_noise` > 0
+      adds white noise of that intensity to `ctrl` over each decision step (MuJoCo then clamps
+      it to `ctrlrange`).
+
+    `x0`: default hanging at rest for the shipped models (their coordinates are the
+    built-ins'), else the model's `qpos0` at rest. The summary has `reached_at_s`, `held_s`,
+    `mean_abs_action_last_5s`, `action_energy` (see `control.episode_metrics`), `goal` (the
+    built-in's goal region for the shipped models, else None and no reach time), `wall_s`,
+    `settings`, `model`, `system`, `x0`, `seed`, `duration_s`, `plant` (the time steps used)."""
+    import copy
+
+    import jax
+
+    import empowerment as emp
+    from .. import control
+    from ..host_control import host_policy, run_host_episode
+
+    model, path = load_model(spec)
+    builtin = builtin_name(spec)
+    ctl = control.default_controller(builtin or "", **(changes or {}))
+    ts = float(model.opt.timestep)
+    label = str(spec) if path is None or builtin else path.stem
+    name = f"mujoco:{ALIASES.get(label, label)}" if isinstance(spec, (str, Path)) else "mujoco"
+    if measure_substeps is None and builtin is None:
+        measure_substeps = _frame_skip("dt", ctl.dt, ts)
+        measure_model = model
+    else:
+        measure_substeps = 1 if measure_substeps is None else measure_substeps
+        if isinstance(measure_substeps, bool) or not isinstance(measure_substeps, (int, np.integer)) \
+                or measure_substeps < 1:
+            raise EmpowermentError(f"measure_substeps must be a positive integer, got {measure_substeps!r}")
+        measure_model = copy.deepcopy(model)
+        measure_model.opt.timestep = ctl.dt / measure_substeps
+    measure_sys = mujoco_system(measure_model, frame_skip=int(measure_substeps), name=name, _path=path)
+    rollout = mujoco_system(model, frame_skip=_frame_skip("lookahead_dt", ctl.lookahead_dt, ts), name=name,
+                            _path=path)
+    plant = mujoco_system(model, frame_skip=_frame_skip("decision_dt", ctl.decision_dt, ts), name=name, _path=path)
+    if x0 is None:
+        x0 = (np.array(control.HANGING[builtin]) if builtin in control.HANGING
+              else np.concatenate([model.qpos0, np.zeros(model.nv + model.na)]))
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (plant.state_dim,):
+        raise EmpowermentError(f"x0 needs {plant.state_dim} values ({', '.join(plant.state_names)}), got {x0.size}")
+    policy = host_policy(measure_sys, ctl, rollout=rollout)
+    noise_scale = np.sqrt(ctl.sim_noise / ctl.decision_dt)
+    rng = np.random.default_rng(seed)
+
+    def step(x, a):
+        if ctl.sim_noise > 0:
+            a = a + noise_scale * rng.standard_normal(a.shape)
+        return plant.step(x, a)
+
+    start = time.perf_counter()
+    episode = run_host_episode(step, policy, x0, decision_dt=ctl.decision_dt, duration=duration, seed=seed)
+    wall = time.perf_counter() - start
+    if builtin in control.GOAL_TOLERANCE:
+        summary = control.summarize(emp.systems.get(builtin), episode, ctl)
+    else:
+        summary = control.episode_metrics(episode, np.zeros(len(episode.times), bool), ctl.decision_dt)
+        summary["goal"] = None
+    summary.update({
+        "system": name, "model": str(path) if path is not None else None, "matches_builtin": builtin,
+        "x0": x0.tolist(), "seed": seed, "duration_s": float(duration), "wall_s": wall,
+        "settings": ctl.settings(), "version": emp.__version__,
+        "plant": {"timestep_s": ts, "integrator": plant.integrator, "plant_frame_skip": round(ctl.decision_dt / ts),
+                  "rollout_frame_skip": round(ctl.lookahead_dt / ts),
+                  "measure_timestep_s": float(measure_model.opt.timestep), "measure_frame_skip": int(measure_substeps),
+                  "derivatives": resolve_derivatives(model)},
+    })
+    jax.block_until_ready(episode.states)
+    return episode, summary
