@@ -1,0 +1,286 @@
+r"""The "LQR catch": an optional extension of the greedy controller, **not the paper's rule**.
+
+The paper's greedy rule (eq. EmpOptAction) swings the double pendulum near upright but cannot
+balance it with $|a| \le 1$. With `Controller(catch="lqr")` the greedy rule still does the
+swing-up; once the state enters an estimate of the region of attraction of a clipped LQR around
+upright, the clipped LQR $a = \mathrm{clip}(-K\,\delta x, -b, b)$ takes over (same bound $b$).
+
+**Design** (`lqr`): linearize the continuous system at the upright equilibrium,
+$A = \partial_x f(x^\star)$ (`jax.jacfwd`), $B = g(x^\star)$; discretize it exactly with the
+action held over one decision step $\Delta t$ (zero-order hold, matrix exponential of
+$\begin{pmatrix}A & B\\ 0 & 0\end{pmatrix}\Delta t$); solve the discrete algebraic Riccati
+equation
+
+$$S = Q + A_d^\top S A_d - A_d^\top S B_d (R + B_d^\top S B_d)^{-1} B_d^\top S A_d$$
+
+by the structure-preserving doubling algorithm (`solve_dare`; quadratic convergence, pure JAX so
+system parameters may be traced), and take $K = (R + B_d^\top S B_d)^{-1} B_d^\top S A_d$.
+Defaults $Q = I$, $R = I$. The deviation $\delta x = x - x^\star$ has its angles wrapped to
+$(-\pi, \pi]$; coordinates that are free (the cart position) are dropped from the design.
+
+**Region** (`estimate_level`): the level set $V(\delta x) = \delta x^\top S\,\delta x < c$ of the
+LQR cost-to-go. $c$ is found by simulating the clipped LQR on the true plant (the controller's
+integrator and substeps) from states on rays: `n_directions` directions uniform on the unit
+ellipsoid $\delta x^\top S\,\delta x = 1$, each scaled to a geometric grid of levels; a run is
+*held* if after `duration` seconds $|\delta x|_\infty < 10^{-3}$ and no angle ever left
+`angle_limit` (1 rad) of upright, i.e. it neither fell nor turned over. Per direction the
+first level that is not held bounds the region; $c$ = `safety` × the smallest such level over
+all directions (levels 2^(k/4) apart, `safety` 0.8). `CATCH_LEVELS` holds the value for
+each built-in system at its default parameters (bound 1, $\Delta t$ = 0.01 s, RK4 × 10), from
+`python -m empowerment.catch`; for other systems or parameters pass `Controller(catch_level=...)`.
+
+**Latch:** the switch has hysteresis: the catch engages when $V < c$ and lets go (back to the
+greedy rule) only when $V > $ `catch_release` × $c$, so the actions do not chatter at the boundary
+of the level set, where the clipped LQR may transiently raise $V$.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import EmpowermentError
+from .discretize import discretize
+from .systems._base import ControlSystem
+
+CATCHES = (None, "lqr")
+
+
+class Equilibrium(NamedTuple):
+    """An upright equilibrium: the state, the indices of its angles (wrapped before taking the
+    deviation) and of free coordinates (dropped: every value is an equilibrium)."""
+
+    state: tuple[float, ...]
+    angles: tuple[int, ...] = ()
+    free: tuple[int, ...] = ()
+
+
+#: The upright equilibria of the built-in systems (see each system's module docstring):
+#: pendulum θ = 0; double pendulum θ₁ = θ₂ = 0 (θ₁ from upright, θ₂ relative to link 1);
+#: cart-pole θ = 0 upright (±π hanging), any cart position x.
+UPRIGHT = {
+    "pendulum": Equilibrium((0.0, 0.0), angles=(0,)),
+    "double-pendulum": Equilibrium((0.0, 0.0, 0.0, 0.0), angles=(0, 1)),
+    "cart-pole": Equilibrium((0.0, 0.0, 0.0, 0.0), angles=(1,), free=(0,)),
+}
+
+#: Levels c of the catch region V < c for the built-ins at their default parameters, bound 1,
+#: decision_dt 0.01 s, RK4 × 10, Q = I, R = I (`python -m empowerment.catch` recomputes them:
+#: 0.8 × the smallest failing level over 64 rays, held = converged after 10 s without leaving
+#: 1 rad).
+CATCH_LEVELS: dict[str, float] = {"pendulum": 60.8874, "double-pendulum": 51.2, "cart-pole": 36.2039}
+
+
+class LQR(NamedTuple):
+    """A discrete LQR about an equilibrium, in the reduced coordinates (free ones dropped):
+    gain `K` (d_a × d_r), cost-to-go `S` (d_r × d_r), and the linearization `A`, `B`
+    (continuous) and `Ad`, `Bd` (held over `dt`)."""
+
+    K: jax.Array
+    S: jax.Array
+    A: jax.Array
+    B: jax.Array
+    Ad: jax.Array
+    Bd: jax.Array
+
+
+def equilibrium_of(system: ControlSystem) -> Equilibrium:
+    if system.name not in UPRIGHT:
+        raise EmpowermentError(f"no upright equilibrium defined for system {system.name!r} "
+                               f"(built-in: {', '.join(UPRIGHT)})")
+    return UPRIGHT[system.name]
+
+
+def _kept(eq: Equilibrium, state_dim: int):
+    return np.array([i for i in range(state_dim) if i not in eq.free], dtype=int)
+
+
+def deviation(eq: Equilibrium, x):
+    r"""$\delta x = x - x^\star$ with angles wrapped to $(-\pi, \pi]$ and free coordinates dropped."""
+    d = jnp.asarray(x) - jnp.asarray(eq.state, dtype=jnp.result_type(float))
+    if eq.angles:
+        idx = np.asarray(eq.angles)
+        d = d.at[..., idx].set(jnp.pi - jnp.mod(jnp.pi - d[..., idx], 2 * jnp.pi))
+    return d[..., _kept(eq, len(eq.state))]
+
+
+def solve_dare(A, B, Q, R, iterations: int = 40):
+    r"""The stabilizing solution $S$ of the discrete algebraic Riccati equation
+    $S = Q + A^\top S A - A^\top S B (R + B^\top S B)^{-1} B^\top S A$.
+
+    Structure-preserving doubling (Chu, Fan, Lin & Wang, *Int. J. Control* 77, 2004):
+    $A_0 = A$, $G_0 = BR^{-1}B^\top$, $H_0 = Q$,
+    $W = (I + G_k H_k)^{-1}$, $A_{k+1} = A_k W A_k$, $G_{k+1} = G_k + A_k W G_k A_k^\top$,
+    $H_{k+1} = H_k + A_k^\top H_k W A_k$; $H_k \to S$ quadratically ($k$ doublings cover
+    $2^k$ Riccati steps). Needs $(A, B)$ stabilizable and $(A, Q^{1/2})$ detectable. Pure JAX, a
+    fixed number of `iterations` (40 covers 10¹² Riccati steps), so it traces, vmaps and differentiates.
+    """
+    A, B, Q, R = (jnp.asarray(m, dtype=jnp.result_type(float)) for m in (A, B, Q, R))
+    n = A.shape[0]
+    eye = jnp.eye(n, dtype=A.dtype)
+    G = B @ jnp.linalg.solve(R, B.T)
+
+    def body(_, carry):
+        Ak, Gk, Hk = carry
+        W = jnp.linalg.inv(eye + Gk @ Hk)
+        An = Ak @ W @ Ak
+        Gn = Gk + Ak @ W @ Gk @ Ak.T
+        Hn = Hk + Ak.T @ Hk @ W @ Ak
+        return An, 0.5 * (Gn + Gn.T), 0.5 * (Hn + Hn.T)
+
+    _, _, S = jax.lax.fori_loop(0, iterations, body, (A, G, Q))
+    return S
+
+
+def discretize_linear(A, B, dt: float):
+    r"""$A_d = e^{A\Delta t}$, $B_d = \int_0^{\Delta t} e^{As}ds\,B$ (the action held over the step)."""
+    n, m = B.shape
+    M = jnp.zeros((n + m, n + m), dtype=jnp.result_type(float)).at[:n, :n].set(A).at[:n, n:].set(B)
+    E = jax.scipy.linalg.expm(M * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+def lqr(system: ControlSystem, dt: float, Q=None, R=None, equilibrium: Equilibrium | None = None) -> LQR:
+    """The discrete LQR of `system` about its upright equilibrium, for actions held over `dt`
+    seconds (see the module docstring). `Q` (d_r × d_r, reduced coordinates) and `R`
+    (d_a × d_a) default to identities."""
+    eq = equilibrium_of(system) if equilibrium is None else equilibrium
+    kept = _kept(eq, system.state_dim)
+    x_star = jnp.asarray(eq.state, dtype=jnp.result_type(float))
+    A = jax.jacfwd(lambda x: system.drift(x, system.params))(x_star)[np.ix_(kept, kept)]
+    B = jnp.asarray(system.gain(x_star, system.params))[kept]
+    Q = jnp.eye(len(kept)) if Q is None else jnp.asarray(Q, dtype=float)
+    R = jnp.eye(system.action_dim) if R is None else jnp.asarray(R, dtype=float)
+    Ad, Bd = discretize_linear(A, B, dt)
+    S = solve_dare(Ad, Bd, Q, R)
+    K = jnp.linalg.solve(R + Bd.T @ S @ Bd, Bd.T @ S @ Ad)
+    return LQR(K, S, A, B, Ad, Bd)
+
+
+def make_catch(system: ControlSystem, dt: float, level: float | None = None):
+    """The catch as pure functions: `(action(x), value(x), level)` with
+    `action(x) = clip(-K δx, -b, b)`, `value(x) = δxᵀ S δx`, and the level c of the region."""
+    eq = equilibrium_of(system)
+    if level is None:
+        if system.name not in CATCH_LEVELS:
+            raise EmpowermentError(f"no calibrated catch level for {system.name!r}; pass catch_level "
+                                   "(see empowerment.catch.estimate_level)")
+        level = CATCH_LEVELS[system.name]
+    design = lqr(system, dt, equilibrium=eq)
+    bound = system.action_bound
+
+    def value(x):
+        d = deviation(eq, x)
+        return d @ design.S @ d
+
+    def action(x):
+        return jnp.clip(-design.K @ deviation(eq, x), -bound, bound)
+
+    return action, value, float(level)
+
+
+def latch(caught, value, level: float, release: float):
+    """The hysteresis switch: engage when `value < level`, let go when `value > release * level`."""
+    return jnp.where(caught, value <= release * level, value < level)
+
+
+def catch_mask(system: ControlSystem, controller, states):
+    """Replays the latch over an episode's `states` (n+1, d_x): True where the decision at that
+    state was the catch's (the last state's entry is where the next decision would be)."""
+    _, value, level = make_catch(system, controller.decision_dt, controller.catch_level)
+    values = jax.vmap(value)(jnp.asarray(states))
+
+    def body(caught, v):
+        c = latch(caught, v, level, controller.catch_release)
+        return c, c
+
+    return jax.lax.scan(body, jnp.asarray(False), values)[1]
+
+
+# ------------------------------------------------------------------------------- region
+
+def simulate_lqr(system: ControlSystem, x0s, dt: float = 0.01, duration: float = 10.0, sim_integrator: str = "rk4",
+                 sim_substeps: int = 10, angle_limit: float = 1.0):
+    """Clipped LQR alone from each state in `x0s` (k, d_x) on the true plant. Returns
+    `(held (k,), max_value_ratio (k,))`: held = after `duration`, $|\\delta x|_\\infty < 10^{-3}$
+    and no angle ever beyond `angle_limit` of upright (no fall, no full turn); the ratio is
+    max_t V(x_t) / V(x_0)."""
+    n = int(round(duration / dt))
+    return _simulate_jit(system, jnp.asarray(x0s, dtype=float), dt=float(dt), n=n, sim_integrator=sim_integrator,
+                         sim_substeps=int(sim_substeps), angle_limit=float(angle_limit))
+
+
+def _simulate(system, x0s, *, dt, n, sim_integrator, sim_substeps, angle_limit):
+    eq = equilibrium_of(system)
+    design = lqr(system, dt, equilibrium=eq)
+    plant = discretize(system, dt=dt, method=sim_integrator, substeps=sim_substeps)
+    bound = system.action_bound
+    angle_pos = np.array([list(_kept(eq, system.state_dim)).index(i) for i in eq.angles], dtype=int)
+
+    def one(x0):
+        def body(carry, _):
+            x, vmax, amax = carry
+            a = jnp.clip(-design.K @ deviation(eq, x), -bound, bound)
+            xn = plant.step(x, a, jnp.zeros(plant.noise_dim), plant.params)
+            dn = deviation(eq, xn)
+            return (xn, jnp.maximum(vmax, dn @ design.S @ dn), jnp.maximum(amax, jnp.max(jnp.abs(dn[angle_pos])))), None
+
+        d0 = deviation(eq, x0)
+        v0 = d0 @ design.S @ d0
+        (xT, vmax, amax), _ = jax.lax.scan(body, (x0, v0, jnp.max(jnp.abs(d0[angle_pos]))), None, length=n)
+        held = (jnp.max(jnp.abs(deviation(eq, xT))) < 1e-3) & (amax < angle_limit)
+        return held, vmax / v0
+
+    return jax.vmap(one)(x0s)
+
+
+_simulate_jit = jax.jit(_simulate, static_argnames=("dt", "n", "sim_integrator", "sim_substeps", "angle_limit"))
+
+
+def ray_states(system: ControlSystem, dt: float, n_directions: int, seed: int = 0):
+    """`n_directions` deviations uniform in direction on the ellipsoid δxᵀSδx = 1, as full states
+    (free coordinates at the equilibrium's value)."""
+    eq = equilibrium_of(system)
+    S = np.asarray(lqr(system, dt, equilibrium=eq).S)
+    u = np.random.default_rng(seed).normal(size=(n_directions, S.shape[0]))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    d = np.linalg.solve(np.linalg.cholesky(S).T, u.T).T  # dᵀ S d = |u|² = 1
+    x = np.tile(np.asarray(eq.state, dtype=float), (n_directions, 1))
+    x[:, _kept(eq, system.state_dim)] += d
+    return x
+
+
+def estimate_level(system: ControlSystem, dt: float = 0.01, n_directions: int = 64, levels=None,
+                   duration: float = 10.0, safety: float = 0.8, seed: int = 0, angle_limit: float = 1.0,
+                   **sim):
+    """The level c of the catch region V < c (see the module docstring): `safety` × the smallest
+    level, over `n_directions` rays, at which the clipped LQR first fails to hold. `levels` is
+    the increasing grid of levels tried on every ray (default: 2^(k/4), k = -24..40). Returns
+    `(c, info)` with `info` = dict(first_fail (per ray), max_value_ratio among held runs)."""
+    levels = np.exp2(np.arange(-24, 41) / 4.0) if levels is None else np.asarray(levels, dtype=float)
+    eq = equilibrium_of(system)
+    x_star = np.asarray(eq.state, dtype=float)
+    rays = ray_states(system, dt, n_directions, seed) - x_star
+    x0s = x_star + (np.sqrt(levels)[None, :, None] * rays[:, None, :]).reshape(-1, system.state_dim)
+    held, ratio = (np.asarray(v).reshape(n_directions, len(levels))
+                   for v in simulate_lqr(system, x0s, dt, duration, angle_limit=angle_limit, **sim))
+    first_fail = np.array([levels[np.argmin(h)] if not h.all() else np.inf for h in held])
+    if np.all(np.isinf(first_fail)):
+        raise EmpowermentError("every level held; extend `levels`")
+    below = levels[None, :] < first_fail.min()
+    return safety * float(first_fail.min()), {"first_fail": first_fail,
+                                               "max_value_ratio": float(np.max(ratio[held & below]))}
+
+
+if __name__ == "__main__":  # recompute CATCH_LEVELS
+    jax.config.update("jax_enable_x64", True)
+    from . import systems
+
+    for name in UPRIGHT:
+        c, info = estimate_level(systems.get(name))
+        print(f"{name}: c = {c:.6g} (first failing level over rays: min {np.min(info['first_fail']):.4g}, "
+              f"median {np.median(info['first_fail']):.4g}); max V(t)/V(0) among held runs below it "
+              f"{info['max_value_ratio']:.3g}", flush=True)

@@ -1,0 +1,132 @@
+"""The optional "LQR catch" (not the paper's rule): Riccati solution, region, latch, defaults."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
+
+import empowerment as emp
+from empowerment import catch, control
+
+
+@pytest.mark.parametrize("name", ["pendulum", "double-pendulum", "cart-pole"])
+def test_riccati_and_discretization_match_scipy(name):
+    system = emp.systems.get(name)
+    design = catch.lqr(system, 0.01)
+    A, B = np.asarray(design.A), np.asarray(design.B)
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = expm(M * 0.01)
+    np.testing.assert_allclose(np.asarray(design.Ad), E[:n, :n], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(np.asarray(design.Bd), E[:n, n:], rtol=1e-12, atol=1e-14)
+    S = solve_discrete_are(E[:n, :n], E[:n, n:], np.eye(n), np.eye(m))
+    np.testing.assert_allclose(np.asarray(design.S), S, rtol=1e-8, atol=1e-8 * np.abs(S).max())
+    closed = np.asarray(design.Ad - design.Bd @ design.K)
+    assert np.max(np.abs(np.linalg.eigvals(closed))) < 1.0
+    # As Δt → 0 the discrete cost-to-go per step tends to the continuous one divided by Δt.
+    P = solve_continuous_are(A, B, np.eye(n), np.eye(m))
+    small = catch.lqr(system, 1e-4)
+    np.testing.assert_allclose(np.asarray(small.S) * 1e-4, P, rtol=2e-3)
+
+
+def test_dare_on_a_random_unstable_system():
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(5, 5)) * 0.6
+    B = rng.normal(size=(5, 2))
+    Q = np.diag(rng.uniform(0.5, 2.0, 5))
+    R = np.array([[2.0, 0.3], [0.3, 1.0]])
+    assert np.max(np.abs(np.linalg.eigvals(A))) > 1.0
+    np.testing.assert_allclose(np.asarray(catch.solve_dare(A, B, Q, R)), solve_discrete_are(A, B, Q, R),
+                               rtol=1e-9)
+
+
+def test_upright_equilibria_are_equilibria_and_deviation_wraps():
+    for name, eq in catch.UPRIGHT.items():
+        system = emp.systems.get(name)
+        f = system.drift(jnp.asarray(eq.state), system.params)
+        np.testing.assert_allclose(np.asarray(f), 0.0, atol=1e-12)
+    eq = catch.UPRIGHT["cart-pole"]
+    d = catch.deviation(eq, jnp.array([5.0, 2 * np.pi + 0.1, 0.2, 0.3]))  # cart position dropped
+    np.testing.assert_allclose(np.asarray(d), [0.1, 0.2, 0.3], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["pendulum", "double-pendulum"])
+def test_region_holds_inside_and_fails_clearly_outside(name):
+    # Fresh rays (seed 7, not the calibration's seed 0) at 0.95 c: the clipped LQR holds from every one.
+    system = emp.systems.get(name)
+    c = catch.CATCH_LEVELS[name]
+    inside = catch.ray_states(system, 0.01, 8, seed=7) * np.sqrt(0.95 * c)
+    # Clearly outside: the first link 0.1 rad off upright at rest (the clipped LQR holds θ₁
+    # offsets only up to ≈ 0.012 rad for the double pendulum, the static limit 0.102 for the pendulum).
+    outside = np.zeros(system.state_dim)
+    outside[0] = 0.1 if name == "double-pendulum" else 0.3
+    held, ratio = catch.simulate_lqr(system, np.vstack([inside, outside]), duration=10.0)
+    held = np.asarray(held)
+    assert held[:-1].all()
+    assert not held[-1]
+    _, value, level = catch.make_catch(system, 0.01)
+    assert float(value(jnp.asarray(outside))) > level
+    # The latch's release level leaves ample room for the transient rise of V inside the region.
+    assert np.max(np.asarray(ratio)[:-1]) < control.Controller().catch_release
+
+
+#: Final states of 0.5 s default episodes from hanging, seed 0, computed with the controller
+#: before the catch existed (commit c43eec4).
+REFERENCE = {
+    "pendulum": [3.046497351043882, -0.16106932671642735],
+    "cart-pole": [-0.12068670996460638, 3.29732904363299, -0.46858886482623224, 0.31273993657437593],
+}
+
+
+def test_catch_is_off_by_default_and_default_episodes_are_unchanged():
+    assert control.Controller().catch is None
+    for name in ("pendulum", "cart-pole"):
+        assert control.DEFAULT_CONTROLLERS[name].catch is None
+    # The pendulum's default episode is checked against REFERENCE in the next test.
+
+
+@pytest.mark.slow  # the cart-pole's controller takes minutes to compile on two loaded cores
+def test_cart_pole_default_episode_is_unchanged():
+    ep = control.run_episode(emp.systems.cart_pole(), control.HANGING["cart-pole"],
+                             control.default_controller("cart-pole"), duration=0.5, seed=0)
+    np.testing.assert_allclose(np.asarray(ep.states[-1]), REFERENCE["cart-pole"], rtol=1e-12, atol=1e-13)
+
+
+def test_catch_leaves_the_swing_up_alone_and_takes_over_inside_the_region():
+    pend = emp.systems.pendulum()
+    ctl = control.default_controller("pendulum")
+    plain = control.run_episode(pend, control.HANGING["pendulum"], ctl, duration=0.5, seed=0)
+    np.testing.assert_allclose(np.asarray(plain.states[-1]), REFERENCE["pendulum"], rtol=1e-12, atol=1e-13)
+    # With the catch: from hanging it never engages in 0.5 s (the same episode as the greedy
+    # rule's); from 0.05 rad it engages at once and the actions are the clipped LQR's.
+    on = ctl.replace(catch="lqr")
+    x0s = np.array([control.HANGING["pendulum"], [0.05, 0.0]])
+    eps = control.run_episodes(pend, x0s, [0, 0], on, duration=0.5)
+    np.testing.assert_allclose(np.asarray(eps.states[0]), np.asarray(plain.states), rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(np.asarray(eps.actions[0]), np.asarray(plain.actions), rtol=1e-12, atol=1e-13)
+    action, value, level = catch.make_catch(pend, on.decision_dt)
+    assert float(value(jnp.asarray(x0s[1]))) < level
+    assert not np.asarray(catch.catch_mask(pend, on, eps.states[0])).any()
+    assert np.asarray(catch.catch_mask(pend, on, eps.states[1]))[:-1].all()
+    expected = jax.vmap(action)(eps.states[1, :-1])
+    np.testing.assert_allclose(np.asarray(eps.actions[1]), np.asarray(expected), rtol=1e-12, atol=1e-14)
+    assert np.max(np.abs(np.asarray(eps.actions))) <= 1.0 + 1e-12
+    theta = np.abs(np.asarray(eps.states[1, :, 0]))
+    assert theta[-1] < 0.6 * theta[0] and theta.max() <= theta[0] + 1e-12
+
+
+@pytest.mark.parametrize("kw, needle", [
+    (dict(catch="pid"), "catch"), (dict(catch="lqr", catch_level=-1.0), "catch_level"),
+    (dict(catch="lqr", catch_release=0.5), "catch_release"),
+])
+def test_catch_settings_are_checked(kw, needle):
+    with pytest.raises(emp.EmpowermentError, match=needle):
+        control.Controller(**kw)
+
+
+def test_a_system_without_a_calibrated_level_needs_one():
+    renamed = emp.systems.pendulum().replace(name="my-pendulum")
+    with pytest.raises(emp.EmpowermentError, match="upright"):
+        catch.make_catch(renamed, 0.01)
