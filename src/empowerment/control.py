@@ -28,6 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks
+from . import catch as _catch
+from .catch import CATCHES
 from ._checks import EmpowermentError
 from .discretize import INTEGRATORS, discretize
 from .measures import MEASURES, generalized_empowerment, named_window
@@ -39,7 +41,7 @@ EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode
 
 @dataclasses.dataclass(frozen=True)
 class Controller:
-    """Every choice of the empowerment-maximizing controller, with defaults that work for
+    r"""Every choice of the empowerment-maximizing controller, with defaults that work for
     the pendulum (see each system's `default_controller`).
 
     **Measure:** `measure` ("empowerment", "kicked-cef", "controlled-lyapunov"), `horizon`
@@ -55,6 +57,12 @@ class Controller:
     **True simulation:** `decision_dt` [s] between decisions, `sim_integrator`,
     `sim_substeps` per decision step, `sim_noise` (Wiener intensity of the true plant's
     process noise; 0 for deterministic).
+
+    **Optional extension, not the paper's rule:** `catch` None (default: the greedy rule alone)
+    or "lqr": the "LQR catch" of `empowerment.catch` — once the state enters the estimated
+    region of attraction $\delta x^\top S\,\delta x < c$ of a clipped LQR about upright
+    (`catch_level` c; None: the calibrated `catch.CATCH_LEVELS` of the built-in system), the
+    clipped LQR acts instead of the greedy rule (same bound), until $V > $ `catch_release` × c.
     """
 
     measure: str = "empowerment"
@@ -76,12 +84,21 @@ class Controller:
     sim_integrator: str = "rk4"
     sim_substeps: int = 10
     sim_noise: float = 0.0
+    catch: str | None = None
+    catch_level: float | None = None
+    catch_release: float = 10.0
 
     def __post_init__(self):
         _checks.choice("measure", self.measure, MEASURES)
         _checks.choice("rule", self.rule, RULES)
         _checks.choice("integrator", self.integrator, INTEGRATORS)
         _checks.choice("sim_integrator", self.sim_integrator, INTEGRATORS)
+        if self.catch not in CATCHES:
+            raise EmpowermentError(f"catch must be one of {CATCHES}, got {self.catch!r}")
+        if self.catch_level is not None:
+            _checks.positive_float("catch_level", self.catch_level)
+        if not (isinstance(self.catch_release, (int, float)) and self.catch_release >= 1.0):
+            raise EmpowermentError(f"catch_release must be a number >= 1, got {self.catch_release!r}")
         for name in ("horizon", "dt", "lookahead_dt", "decision_dt"):
             _checks.positive_float(name, getattr(self, name))
         for name in ("power", "process_noise", "sim_noise", "lookahead", "lookahead_noise"):
@@ -243,7 +260,26 @@ def _episode(system, x0, key, *, controller, n):
         xn = plant.step(x, a, w, plant.params)
         return xn, (xn, a, s)
 
-    _, (xs, actions, scores) = jax.lax.scan(body, x0, jax.random.split(key, n), unroll=EPISODE_UNROLL)
+    if c.catch is None:  # the paper's rule alone
+        _, (xs, actions, scores) = jax.lax.scan(body, x0, jax.random.split(key, n), unroll=EPISODE_UNROLL)
+    else:  # the optional LQR catch (not the paper's rule): the latch rides in the carry
+        catch_action, catch_value, level = _catch.make_catch(system, c.decision_dt, c.catch_level)
+
+        def body_catch(carry, k):
+            x, caught = carry
+            caught = _catch.latch(caught, catch_value(x), level, c.catch_release)
+            k_policy, k_plant = jax.random.split(k) if noisy_plant else (k, None)
+            a_greedy, s = policy(x, k_policy)
+            a = jnp.where(caught, catch_action(x), a_greedy)
+            if noisy_plant:
+                w = plant_noise * jax.random.normal(k_plant, (system.noise_dim,))
+            else:
+                w = jnp.zeros(system.noise_dim, dtype=x.dtype)
+            xn = plant.step(x, a, w, plant.params)
+            return (xn, caught), (xn, a, s)
+
+        _, (xs, actions, scores) = jax.lax.scan(body_catch, (x0, jnp.asarray(False)), jax.random.split(key, n),
+                                                unroll=EPISODE_UNROLL)
     times = jnp.arange(n + 1) * c.decision_dt
     return Episode(times, jnp.concatenate([x0[None], xs]), actions, scores)
 
