@@ -362,6 +362,10 @@ DEFAULT_CONTROLLERS = {
                             process_noise=0.1),
     # Double pendulum: no entry. No setting tried reached upright and held it (best: 0.036 rad for
     # 0.16 s); from 0.005 rad off upright the greedy rule falls in ~2.2 s in every setting tried.
+    # The optional LQR catch (catch="lqr", an extension, not the paper's rule) did not help either:
+    # its region (V < 51.2) is never entered; closest swing-up (controlled-lyapunov, t_e 1 s,
+    # observing the angles, lookahead 0.1-0.15 s, Q = 0.1) passes at V = 5.8 c (0.007-0.07 rad
+    # from upright, but too fast): 0 of 8 episodes caught.
 }
 
 
