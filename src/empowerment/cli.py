@@ -170,8 +170,8 @@ def cmd_systems(args) -> dict:
 
 
 def _controller_changes(args) -> dict:
-    return {k: getattr(args, k) for k in ("measure", "horizon", "dt", "power", "lookahead", "rule", "sim_noise")
-            if getattr(args, k) is not None}
+    return {k: getattr(args, k) for k in ("measure", "horizon", "dt", "power", "lookahead", "rule", "sim_noise",
+                                          "catch") if getattr(args, k, None) is not None}
 
 
 def _control_simulator(args) -> dict:
@@ -452,6 +452,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--lookahead", type=_number, default=None, help="Δt', how long a candidate is held before scoring [s]")
     c.add_argument("--rule", choices=("grid", "parabola", "gradient"), default=None, help="candidate rule")
     c.add_argument("--sim-noise", dest="sim_noise", type=_number, default=None, help="process-noise intensity of the true plant")
+    c.add_argument("--catch", choices=("lqr",), default=None,
+                   help="optional extension, not the paper's rule: a clipped LQR takes over inside its estimated "
+                        "region of attraction around upright (built-in systems only; see empowerment.catch)")
     c.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR")
     c.add_argument("--force", action="store_true", help="overwrite existing files in --out")

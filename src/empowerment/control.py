@@ -36,7 +36,16 @@ from .measures import MEASURES, generalized_empowerment, named_window
 from .systems._base import ControlSystem
 
 RULES = ("grid", "parabola", "gradient")
-EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode
+EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode, for d_x <= 2
+
+
+def episode_unroll(state_dim: int) -> int:
+    """Decision steps per loop iteration. Unrolling cuts loop overhead (the pendulum's 30 s
+    episode needs it to stay under 0.3 s) but XLA's compile time grows faster than the body:
+    for the 4-D double pendulum, unroll 4 compiled in 239 s against 44 s for unroll 1 (same
+    loaded 2-core machine) while running only 1.35x faster. So 4-D and larger systems run
+    one decision per iteration."""
+    return EPISODE_UNROLL if state_dim <= 2 else 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,39 +256,37 @@ def _episode(system, x0, key, *, controller, n):
     policy = make_policy(system, c)
     plant = discretize(system, dt=c.decision_dt, method=c.sim_integrator, substeps=c.sim_substeps)
     plant_noise = np.sqrt(c.sim_noise / c.decision_dt)
-
     noisy_plant = c.sim_noise > 0
+    unroll = episode_unroll(system.state_dim)
 
-    def body(x, k):
+    def decide_and_step(x, k, catch_to=None):
         k_policy, k_plant = jax.random.split(k) if noisy_plant else (k, None)
         a, s = policy(x, k_policy)
+        if catch_to is not None:
+            a = catch_to(a)
         if noisy_plant:
             w = plant_noise * jax.random.normal(k_plant, (system.noise_dim,))
         else:
             w = jnp.zeros(system.noise_dim, dtype=x.dtype)
-        xn = plant.step(x, a, w, plant.params)
-        return xn, (xn, a, s)
+        return plant.step(x, a, w, plant.params), a, s
 
+    keys = jax.random.split(key, n)
     if c.catch is None:  # the paper's rule alone
-        _, (xs, actions, scores) = jax.lax.scan(body, x0, jax.random.split(key, n), unroll=EPISODE_UNROLL)
+        def body(x, k):
+            xn, a, s = decide_and_step(x, k)
+            return xn, (xn, a, s)
+
+        _, (xs, actions, scores) = jax.lax.scan(body, x0, keys, unroll=unroll)
     else:  # the optional LQR catch (not the paper's rule): the latch rides in the carry
         catch_action, catch_value, level = _catch.make_catch(system, c.decision_dt, c.catch_level)
 
         def body_catch(carry, k):
             x, caught = carry
             caught = _catch.latch(caught, catch_value(x), level, c.catch_release)
-            k_policy, k_plant = jax.random.split(k) if noisy_plant else (k, None)
-            a_greedy, s = policy(x, k_policy)
-            a = jnp.where(caught, catch_action(x), a_greedy)
-            if noisy_plant:
-                w = plant_noise * jax.random.normal(k_plant, (system.noise_dim,))
-            else:
-                w = jnp.zeros(system.noise_dim, dtype=x.dtype)
-            xn = plant.step(x, a, w, plant.params)
+            xn, a, s = decide_and_step(x, k, lambda a_greedy: jnp.where(caught, catch_action(x), a_greedy))
             return (xn, caught), (xn, a, s)
 
-        _, (xs, actions, scores) = jax.lax.scan(body_catch, (x0, jnp.asarray(False)), jax.random.split(key, n),
-                                                unroll=EPISODE_UNROLL)
+        _, (xs, actions, scores) = jax.lax.scan(body_catch, (x0, jnp.asarray(False)), keys, unroll=unroll)
     times = jnp.arange(n + 1) * c.decision_dt
     return Episode(times, jnp.concatenate([x0[None], xs]), actions, scores)
 
