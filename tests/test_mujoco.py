@@ -208,8 +208,11 @@ def test_run_controller_short_episode():
     assert ep.states.shape == (51, 2) and ep.actions.shape == (50, 1)
     assert np.all(np.abs(ep.actions) <= 1.0) and np.abs(ep.actions).max() > 0.5  # it pumps
     assert s["goal"] == "upright within 0.2 rad" and s["reached_at_s"] is None
-    assert s["plant"] == {"timestep_s": 0.01, "integrator": "mujoco-rk4", "measure_frame_skip": 10,
-                          "plant_frame_skip": 1, "derivatives": "fd"}
+    # As control.make_policy: the measure is one RK4 step of dt = 0.1 s, the rollout and the
+    # plant MuJoCo's own 0.01 s steps.
+    assert s["plant"] == {"timestep_s": 0.01, "integrator": "mujoco-rk4", "plant_frame_skip": 1,
+                          "rollout_frame_skip": 1, "measure_timestep_s": 0.1, "measure_frame_skip": 1,
+                          "derivatives": "fd"}
     assert s["x0"] == [np.pi, 0.0] and s["settings"]["measure"] == "empowerment"
     # The plant is MuJoCo's step: replaying the actions reproduces the states.
     plant = emj.load("pendulum")
@@ -217,8 +220,8 @@ def test_run_controller_short_episode():
     for a in ep.actions[:10]:
         x = plant.step(x, a)
     np.testing.assert_array_equal(x, ep.states[10])
-    with pytest.raises(emp.EmpowermentError, match="timestep"):
-        emj.run_controller("pendulum", changes={"dt": 0.015, "horizon": 0.45, "lookahead": 0.45}, duration=0.1)
+    with pytest.raises(emp.EmpowermentError, match="decision_dt = 0.015 s is not a whole number of MuJoCo timesteps"):
+        emj.run_controller("pendulum", changes={"decision_dt": 0.015}, duration=0.3)
 
 
 def test_landscape_on_a_mujoco_model_matches_the_builtin():

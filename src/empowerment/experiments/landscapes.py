@@ -172,6 +172,8 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
             done[lo:hi] = True
             if partial_path is not None:
                 outputs.save_partial(partial_path, key, values, done)
+            if host:  # the host path has reported its progress state by state
+                continue
         if progress is not None:
             progress(hi, total)
     wall = time.perf_counter() - start
