@@ -147,3 +147,15 @@ def test_reproduce_quick(tmp_path):
         assert (tmp_path / f"{n}.png").exists() and f"{n}.png" in report
     numbers = json.loads((tmp_path / "numbers.json").read_text())
     assert numbers["figures"]["fig2"]["empowerment"]["reached_at_s"] is not None
+
+
+def test_fig3_convergence_orders():
+    # Fourfold refinement: Euler (the paper's discretization) is first order, changes shrink ≈ 4×;
+    # RK4's Gramian is a Riemann sum with O(Δt²) error, ≈ 16×. Bands of ±25% allow the higher-order
+    # terms at Δt = 0.016 s while telling the orders apart (and failing for a wrong Δt vs √Δt scaling).
+    from empowerment.experiments import fig3
+
+    rows = {r["integrator"]: np.abs(np.diff(r["values"])) for r in fig3.compute(quick=True)["rows"]}
+    euler, rk4 = rows["euler"][:-1] / rows["euler"][1:], rows["rk4"][:-1] / rows["rk4"][1:]
+    assert np.all((euler > 3.0) & (euler < 5.0)), euler
+    assert np.all((rk4 > 12.0) & (rk4 < 20.0)), rk4

@@ -14,23 +14,28 @@ from ._shared import controller_landscape, episode, fmt_time, save
 
 SLICES = ((0, 1), (2, 3), (0, 2))
 
+#: The greedy setting that came closest to upright of those tried (README, "Double pendulum"):
+#: it pumps the links up but does not hold them. The slices show the paper's measure.
+TRAVERSAL = control.Controller(measure="controlled-lyapunov", horizon=1.0, observation=(0, 1), lookahead=0.1,
+                               process_noise=0.1)
+
 
 def compute(quick: bool = False, seed: int = 0) -> dict:
     dp = systems.double_pendulum()
     ctl = control.default_controller("double-pendulum")
     grid = (21, 21) if quick else (101, 101)
     slices = [controller_landscape(dp, ctl, axes=ax, grid=grid) for ax in SLICES]
-    duration = 2.0 if quick else 30.0
-    ep, summary, wall = episode(dp, ctl, duration, seed)
+    duration = 30.0 if quick else 60.0
+    ep, summary, wall = episode(dp, TRAVERSAL, duration, seed)
     return {"system": dp, "controller": ctl, "slices": slices, "episode": ep, "summary": summary,
-            "duration": duration}
+            "duration": duration, "traversal": TRAVERSAL}
 
 
 def plot(data):
     fig, axes = plotting.subplots(2, 3, figsize=(12, 7), height_ratios=[1.6, 1])
     ep = data["episode"]
     for k, ds in enumerate(data["slices"]):
-        traj = [("traversal from hanging", ep.states)] if k == 0 else ()
+        traj = [("greedy traversal from hanging", ep.states)] if k == 0 else ()
         plotting.landscape_axes(axes[0, k], ds, trajectories=traj,
                                 title=f"slice ({', '.join(plotting.symbol(d) for d in ds[next(iter(ds.data_vars))].dims)}),"
                                       " others 0")
@@ -44,14 +49,16 @@ def plot(data):
     axes[1, 1].set_ylabel("angular velocity [rad/s]")
     axes[1, 1].legend(fontsize=7)
     axes[1, 2].step(ep.times[:-1], ep.actions[:, 0], where="post", lw=0.8, color="tab:red")
-    axes[1, 2].set_ylabel("action (shoulder torque) [N m]")
+    axes[1, 2].set_ylabel("action (torque at the middle joint) [N m]")
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
-    c = data["controller"]
+    c, tr = data["controller"], data["traversal"]
     fig.suptitle(f"Fig. 4: double pendulum, {plotting.MEASURE_LABELS[c.measure]} ($t_e$ = {c.horizon:g} s, "
-                 f"$\\Delta t$ = {c.dt:g} s, P = {c.power:g}); the greedy controller does not balance it "
-                 f"(upright: {fmt_time(data['summary']['reached_at_s'])})")
+                 f"$\\Delta t$ = {c.dt:g} s, P = {c.power:g})\nTraversal: greedy "
+                 f"{plotting.MEASURE_LABELS[tr.measure]} ($t_e$ = {tr.horizon:g} s, observing the angles, "
+                 f"lookahead {tr.lookahead:g} s): pumps up, does not balance (upright: "
+                 f"{fmt_time(data['summary']['reached_at_s'])}, closest {float(err.min()):.2f} rad)", fontsize=10)
     return fig
 
 
@@ -72,8 +79,10 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
               f"Measured ({data['slices'][0].attrs['grid']} grid per slice, others at 0):\n\n"
               "| slice | maximum | minimum |\n|---|---|---|\n" + "\n".join(lines) +
               f"\n\nTraversal ({data['duration']:g} s from hanging, seed {0}): upright {fmt_time(s['reached_at_s'])}, "
-              f"closest approach to upright {float(err.min()):.3f} rad (from hanging at rest the three candidates "
-              "score symmetrically, so the parabola rule applies ≈ 0 and the pendulum stays hanging). **Not reproduced:** this library's greedy "
-              "controller does not balance the double pendulum in any setting tried; the episode is drawn as it is.\n\n"
+              f"closest approach to upright {float(err.min()):.3f} rad, with the greedy setting that came closest of "
+              "those tried (controlled Lyapunov, t_e = 1 s, observing the angles, lookahead 0.1 s, Q = 0.1; with the "
+              "empowerment settings of the slices the three candidates score symmetrically at rest and it stays "
+              "hanging). **Not reproduced:** this library's greedy controller does not balance the double pendulum "
+              "in any setting tried; the episode is drawn as it is.\n\n"
               "![Fig. 4](fig4.png)\n")
     return {"files": files, "report": report, "numbers": {"summary": s, "min_upright_error_rad": float(err.min())}}
