@@ -130,3 +130,17 @@ def test_a_system_without_a_calibrated_level_needs_one():
     renamed = emp.systems.pendulum().replace(name="my-pendulum")
     with pytest.raises(emp.EmpowermentError, match="upright"):
         catch.make_catch(renamed, 0.01)
+
+
+def test_calibrated_level_is_refused_outside_its_calibration():
+    # S scales like 1/Δt: the pendulum's calibrated level must not be reused at another step,
+    # bound or parameter set.
+    pend = emp.systems.pendulum()
+    catch.make_catch(pend, 0.01)  # the calibration itself
+    with pytest.raises(emp.EmpowermentError, match="catch_level"):
+        catch.make_catch(pend, 0.02)
+    with pytest.raises(emp.EmpowermentError, match="catch_level"):
+        catch.make_catch(pend.replace(action_bound=2.0), 0.01)
+    with pytest.raises(emp.EmpowermentError, match="catch_level"):
+        catch.make_catch(emp.systems.pendulum(m=2.0), 0.01)
+    catch.make_catch(pend, 0.02, level=10.0)  # an explicit level is the user's call

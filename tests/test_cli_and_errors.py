@@ -254,3 +254,47 @@ def test_control_gym_unknown_env_exits_2(capsys):
     pytest.importorskip("gymnasium")
     assert main(["control", "gym:CartPole-v1"]) == 2
     assert "Pendulum-v1" in capsys.readouterr().err
+
+
+def test_config_top_level_keys_are_shared_and_a_table_is_strict(tmp_path, capsys):
+    # `system` at the top level is for the commands that take it; `systems` skips it. An unknown
+    # key inside a command's own table is still an error.
+    cfg = tmp_path / "run.toml"
+    cfg.write_text('system = "pendulum"\n[control]\nduration = 0.5\nmeasure = "kicked-cef"\n')
+    assert main(["systems", "--config", str(cfg), "--json"]) == 0
+    assert "pendulum" in json.loads(capsys.readouterr().out)
+    assert main(["control", "--config", str(cfg), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["duration_s"] == 0.5 and r["settings"]["measure"] == "kicked-cef" and r["system"] == "pendulum"
+    cfg.write_text('[systems]\nsystem = "pendulum"\n')
+    assert main(["systems", "--config", str(cfg)]) == 2
+    assert "unknown setting 'system'" in capsys.readouterr().err
+
+
+def test_config_that_is_not_utf8_or_a_file_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe")
+    assert main(["value", "pendulum", "--state", "0,0", "--config", str(bad)]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+    assert main(["value", "pendulum", "--state", "0,0", "--config", str(tmp_path)]) == 2
+    assert "cannot be read" in capsys.readouterr().err
+
+
+def test_simulator_plants_refuse_settings_they_would_ignore(capsys):
+    pytest.importorskip("gymnasium")
+    assert main(["control", "gym:Pendulum-v1", "--catch", "lqr", "--duration", "1"]) == 2
+    assert "catch" in capsys.readouterr().err
+    assert main(["control", "gym:Pendulum-v1", "--sim-noise", "0.1", "--duration", "1"]) == 2
+    assert "sim_noise" in capsys.readouterr().err
+
+
+def test_mujoco_bad_input_exits_2(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    assert main(["control", f"mujoco:{tmp_path / 'none.xml'}", "--duration", "1"]) == 2
+    assert "not found" in capsys.readouterr().err
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body><joint type='hinge'/></body></mujoco>")
+    assert main(["value", f"mujoco:{broken}", "--state", "0,0"]) == 2
+    assert "MuJoCo could not load" in capsys.readouterr().err
+    assert main(["control", "mujoco:pendulum", "--lookahead", "0.015", "--duration", "1"]) == 2
+    assert "lookahead" in capsys.readouterr().err

@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import EmpowermentError
+from ._checks import EmpowermentError, is_concrete
 from .discretize import discretize
 from .systems._base import ControlSystem
 
@@ -72,6 +72,30 @@ UPRIGHT = {
 #: 0.8 × the smallest failing level over 64 rays, held = converged after 10 s without leaving
 #: 1 rad).
 CATCH_LEVELS: dict[str, float] = {"pendulum": 60.8874, "double-pendulum": 51.2, "cart-pole": 36.2039}
+#: The conditions `CATCH_LEVELS` were calibrated under; elsewhere a level must be given.
+#: ($S$ scales like $1/\Delta t$, so a level is meaningless at another decision step.)
+CALIBRATION = {"decision_dt": 0.01, "action_bound": 1.0}
+
+
+def _calibrated_level(system: ControlSystem, dt: float) -> float:
+    """`CATCH_LEVELS[system.name]`, refused where the calibration does not apply: another
+    decision step or action bound, or (when they are concrete) other parameters."""
+    from . import systems
+
+    if system.name not in CATCH_LEVELS:
+        raise EmpowermentError(f"no calibrated catch level for {system.name!r}; pass catch_level "
+                               "(see empowerment.catch.estimate_level)")
+    same = (abs(dt - CALIBRATION["decision_dt"]) < 1e-12 and system.action_bound == CALIBRATION["action_bound"])
+    if same and is_concrete(system.params):
+        defaults = systems.get(system.name).params
+        same = all(np.allclose(np.asarray(a), np.asarray(b), rtol=0, atol=0) for a, b in
+                   zip(jax.tree_util.tree_leaves(system.params), jax.tree_util.tree_leaves(defaults)))
+    if not same:
+        raise EmpowermentError(
+            f"the catch level of {system.name!r} was calibrated at decision_dt = {CALIBRATION['decision_dt']} s, "
+            f"action bound {CALIBRATION['action_bound']} and the default parameters; for other settings pass "
+            "catch_level (see empowerment.catch.estimate_level)")
+    return CATCH_LEVELS[system.name]
 
 
 class LQR(NamedTuple):
@@ -165,10 +189,7 @@ def make_catch(system: ControlSystem, dt: float, level: float | None = None):
     `action(x) = clip(-K δx, -b, b)`, `value(x) = δxᵀ S δx`, and the level c of the region."""
     eq = equilibrium_of(system)
     if level is None:
-        if system.name not in CATCH_LEVELS:
-            raise EmpowermentError(f"no calibrated catch level for {system.name!r}; pass catch_level "
-                                   "(see empowerment.catch.estimate_level)")
-        level = CATCH_LEVELS[system.name]
+        level = _calibrated_level(system, dt)
     design = lqr(system, dt, equilibrium=eq)
     bound = system.action_bound
 

@@ -320,6 +320,8 @@ def _format_control(r: dict) -> str:
 def _format_systems(r: dict) -> str:
     lines = []
     for name, s in r.items():
+        if not isinstance(s, dict):  # e.g. config_file
+            continue
         lines.append(f"{name}: {s['description']}")
         lines.append(f"    state: {', '.join(s['state'])}; action: {s['action_dim']} "
                      f"[{s['action_units']}], bound {s['action_bound']}")
@@ -340,30 +342,34 @@ def _config_text(value) -> str:
     return str(value)
 
 
-def _load_config(path: Path, command: str) -> dict:
-    """Settings for `command` from a TOML file: top-level keys, overridden by those in a table
-    named after the command (e.g. `[control]`). Keys are flag names without the dashes
-    (`obs-noise` or `obs_noise`)."""
+def _load_config(path: Path, command: str) -> tuple[dict, dict]:
+    """Settings for `command` from a TOML file: `(shared, own)`, the top-level keys (shared by
+    every command) and those of a table named after the command (e.g. `[control]`), which win.
+    Keys are flag names without the dashes (`obs-noise` or `obs_noise`)."""
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise UsageError(f"--config file not found: {path}") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise UsageError(f"--config {path} is not valid TOML: {exc}") from None
-    settings = {k: v for k, v in data.items() if not isinstance(v, dict)}
-    section = data.get(command, {})
-    if not isinstance(section, dict):
+    except OSError as exc:
+        raise UsageError(f"--config {path} cannot be read: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"--config {path} is not valid TOML (UTF-8): {exc}") from None
+    shared = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    own = data.get(command, {})
+    if not isinstance(own, dict):
         raise UsageError(f"--config {path}: [{command}] must be a table")
-    settings.update(section)
-    return settings
+    return shared, own
 
 
-def _apply_config(subparser: argparse.ArgumentParser, settings: dict, path: Path) -> None:
+def _apply_config(subparser: argparse.ArgumentParser, shared: dict, own: dict, path: Path) -> None:
     """Make the file's settings the subcommand's defaults, so flags given on the command line
-    still override them. Each value goes through the same parser its flag uses."""
+    still override them. Each value goes through the same parser its flag uses. A top-level
+    key the command does not take is skipped (it is for another command); an unknown key in the
+    command's own table is an error."""
     actions = {a.dest: a for a in subparser._actions if a.dest not in ("help", "config")}
     defaults = {}
+    settings = {**{k: v for k, v in shared.items() if k.replace("-", "_") in actions}, **own}
     for key, value in settings.items():
         dest = key.replace("-", "_")
         action = actions.get(dest)
@@ -518,7 +524,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(run=cmd_reproduce, fmt=_format_reproduce)
 
     s = sub.add_parser("systems", help="list the built-in systems and their parameters",
-                       description="List the built-in systems, their state, action and parameters.")
+                       description="List the built-in systems, their state, action and parameters.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="examples:\n  empowerment systems\n  empowerment systems --json\n")
     s.add_argument("--json", action="store_true", help="print JSON")
     _config_option(s)
     s.set_defaults(run=cmd_systems, fmt=_format_systems)
@@ -536,7 +544,12 @@ def _settings_from_file(parser: argparse.ArgumentParser, argv: list[str]) -> Non
     command = next((t for t in argv if t in subparsers.choices), None)
     if command is None:
         raise UsageError("--config needs a command (value, control, landscape, reproduce, systems)")
-    _apply_config(subparsers.choices[command], _load_config(known.config, command), known.config)
+    shared, own = _load_config(known.config, command)
+    known_anywhere = {a.dest for sp in subparsers.choices.values() for a in sp._actions}
+    typos = [k for k in shared if k.replace("-", "_") not in known_anywhere]
+    if typos:
+        raise UsageError(f"--config {known.config}: unknown setting {typos[0]!r} (no command takes it)")
+    _apply_config(subparsers.choices[command], shared, own, known.config)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -244,6 +244,12 @@ def run_controller(env_id: str, *, changes: dict | None = None, duration: float 
     gym = _gym()
     env_id = _env_id(env_id)
     controller = default_controller(env_id, **(changes or {}))
+    if controller.catch is not None:
+        raise EmpowermentError("catch='lqr' (the optional LQR catch) runs in compiled episodes of built-in "
+                               "systems only, not on a Gymnasium plant; leave catch unset")
+    if controller.sim_noise > 0:
+        raise EmpowermentError(f"sim_noise must be 0 for {env_id}: the environment itself is the plant and "
+                               "adds no noise of ours (Acrobot-v1's own torque_noise_max is its setting)")
     duration = _checks.positive_float("duration", duration)
     env = gym.make(env_id)
     try:

@@ -64,7 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _checks
-from .._checks import EmpowermentError
+from .._checks import EmpowermentError, NonFiniteDynamicsError
 from ..systems._base import BlackBoxSystem
 from . import require
 
@@ -220,6 +220,22 @@ class _Stepper:
         d.qacc_warmstart[:] = 0.0
         d.qfrc_applied[:] = 0.0
         d.xfrc_applied[:] = 0.0
+        for w in self._bad:
+            d.warning[w].number = 0
+
+    @property
+    def _bad(self):
+        W = self.mj.mjtWarning
+        return (W.mjWARN_BADQPOS, W.mjWARN_BADQVEL, W.mjWARN_BADQACC, W.mjWARN_BADCTRL)
+
+    def _raise_if_reset(self, x, a):
+        """MuJoCo replaces a NaN/Inf/huge state (or ctrl) by a reset to qpos0 and only warns:
+        turn that into an error rather than a finite, wrong state."""
+        bad = [str(w).rsplit("_", 1)[-1] for w in self._bad if self.d.warning[w].number > 0]
+        if bad:
+            raise NonFiniteDynamicsError(
+                f"MuJoCo found a NaN, Inf or huge value in {', '.join(bad)} stepping from state {np.asarray(x).tolist()} "
+                f"with action {np.asarray(a).tolist()} (it would reset the simulation; the result is refused)")
 
     def _get(self):
         d = self.d
@@ -239,6 +255,7 @@ class _Stepper:
         x, a = self._check(x, a)
         self._set(x, a)
         self.mj.mj_step(self.m, self.d, self.fs)
+        self._raise_if_reset(x, a)
         return self._get()
 
     def jacobians(self, x, a):
@@ -258,6 +275,7 @@ class _Stepper:
             A = Ak @ A
             B = Ak @ B + Bk
             mj.mj_step(m, d)
+        self._raise_if_reset(x, a)
         return self._get(), A, B
 
     def _tangent_diff(self, x1, x2):
@@ -419,6 +437,9 @@ def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0,
     model, path = load_model(spec)
     builtin = builtin_name(spec)
     ctl = control.default_controller(builtin or "", **(changes or {}))
+    if ctl.catch is not None:
+        raise EmpowermentError("catch='lqr' (the optional LQR catch) runs in compiled episodes of built-in "
+                               "systems only, not on a MuJoCo plant; leave catch unset")
     ts = float(model.opt.timestep)
     label = str(spec) if path is None or builtin else path.stem
     name = f"mujoco:{ALIASES.get(label, label)}" if isinstance(spec, (str, Path)) else "mujoco"
@@ -439,9 +460,7 @@ def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0,
     if x0 is None:
         x0 = (np.array(control.HANGING[builtin]) if builtin in control.HANGING
               else np.concatenate([model.qpos0, np.zeros(model.nv + model.na)]))
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (plant.state_dim,):
-        raise EmpowermentError(f"x0 needs {plant.state_dim} values ({', '.join(plant.state_names)}), got {x0.size}")
+    x0 = np.asarray(_checks.state_vector(x0, plant.state_dim, "x0"), dtype=float)
     policy = host_policy(measure_sys, ctl, rollout=rollout)
     noise_scale = np.sqrt(ctl.sim_noise / ctl.decision_dt)
     rng = np.random.default_rng(seed)

@@ -78,7 +78,7 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
               "pendulum upright.\n\n"
               f"Measured ({data['slices'][0].attrs['grid']} grid per slice, others at 0):\n\n"
               "| slice | maximum | minimum |\n|---|---|---|\n" + "\n".join(lines) +
-              f"\n\nTraversal ({data['duration']:g} s from hanging, seed {0}): upright {fmt_time(s['reached_at_s'])}, "
+              f"\n\nTraversal ({data['duration']:g} s from hanging, seed {seed}): upright {fmt_time(s['reached_at_s'])}, "
               f"closest approach to upright {float(err.min()):.3f} rad, with the greedy setting that came closest of "
               "those tried (controlled Lyapunov, t_e = 1 s, observing the angles, lookahead 0.1 s, Q = 0.1; with the "
               "empowerment settings of the slices the three candidates score symmetrically at rest and it stays "
