@@ -77,7 +77,9 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
               "| measure | state (θ, θ̇) | " + " | ".join(f"Δt={dt:g}" for dt in DTS) +
               " | successive change ratios |\n|---|---|" + "---|" * (len(DTS) + 1) + "\n" + "\n".join(lines) +
               "\n\nA ratio near 4 means first-order convergence in Δt under fourfold refinement (Euler, the paper's "
-              "discretization), near 16 second order (RK4).\n\n"
+              "discretization), near 16 second order (RK4). The controlled Lyapunov measure (one action step, "
+              "the final state observed) has no positive limit: the energy P spent in one step of length Δt moves the "
+              "state by O(√(PΔt)), so its value itself falls ≈ 4× per refinement, C ∝ Δt, for either integrator.\n\n"
               "![Fig. 3](fig3.png)\n")
     return {"files": files, "report": report,
             "numbers": {f"{r['measure']}/{r['integrator']}": {"state": r["state"].tolist(), "dt": list(DTS),
