@@ -187,25 +187,31 @@ def jacobi_eigvalsh(M, sweeps: int | None = None):
     n = M.shape[-1]
     sweeps = n + 2 if sweeps is None else sweeps
     tiny = jnp.finfo(M.dtype).tiny
-    for _ in range(sweeps):
+
+    def rotate(M, p, q):
+        app, aqq, apq = M[..., p, p], M[..., q, q], M[..., p, q]
+        active = jnp.abs(apq) > tiny
+        tau = (aqq - app) / (2.0 * jnp.where(active, apq, 1.0))
+        big = jnp.abs(tau) > 1e150  # t ≈ 1/(2τ) without overflowing τ²
+        root = jnp.sqrt(1.0 + jnp.where(big, 0.0, tau * tau))
+        t = jnp.where(big, 0.5 / jnp.where(big, tau, 1.0), jnp.where(tau >= 0, 1.0, -1.0) / (jnp.abs(tau) + root))
+        t = jnp.where(active, t, 0.0)
+        c = (1.0 / jnp.sqrt(1.0 + t * t))[..., None]
+        s = t[..., None] * c
+        Mp, Mq = M[..., p, :], M[..., q, :]
+        M = M.at[..., p, :].set(c * Mp - s * Mq).at[..., q, :].set(s * Mp + c * Mq)
+        Mp, Mq = M[..., :, p], M[..., :, q]
+        return M.at[..., :, p].set(c * Mp - s * Mq).at[..., :, q].set(s * Mp + c * Mq)
+
+    def sweep(_, M):
         for p in range(n - 1):
             for q in range(p + 1, n):
-                app, aqq, apq = M[..., p, p], M[..., q, q], M[..., p, q]
-                active = jnp.abs(apq) > tiny
-                tau = (aqq - app) / (2.0 * jnp.where(active, apq, 1.0))
-                big = jnp.abs(tau) > 1e150  # t ≈ 1/(2τ) without overflowing τ²
-                root = jnp.sqrt(1.0 + jnp.where(big, 0.0, tau * tau))
-                t = jnp.where(big, 0.5 / jnp.where(big, tau, 1.0),
-                              jnp.where(tau >= 0, 1.0, -1.0) / (jnp.abs(tau) + root))
-                t = jnp.where(active, t, 0.0)
-                c = 1.0 / jnp.sqrt(1.0 + t * t)
-                s = t * c
-                Mp, Mq = M[..., p, :], M[..., q, :]
-                M = M.at[..., p, :].set(c[..., None] * Mp - s[..., None] * Mq)
-                M = M.at[..., q, :].set(s[..., None] * Mp + c[..., None] * Mq)
-                Mp, Mq = M[..., :, p], M[..., :, q]
-                M = M.at[..., :, p].set(c[..., None] * Mp - s[..., None] * Mq)
-                M = M.at[..., :, q].set(s[..., None] * Mp + c[..., None] * Mq)
+                M = rotate(M, p, q)
+        return M
+
+    # One sweep per loop iteration: unrolling every sweep made one expression thousands of
+    # operations deep, which is slow to compile and deep for XLA's recursive code emitters.
+    M = jax.lax.fori_loop(0, sweeps, sweep, M)
     return jnp.diagonal(M, axis1=-2, axis2=-1)
 
 
