@@ -254,29 +254,3 @@ def test_small_eigenvalue_closed_forms(n, cond):
     # closed forms avoid cancellation so 1e-12·‖S‖ is a safe bound even at cond 1e6.
     np.testing.assert_allclose(got_sym, ref_sym, rtol=1e-9, atol=1e-12 * ref_sym[0])
     np.testing.assert_allclose(got_gen, ref_gen, rtol=1e-9, atol=1e-12 * ref_gen[0])
-
-
-@pytest.mark.parametrize("n", [3, 4, 5, 6])
-def test_small_pure_jax_eigensolvers_match_lapack(n):
-    # The pure-JAX paths used for d_y <= SMALL_MAX_DIM (no LAPACK custom calls) must agree with
-    # LAPACK to rounding: random, graded over 15 decades, and nearly repeated eigenvalues.
-    from scipy.linalg import eigh
-
-    from empowerment import capacity
-
-    rng = np.random.default_rng(n)
-    A = rng.normal(size=(300, n, n))
-    Q = np.linalg.qr(rng.normal(size=(300, n, n)))[0]
-    D = 10.0 ** rng.uniform(-12, 3, size=(300, n))
-    D[:150, 1] = D[:150, 0] * (1 + 1e-9)
-    for M in (A @ np.swapaxes(A, -1, -2), Q @ (D[..., None] * np.swapaxes(Q, -1, -2))):
-        got = np.sort(np.asarray(capacity.symmetric_eigvals(jnp.asarray(M))), axis=-1)
-        scale = np.linalg.norm(M, axis=(1, 2))[:, None]
-        assert np.max(np.abs(got - np.linalg.eigvalsh(M)) / scale) < 1e-13
-    S = A @ np.swapaxes(A, -1, -2)
-    N = S[::-1] + 0.1 * np.eye(n)
-    got = np.asarray(capacity.generalized_eigvals(jnp.asarray(S), jnp.asarray(N)))
-    ref = np.stack([eigh(s, nn, eigvals_only=True)[::-1] for s, nn in zip(S, N)])
-    assert np.max(np.abs(got - ref) / ref[:, :1]) < 1e-12
-    L = np.asarray(capacity.cholesky_unrolled(jnp.asarray(N)))
-    np.testing.assert_allclose(L, np.linalg.cholesky(N), rtol=1e-12, atol=1e-14)

@@ -114,8 +114,7 @@ def symmetric_eigvals(M):
     """Eigenvalues of a small symmetric PSD matrix, in closed form for sizes 1 and 2.
 
     The closed form avoids a LAPACK call per state in large batches and has finite gradients
-    at repeated eigenvalues; sizes up to `SMALL_MAX_DIM` use `jacobi_eigvalsh` (pure JAX), larger
-    ones `jnp.linalg.eigvalsh` (LAPACK)."""
+    at repeated eigenvalues; larger sizes use `jnp.linalg.eigvalsh`."""
     n = M.shape[-1]
     if n == 1:
         return M[..., 0]
@@ -129,10 +128,7 @@ def symmetric_eigvals(M):
         # small = det / big avoids the cancellation in mean - r for ill-conditioned Gramians.
         small = jnp.where(big > 0, det / jnp.where(big > 0, big, 1.0), 0.0)
         return jnp.stack([big, jnp.maximum(small, 0.0)], axis=-1)
-    M = 0.5 * (M + jnp.swapaxes(M, -1, -2))
-    if n <= SMALL_MAX_DIM:
-        return jacobi_eigvalsh(M)
-    return jnp.linalg.eigvalsh(M)
+    return jnp.linalg.eigvalsh(0.5 * (M + jnp.swapaxes(M, -1, -2)))
 
 
 def generalized_eigvals(S, N):
@@ -140,8 +136,7 @@ def generalized_eigvals(S, N):
     channel with signal covariance S and noise covariance N), largest first.
 
     Sizes 1 and 2 in closed form (roots of $\det(S - \lambda N) = 0$); larger sizes whiten with
-    the Cholesky factor of N (unrolled up to `SMALL_MAX_DIM`, else LAPACK) and take the
-    symmetric eigenvalues."""
+    the Cholesky factor of N and call `eigvalsh`."""
     n = S.shape[-1]
     if n == 1:
         return S[..., 0] / N[..., 0, 0]
@@ -156,83 +151,7 @@ def generalized_eigvals(S, N):
         big = (b + r) / (2.0 * det_n)
         small = jnp.where(big > 0, det_s / (det_n * jnp.where(big > 0, big, 1.0)), 0.0)
         return jnp.stack([big, small], axis=-1)
-    if n <= SMALL_MAX_DIM:
-        L = cholesky_unrolled(N)
-        Sw = forward_substitution(L, jnp.swapaxes(forward_substitution(L, S), -1, -2))
-        return jnp.maximum(jnp.sort(jacobi_eigvalsh(0.5 * (Sw + jnp.swapaxes(Sw, -1, -2))), axis=-1)[..., ::-1], 0.0)
     L = jnp.linalg.cholesky(N)
     X = jax.scipy.linalg.solve_triangular(L, S, lower=True)
     Sw = jax.scipy.linalg.solve_triangular(L, X.T, lower=True)
     return jnp.maximum(jnp.linalg.eigvalsh(0.5 * (Sw + Sw.T))[::-1], 0.0)
-
-
-# ------------------------------------------------------------- small matrices in pure JAX
-# Batched LAPACK calls (syevd, potrf, trsm) cost a library call per state and, with jaxlib
-# 0.10.2 and several XLA host devices running them at once, were seen to deadlock (a double-
-# pendulum landscape hung with every thread waiting). For the small matrices of a measure
-# (d_y ≤ SMALL_MAX_DIM) these loops are traced into plain arithmetic instead.
-
-SMALL_MAX_DIM = 6
-
-
-def jacobi_eigvalsh(M, sweeps: int | None = None):
-    r"""Eigenvalues of symmetric `M` (..., n, n) by cyclic Jacobi rotations (unsorted).
-
-    Each rotation zeroes $M_{pq}$ with $t = \mathrm{sgn}(\tau)/(|\tau| + \sqrt{1+\tau^2})$,
-    $\tau = (M_{qq} - M_{pp})/2M_{pq}$ (Golub & Van Loan, Alg. 8.5.3); the off-diagonal norm
-    falls quadratically once small, so a fixed number of sweeps reaches rounding level. The
-    default, n + 2 sweeps, is one more than the fewest that reached 3e-15·|M| on 2000 random,
-    graded (eigenvalues over 15 decades) and clustered matrices for each n ≤ 6 (checked against
-    `numpy.linalg.eigvalsh` in the tests)."""
-    n = M.shape[-1]
-    sweeps = n + 2 if sweeps is None else sweeps
-    tiny = jnp.finfo(M.dtype).tiny
-
-    def rotate(M, p, q):
-        app, aqq, apq = M[..., p, p], M[..., q, q], M[..., p, q]
-        active = jnp.abs(apq) > tiny
-        tau = (aqq - app) / (2.0 * jnp.where(active, apq, 1.0))
-        big = jnp.abs(tau) > 1e150  # t ≈ 1/(2τ) without overflowing τ²
-        root = jnp.sqrt(1.0 + jnp.where(big, 0.0, tau * tau))
-        t = jnp.where(big, 0.5 / jnp.where(big, tau, 1.0), jnp.where(tau >= 0, 1.0, -1.0) / (jnp.abs(tau) + root))
-        t = jnp.where(active, t, 0.0)
-        c = (1.0 / jnp.sqrt(1.0 + t * t))[..., None]
-        s = t[..., None] * c
-        Mp, Mq = M[..., p, :], M[..., q, :]
-        M = M.at[..., p, :].set(c * Mp - s * Mq).at[..., q, :].set(s * Mp + c * Mq)
-        Mp, Mq = M[..., :, p], M[..., :, q]
-        return M.at[..., :, p].set(c * Mp - s * Mq).at[..., :, q].set(s * Mp + c * Mq)
-
-    def sweep(_, M):
-        for p in range(n - 1):
-            for q in range(p + 1, n):
-                M = rotate(M, p, q)
-        return M
-
-    # One sweep per loop iteration: unrolling every sweep made one expression thousands of
-    # operations deep, which is slow to compile and deep for XLA's recursive code emitters.
-    M = jax.lax.fori_loop(0, sweeps, sweep, M)
-    return jnp.diagonal(M, axis1=-2, axis2=-1)
-
-
-def cholesky_unrolled(N):
-    """Lower Cholesky factor of positive-definite `N` (..., n, n), unrolled for small n."""
-    n = N.shape[-1]
-    L = [[None] * n for _ in range(n)]
-    for j in range(n):
-        diag = N[..., j, j] - sum(L[j][k] ** 2 for k in range(j))
-        L[j][j] = jnp.sqrt(diag)
-        for i in range(j + 1, n):
-            L[i][j] = (N[..., i, j] - sum(L[i][k] * L[j][k] for k in range(j))) / L[j][j]
-    zero = jnp.zeros_like(N[..., 0, 0])
-    return jnp.stack([jnp.stack([L[i][j] if j <= i else zero for j in range(n)], axis=-1) for i in range(n)], axis=-2)
-
-
-def forward_substitution(L, B):
-    """$L^{-1}B$ for lower-triangular `L` (..., n, n) and `B` (..., n, m), unrolled for small n."""
-    n = L.shape[-1]
-    rows = []
-    for i in range(n):
-        acc = B[..., i, :] - sum(L[..., i, k, None] * rows[k] for k in range(i))
-        rows.append(acc / L[..., i, i, None])
-    return jnp.stack(rows, axis=-2)

@@ -239,6 +239,9 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller = Con
     # Episodes are independent: split them evenly over the local devices (one per core with
     # `use_cpu_cores`), dispatch asynchronously, and gather.
     devices = jax.local_devices()
+    observed = system.observed_dim if controller.observation is None else len(controller.observation)
+    if observed > 2:  # the measure's eigenvalues come from LAPACK: one device (see landscape.calls_lapack)
+        devices = devices[:1]
     parts = np.array_split(np.arange(x0s.shape[0]), min(len(devices), x0s.shape[0]))
     # Slice on the host: indexing a device array would queue behind the first device's work.
     x0s_host, keys_host = np.asarray(x0s), np.asarray(keys)

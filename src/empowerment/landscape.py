@@ -65,12 +65,24 @@ def _batched(fn):
     return jax.jit(jax.vmap(fn))
 
 
+@functools.lru_cache(maxsize=64)
+def calls_lapack(fn, state_dim: int, dtype=None) -> bool:
+    """Whether `fn` (one state → scalar), batched, calls LAPACK (e.g. `eigvalsh` for more
+    than two observed components). With jaxlib 0.10.2, batched LAPACK calls running on two
+    XLA host devices at once were seen to deadlock (a 101×101 double-pendulum landscape hung
+    with every thread waiting), so such functions run on one device."""
+    dtype = jnp.result_type(float) if dtype is None else dtype
+    text = jax.jit(jax.vmap(fn)).lower(jax.ShapeDtypeStruct((2, state_dim), dtype)).as_text()
+    return "lapack" in text
+
+
 def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
               progress: Callable[[int, int], None] | None = None, host: bool = False) -> np.ndarray:
     """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
 
     States are flattened, cut into chunks of at most `chunk_size`, and each chunk is split
-    evenly over `devices` (default: all local devices) and run asynchronously.
+    evenly over `devices` (default: all local devices; one device when `fn` calls LAPACK,
+    see `calls_lapack`) and run asynchronously.
     `progress(done, total)` is called after each chunk. A non-finite value is re-evaluated
     eagerly at its state, so the error says which state and why.
 
@@ -85,7 +97,11 @@ def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
     flat = states.reshape(-1, states.shape[-1])
     if host:
         return _landscape_host(fn, flat, progress).reshape(shape)
-    devices = list(jax.local_devices() if devices is None else devices)
+    if devices is None:
+        devices = jax.local_devices()
+        if len(devices) > 1 and calls_lapack(fn, flat.shape[-1]):
+            devices = devices[:1]
+    devices = list(devices)
     batched = _batched(fn)
     out = np.empty(flat.shape[0])
     total = flat.shape[0]
