@@ -103,3 +103,18 @@ def explicit_gains(F, Sigma):
 @pytest.fixture(scope="session")
 def nl_system():
     return make_nonlinear_system()
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Drop JAX's compiled programs after each test module.
+
+    Every compiled XLA CPU program keeps its own memory mappings; the whole suite compiles
+    thousands, and one process with all of them alive came near the kernel's limit of
+    memory mappings (vm.max_map_count = 65530 here): XLA then crashed while compiling, at the
+    same test every run. Modules do not share compiled programs, so clearing costs little."""
+    yield
+    jax.clear_caches()
+    import gc
+
+    gc.collect()
