@@ -23,7 +23,7 @@ import argparse
 import os
 import time
 
-from empowerment.landscape import use_cpu_cores
+from empowerment.devices import use_cpu_cores
 
 use_cpu_cores()  # one XLA host device per core, before JAX starts; batched episodes use all
 import jax  # noqa: E402
@@ -95,9 +95,9 @@ def main():
     p.add_argument("--skip-batch", action="store_true")
     args = p.parse_args()
     pend = emp.systems.pendulum()
-    ctl = control.Controller(dt=DT, integrator="euler")
+    ctl = control.Controller.from_settings(dt=DT, integrator="euler")
     n = int(round(30.0 / DEC))
-    x0 = jnp.array(control.HANGING["pendulum"])
+    x0 = jnp.array(pend.task.start)
     print(f"load average: {os.getloadavg()}; devices: {jax.devices()}")
     ep, c_lib, t_lib = timed(lambda x: control.run_episode(pend, x, ctl, duration=30.0), x0)
     base = jax.jit(lambda x: baseline_episode(x, n))

@@ -96,7 +96,7 @@ ARGS = parse_args()
 # ---------------------------------------------------------------- devices, before JAX starts
 # `import empowerment` imports jax but does not start its backend; XLA_FLAGS is read when the
 # backend starts, so `use_cpu_cores` works here (it refuses once the backend is up).
-from empowerment.landscape import use_cpu_cores  # noqa: E402
+from empowerment.devices import use_cpu_cores  # noqa: E402
 
 _COUNT_FLAG = "--xla_force_host_platform_device_count"
 _flags_before = os.environ.get("XLA_FLAGS", "")

@@ -24,15 +24,17 @@ import empowerment as emp  # noqa: E402
 from empowerment import control  # noqa: E402
 
 DURATION = {"pendulum": 30.0, "double-pendulum": 60.0, "cart-pole": 30.0}
-ANGLES = {"pendulum": [0], "double-pendulum": [0, 1], "cart-pole": [1]}
 
 
-def random_starts(name, k, rng):
-    x0 = np.tile(np.array(control.HANGING[name], dtype=float), (k, 1))
-    d = x0.shape[1]
-    half = d // 2
-    x0[:, :half] += np.where(np.isin(np.arange(half), ANGLES[name]), rng.uniform(-0.3, 0.3, (k, half)), 0.0)
-    x0[:, half:] += np.where(np.isin(np.arange(half), ANGLES[name]), rng.uniform(-0.3, 0.3, (k, half)), 0.0)
+def random_starts(system, k, rng):
+    """`k` starts: the task's start with each angle, and the velocity of the same coordinate
+    (state order (q, q_dot)), perturbed uniformly by ±0.3."""
+    task = system.task
+    x0 = np.tile(np.array(task.start, dtype=float), (k, 1))
+    half = x0.shape[1] // 2
+    angles = np.isin(np.arange(half), task.angles)
+    x0[:, :half] += np.where(angles, rng.uniform(-0.3, 0.3, (k, half)), 0.0)
+    x0[:, half:] += np.where(angles, rng.uniform(-0.3, 0.3, (k, half)), 0.0)
     return x0
 
 
@@ -65,17 +67,17 @@ def main():
     print("|---|---|---|---|---|")
     for name in args.systems.split(","):
         system = emp.systems.get(name)
-        x0s = random_starts(name, args.episodes, rng)
+        x0s = random_starts(system, args.episodes, rng)
         seeds = np.arange(args.episodes)
         for measure in emp.MEASURES:
-            ctl = control.default_controller(name, measure=measure, sim_noise=args.sim_noise)
+            ctl = control.default_controller(system, measure=measure, sim_noise=args.sim_noise)
             t = time.perf_counter()
             r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
             print(f"| {name} | {measure} | {100 * r:.0f}% | {med if med is None else f'{med:.1f}'} | {time.perf_counter() - t:.1f} |", flush=True)
     if args.map:
         system = emp.systems.pendulum()
         k = 16
-        x0s = random_starts("pendulum", k, rng)
+        x0s = random_starts(system, k, rng)
         horizons = [0.1, 0.2, 0.5, 1.0]
         lookaheads = [0.0, 0.1, 0.2, 0.4, 0.8]
         print(f"\nPendulum success rate (empowerment, {k} episodes each): rows t_e [s], columns lookahead Δt' [s]\n")
@@ -84,7 +86,7 @@ def main():
         for te in horizons:
             row = []
             for la in lookaheads:
-                ctl = control.default_controller("pendulum", horizon=te, lookahead=la, sim_noise=args.sim_noise)
+                ctl = control.default_controller(system, horizon=te, lookahead=la, sim_noise=args.sim_noise)
                 r, _, _ = rate(system, ctl, x0s, np.arange(k), DURATION["pendulum"])
                 row.append(f"{100 * r:.0f}%")
             print(f"| {te:g} | " + " | ".join(row) + " |", flush=True)

@@ -9,16 +9,16 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from empowerment import outputs, plotting, systems  # noqa: E402
-from empowerment.experiments.landscapes import compute_landscape  # noqa: E402
+from empowerment import MeasureSpec, outputs, plotting, systems  # noqa: E402
+from empowerment.experiments.landscape_files import compute_landscape  # noqa: E402
 from empowerment.measures import MEASURES  # noqa: E402
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "compare_measures")
 out.mkdir(parents=True, exist_ok=True)
 fig, axes = plotting.subplots(1, 3, figsize=(12, 3.6))
 for ax, m in zip(axes, MEASURES):
-    ds = compute_landscape(systems.pendulum(), measure=m, grid=(41, 41), horizon=0.5, dt=0.1, power=40,
-                           process_noise=1.0)
+    spec = MeasureSpec(measure=m, horizon=0.5, dt=0.1, power=40.0, process_noise=1.0)
+    ds = compute_landscape(systems.pendulum(), spec, grid=(41, 41))
     plotting.landscape_axes(ax, ds, title=plotting.MEASURE_LABELS[m])
     print(f"{m}: max {float(ds[next(iter(ds.data_vars))].max()):.3f} nats")
 print(outputs.save_figure(fig, out / "compare_measures.png", dpi=120))

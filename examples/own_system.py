@@ -12,7 +12,7 @@ import jax.numpy as jnp
 jax.config.update("jax_enable_x64", True)
 
 import empowerment as emp  # noqa: E402
-from empowerment.experiments.landscapes import compute_landscape, write_landscape  # noqa: E402
+from empowerment.experiments.landscape_files import compute_landscape, write_landscape  # noqa: E402
 
 system = emp.ControlSystem(
     drift=lambda x, p: jnp.stack([x[1], -p["k"] * jnp.sin(x[0]) - p["c"] * x[1] ** 3]),
@@ -22,5 +22,5 @@ system = emp.ControlSystem(
 )
 
 if __name__ == "__main__":
-    ds = compute_landscape(system, grid=(41, 41), horizon=0.5, dt=0.01, ranges=((-2, 2), (-2, 2)))
+    ds = compute_landscape(system, emp.MeasureSpec(horizon=0.5, dt=0.01), grid=(41, 41), ranges=((-2, 2), (-2, 2)))
     print(write_landscape(ds, sys.argv[1] if len(sys.argv) > 1 else "own_system", force=True))

@@ -9,6 +9,7 @@ comparisons against an independent construction.
 import jax
 
 jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_numpy_rank_promotion", "raise")  # implicit broadcasting hides shape bugs
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402

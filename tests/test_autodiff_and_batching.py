@@ -33,11 +33,11 @@ def test_gradient_wrt_state_matches_finite_differences(measure, process_noise):
 
 @pytest.mark.parametrize("measure", MEASURES)
 def test_gradient_wrt_parameters_matches_finite_differences(measure):
-    base = emp.systems.pendulum()
+    base = emp.discretize(emp.systems.pendulum(), dt=0.01)  # one step function: one compiled program
 
     def value(g_acc, length):
-        sys_ = emp.discretize(base.replace(params=base.params._replace(g=g_acc, l=length)), dt=0.01)
-        return measure(sys_, jnp.array([0.3, 0.2]), T_e=40, power=1.0)
+        return measure(base.replace(params=base.params._replace(g=g_acc, l=length)), jnp.array([0.3, 0.2]),
+                       T_e=40, power=1.0)
 
     grad = jax.grad(value, argnums=(0, 1))(9.81, 1.0)
     fd_g = (float(value(9.81 + 1e-5, 1.0)) - float(value(9.81 - 1e-5, 1.0))) / 2e-5

@@ -171,19 +171,19 @@ def test_host_landscape_matches_the_compiled_one():
 def test_run_landscape_on_a_black_box(tmp_path):
     pytest.importorskip("xarray")
     pytest.importorskip("matplotlib")
-    from empowerment.experiments import landscapes
+    from empowerment.experiments import landscape_files
 
     dsys = emp.discretize(emp.systems.pendulum(), dt=0.1)
     bb = emp.as_black_box(dsys)
-    kw = dict(grid=(3, 4), horizon=0.5, power=40.0, process_noise=1.0)
-    ref = landscapes.compute_landscape(dsys, **kw)["empowerment"].values
-    r = landscapes.run_landscape(bb, tmp_path / "bb", progress=False, **kw)
+    spec = emp.MeasureSpec(horizon=0.5, power=40.0, process_noise=1.0)
+    ref = landscape_files.compute_landscape(dsys, spec, grid=(3, 4))["empowerment"].values
+    r = landscape_files.run_landscape(bb, tmp_path / "bb", spec, progress=False, grid=(3, 4))
     assert r["grid"] == [3, 4] and all(f.endswith((".nc", ".png", ".pdf")) for f in r["files"])
     assert r["max"] == pytest.approx(float(ref.max()), rel=1e-7)
     with pytest.raises(emp.EmpowermentError, match="differs from the black box's own step"):
-        landscapes.compute_landscape(bb, grid=(2, 2), dt=0.01)
+        landscape_files.compute_landscape(bb, spec.replace(dt=0.01), grid=(2, 2))
     with pytest.raises(emp.EmpowermentError, match="trajectory"):
-        landscapes.run_landscape(bb, tmp_path / "t", trajectory_s=1.0, progress=False, **kw)
+        landscape_files.run_landscape(bb, tmp_path / "t", spec, trajectory_s=1.0, progress=False, grid=(3, 4))
 
 
 # ---------------------------------------------------------------- the host controller
@@ -193,8 +193,8 @@ def test_host_policy_matches_make_policy(rule):
     # With lookahead_dt = dt the JAX rule's rollout is the measure model's own step, so the
     # black box of that model must choose the same action (to the finite-difference error).
     pend = emp.systems.pendulum()
-    ctl = control.default_controller("pendulum", lookahead_dt=0.1, rule=rule, n_candidates=3)
-    bb = emp.as_black_box(emp.discretize(pend, dt=ctl.dt))
+    ctl = control.default_controller(pend, lookahead_dt=0.1, rule=rule, n_candidates=3)
+    bb = emp.as_black_box(emp.discretize(pend, dt=ctl.measure.dt))
     jax_policy = jax.jit(control.make_policy(pend, ctl))
     policy = host_policy(bb, ctl)
     key = jax.random.PRNGKey(0)
@@ -210,10 +210,10 @@ def test_host_policy_errors():
     bb = emp.as_black_box(emp.discretize(emp.systems.pendulum(), dt=0.1))
     ctl = control.Controller()
     with pytest.raises(emp.EmpowermentError, match="differentiable"):
-        host_policy(bb, ctl.replace(rule="gradient"))
+        host_policy(bb, ctl.with_settings(rule="gradient"))
     with pytest.raises(emp.EmpowermentError, match="must equal the black box's step"):
-        host_policy(bb, ctl.replace(dt=0.05))
+        host_policy(bb, ctl.with_settings(dt=0.05))
     with pytest.raises(emp.EmpowermentError, match="lookahead"):
-        host_policy(bb, ctl.replace(lookahead=0.15, lookahead_dt=0.05))
+        host_policy(bb, ctl.with_settings(lookahead=0.15, lookahead_dt=0.05))
     with pytest.raises(emp.EmpowermentError, match="BlackBoxSystem"):
         host_policy(emp.systems.pendulum(), ctl)

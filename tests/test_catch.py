@@ -42,13 +42,9 @@ def test_dare_on_a_random_unstable_system():
                                rtol=1e-9)
 
 
-def test_upright_equilibria_are_equilibria_and_deviation_wraps():
-    for name, eq in catch.UPRIGHT.items():
-        system = emp.systems.get(name)
-        f = system.drift(jnp.asarray(eq.state), system.params)
-        np.testing.assert_allclose(np.asarray(f), 0.0, atol=1e-12)
-    eq = catch.UPRIGHT["cart-pole"]
-    d = catch.deviation(eq, jnp.array([5.0, 2 * np.pi + 0.1, 0.2, 0.3]))  # cart position dropped
+def test_deviation_wraps_angles_and_drops_free_coordinates():
+    task = emp.systems.cart_pole().task
+    d = task.deviation(jnp.array([5.0, 2 * np.pi + 0.1, 0.2, 0.3]))  # cart position dropped
     np.testing.assert_allclose(np.asarray(d), [0.1, 0.2, 0.3], atol=1e-12)
 
 
@@ -56,7 +52,7 @@ def test_upright_equilibria_are_equilibria_and_deviation_wraps():
 def test_region_holds_inside_and_fails_clearly_outside(name):
     # Fresh rays (seed 7, not the calibration's seed 0) at 0.95 c: the clipped LQR holds from every one.
     system = emp.systems.get(name)
-    c = catch.CATCH_LEVELS[name]
+    c = system.task.catch.level
     inside = catch.ray_states(system, 0.01, 8, seed=7) * np.sqrt(0.95 * c)
     # Clearly outside: the first link 0.1 rad off upright at rest (the clipped LQR holds θ₁
     # offsets only up to ≈ 0.012 rad for the double pendulum, the static limit 0.102 for the pendulum).
@@ -69,7 +65,7 @@ def test_region_holds_inside_and_fails_clearly_outside(name):
     _, value, level = catch.make_catch(system, 0.01)
     assert float(value(jnp.asarray(outside))) > level
     # The latch's release level leaves ample room for the transient rise of V inside the region.
-    assert np.max(np.asarray(ratio)[:-1]) < control.Controller().catch_release
+    assert np.max(np.asarray(ratio)[:-1]) < catch.LQRCatch().release
 
 
 #: Final states of 0.5 s default episodes from hanging, seed 0, computed with the controller
@@ -80,29 +76,21 @@ REFERENCE = {
 }
 
 
-def test_catch_is_off_by_default_and_default_episodes_are_unchanged():
-    assert control.Controller().catch is None
-    for name in ("pendulum", "cart-pole"):
-        assert control.DEFAULT_CONTROLLERS[name].catch is None
-    # The pendulum's default episode is checked against REFERENCE in the next test.
-
-
 @pytest.mark.slow  # the cart-pole's controller takes minutes to compile on two loaded cores
 def test_cart_pole_default_episode_is_unchanged():
-    ep = control.run_episode(emp.systems.cart_pole(), control.HANGING["cart-pole"],
-                             control.default_controller("cart-pole"), duration=0.5, seed=0)
+    ep = control.run_episode(emp.systems.cart_pole(), duration=0.5, seed=0)
     np.testing.assert_allclose(np.asarray(ep.states[-1]), REFERENCE["cart-pole"], rtol=1e-12, atol=1e-13)
 
 
 def test_catch_leaves_the_swing_up_alone_and_takes_over_inside_the_region():
     pend = emp.systems.pendulum()
-    ctl = control.default_controller("pendulum")
-    plain = control.run_episode(pend, control.HANGING["pendulum"], ctl, duration=0.5, seed=0)
+    ctl = control.default_controller(pend)
+    plain = control.run_episode(pend, None, ctl, duration=0.5, seed=0)
     np.testing.assert_allclose(np.asarray(plain.states[-1]), REFERENCE["pendulum"], rtol=1e-12, atol=1e-13)
     # With the catch: from hanging it never engages in 0.5 s (the same episode as the greedy
     # rule's); from 0.05 rad it engages at once and the actions are the clipped LQR's.
-    on = ctl.replace(catch="lqr")
-    x0s = np.array([control.HANGING["pendulum"], [0.05, 0.0]])
+    on = ctl.with_settings(catch=catch.LQRCatch())
+    x0s = np.array([pend.task.start, [0.05, 0.0]])
     eps = control.run_episodes(pend, x0s, [0, 0], on, duration=0.5)
     np.testing.assert_allclose(np.asarray(eps.states[0]), np.asarray(plain.states), rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(np.asarray(eps.actions[0]), np.asarray(plain.actions), rtol=1e-12, atol=1e-13)
@@ -117,19 +105,24 @@ def test_catch_leaves_the_swing_up_alone_and_takes_over_inside_the_region():
     assert theta[-1] < 0.6 * theta[0] and theta.max() <= theta[0] + 1e-12
 
 
-@pytest.mark.parametrize("kw, needle", [
-    (dict(catch="pid"), "catch"), (dict(catch="lqr", catch_level=-1.0), "catch_level"),
-    (dict(catch="lqr", catch_release=0.5), "catch_release"),
+@pytest.mark.parametrize("make, needle", [
+    (lambda: control.Controller(catch="lqr"), "catch"), (lambda: catch.LQRCatch(level=-1.0), "level"),
+    (lambda: catch.LQRCatch(release=0.5), "release"),
 ])
-def test_catch_settings_are_checked(kw, needle):
+def test_catch_settings_are_checked(make, needle):
     with pytest.raises(emp.EmpowermentError, match=needle):
-        control.Controller(**kw)
+        make()
 
 
-def test_a_system_without_a_calibrated_level_needs_one():
+def test_the_catch_follows_the_task_not_the_name():
+    # A renamed copy carries the pendulum's task, calibration included; without a task, or a
+    # task without a calibration, the catch says what it needs.
     renamed = emp.systems.pendulum().replace(name="my-pendulum")
-    with pytest.raises(emp.EmpowermentError, match="upright"):
-        catch.make_catch(renamed, 0.01)
+    assert catch.make_catch(renamed, 0.01)[2] == emp.systems.pendulum().task.catch.level
+    with pytest.raises(emp.EmpowermentError, match="no task"):
+        catch.make_catch(renamed.replace(task=None), 0.01)
+    with pytest.raises(emp.EmpowermentError, match="level"):
+        catch.make_catch(renamed.replace(task=renamed.task.replace(catch=None)), 0.01)
 
 
 def test_calibrated_level_is_refused_outside_its_calibration():
@@ -137,10 +130,10 @@ def test_calibrated_level_is_refused_outside_its_calibration():
     # bound or parameter set.
     pend = emp.systems.pendulum()
     catch.make_catch(pend, 0.01)  # the calibration itself
-    with pytest.raises(emp.EmpowermentError, match="catch_level"):
+    with pytest.raises(emp.EmpowermentError, match="level"):
         catch.make_catch(pend, 0.02)
-    with pytest.raises(emp.EmpowermentError, match="catch_level"):
+    with pytest.raises(emp.EmpowermentError, match="level"):
         catch.make_catch(pend.replace(action_bound=2.0), 0.01)
-    with pytest.raises(emp.EmpowermentError, match="catch_level"):
+    with pytest.raises(emp.EmpowermentError, match="level"):
         catch.make_catch(emp.systems.pendulum(m=2.0), 0.01)
     catch.make_catch(pend, 0.02, level=10.0)  # an explicit level is the user's call

@@ -89,10 +89,10 @@ def test_bad_input_exits_2_with_message(args, needle, capsys):
     ["value", "pendulum"],
 ])
 def test_malformed_cli_values_exit_2(args, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(args)
-    assert e.value.code == 2
-    assert "Traceback" not in capsys.readouterr().err
+    # One line naming what was wrong and pointing to --help; no usage block, no traceback.
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--help" in err and "usage:" not in err
 
 
 def test_cli_subprocess_has_no_traceback():
@@ -246,7 +246,7 @@ def test_control_gym_pendulum_from_the_command_line(tmp_path, capsys):
     r = json.loads(capsys.readouterr().out)
     # Gymnasium's own Pendulum-v1 (|u| <= 2 N m, dt 0.05 s) is upright for good well before 6 s.
     assert r["system"] == "gym:Pendulum-v1" and r["reached_at_s"] is not None and r["reached_at_s"] < 4.5
-    assert r["settings"]["decision_dt"] == 0.05
+    assert r["settings"]["plant"]["decision_dt"] == 0.05
     assert {p.name for p in out.iterdir()} >= {"episode.nc", "episode.json", "episode.png", "episode.gif"}
 
 
@@ -265,7 +265,7 @@ def test_config_top_level_keys_are_shared_and_a_table_is_strict(tmp_path, capsys
     assert "pendulum" in json.loads(capsys.readouterr().out)
     assert main(["control", "--config", str(cfg), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["duration_s"] == 0.5 and r["settings"]["measure"] == "kicked-cef" and r["system"] == "pendulum"
+    assert r["duration_s"] == 0.5 and r["settings"]["measure"]["measure"] == "kicked-cef" and r["system"] == "pendulum"
     cfg.write_text('[systems]\nsystem = "pendulum"\n')
     assert main(["systems", "--config", str(cfg)]) == 2
     assert "unknown setting 'system'" in capsys.readouterr().err
@@ -298,3 +298,33 @@ def test_mujoco_bad_input_exits_2(tmp_path, capsys):
     assert "MuJoCo could not load" in capsys.readouterr().err
     assert main(["control", "mujoco:pendulum", "--lookahead", "0.015", "--duration", "1"]) == 2
     assert "lookahead" in capsys.readouterr().err
+
+
+def test_control_of_a_renamed_builtin_from_a_file_equals_the_builtin(tmp_path, capsys):
+    # The task travels with the system object: a user's file holding a renamed copy swings up
+    # exactly as the built-in does (same start, defaults and goal).
+    f = tmp_path / "mine.py"
+    f.write_text('import empowerment as emp\nsystem = emp.systems.pendulum().replace(name="my-pendulum")\n')
+    results = []
+    for spec in ("pendulum", f"{f}:system"):
+        assert main(["control", spec, "--duration", "15", "--json"]) == 0
+        results.append(json.loads(capsys.readouterr().out))
+    builtin, mine = results
+    assert mine["system"] == "my-pendulum" and mine["x0"] == builtin["x0"] == [np.pi, 0.0]
+    for key in ("reached_at_s", "held_s", "action_energy", "mean_abs_action_last_5s", "closest_to_upright_rad"):
+        assert mine[key] == builtin[key], key
+    assert builtin["reached_at_s"] is not None
+
+
+def test_frame_skip_sets_a_mujoco_models_step(capsys):
+    pytest.importorskip("mujoco")
+    from empowerment.adapters import mujoco as emj
+
+    argv = ["value", "mujoco:pendulum", "--frame-skip", "10", "--state", "0.5,0", "--horizon", "0.5",
+            "--power", "40", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    ref = emp.empowerment(emj.load("pendulum", frame_skip=10), np.array([0.5, 0.0]), T_e=5, power=40.0)
+    assert out["settings"]["dt_s"] == pytest.approx(0.1) and out["value"] == pytest.approx(float(ref), rel=1e-12)
+    assert main(["value", "pendulum", "--frame-skip", "10", "--state", "0,0"]) == 2
+    assert "--frame-skip is for mujoco" in capsys.readouterr().err

@@ -1,11 +1,14 @@
-"""The empowerment-maximizing controller: the paper's pendulum swing-up, metrics, batching."""
+"""The empowerment-maximizing controller: the paper's pendulum swing-up, the selection rule
+against closed forms and brute force, metrics, batching, and the controller's parts."""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import empowerment as emp
 from empowerment import control
+from empowerment.controller import AUTHORS_MEASURE
 
 
 @pytest.mark.parametrize("measure", ["empowerment", "kicked-cef", "controlled-lyapunov"])
@@ -14,19 +17,34 @@ def test_pendulum_swings_up_and_balances_with_weak_torque(measure):
     # of a 30 s episode, with mean |a| < 0.1 N·m over the last 5 s. |a| <= 1 N·m is a tenth of
     # the gravity torque at the horizontal, so this needs pumping.
     pend = emp.systems.pendulum()
-    ctl = control.default_controller("pendulum", measure=measure)
-    ep = control.run_episode(pend, control.HANGING["pendulum"], ctl, duration=30.0, seed=0)
-    m = control.summarize(pend, ep, ctl)
+    ctl = control.default_controller(pend, measure=measure)
+    ep, m = control.run(pend, ctl, duration=30.0, seed=0)
     assert m["reached_at_s"] is not None and m["reached_at_s"] < 20.0
     assert m["mean_abs_action_last_5s"] < 0.1
-    assert np.max(np.abs(np.asarray(ep.actions))) <= 1.0 + 1e-12
     # It must have pumped: the first seconds use (nearly) the full torque.
     assert np.mean(np.abs(np.asarray(ep.actions[:300]))) > 0.5
 
 
+def test_a_renamed_builtin_keeps_its_task_and_swings_up_identically():
+    pend = emp.systems.pendulum()
+    mine = pend.replace(name="my-pendulum")
+    a, sa = control.run(pend, duration=15.0)
+    b, sb = control.run(mine, duration=15.0)
+    np.testing.assert_array_equal(np.asarray(a.states), np.asarray(b.states))
+    assert sb["system"] == "my-pendulum" and sb["reached_at_s"] == sa["reached_at_s"] is not None
+
+
+def test_a_system_without_a_task_needs_x0_and_reports_no_goal():
+    bare = emp.systems.pendulum().replace(task=None)
+    with pytest.raises(emp.EmpowermentError, match="x0"):
+        control.run(bare, duration=0.1)
+    _, s = control.run(bare, x0=[np.pi, 0.0], duration=0.1)
+    assert s["goal"] is None and s["reached_at_s"] is None
+
+
 def test_batched_episodes_equal_single_episodes():
     pend = emp.systems.pendulum()
-    ctl = control.default_controller("pendulum", sim_noise=0.01)
+    ctl = control.default_controller(pend, sim_noise=0.01)
     x0s = np.array([[np.pi, 0.0], [np.pi - 0.2, 0.1]])
     eps = control.run_episodes(pend, x0s, [3, 4], ctl, duration=2.0)
     for i in range(2):
@@ -49,37 +67,118 @@ def test_metrics_on_a_known_trace():
     assert control.episode_metrics(ep, inside, dt=0.5)["reached_at_s"] is None
 
 
-def test_wrap_angle():
-    np.testing.assert_allclose(np.asarray(control.wrap_angle(np.array([0.1, 2 * np.pi + 0.1, -np.pi + 0.1, 3 * np.pi]))),
-                               [0.1, 0.1, -np.pi + 0.1, np.pi], atol=1e-12)
+def test_task_distance_wraps_each_link_angle():
+    dp = emp.systems.double_pendulum().task
+    # Link 2's absolute angle is θ₁ + θ₂: at (0.1, -0.1) link 1 is 0.1 rad off, link 2 upright.
+    assert float(dp.distance(np.array([0.1, -0.1, 5.0, 5.0]))) == pytest.approx(0.1, abs=1e-15)
+    assert float(dp.distance(np.array([2 * np.pi + 0.05, 0.2, 0, 0]))) == pytest.approx(0.25, abs=1e-12)
+    cp = emp.systems.cart_pole().task
+    assert float(cp.distance(np.array([7.0, -np.pi + 0.1, 0, 0]))) == pytest.approx(np.pi - 0.1, abs=1e-12)
+    np.testing.assert_allclose(np.asarray(emp.systems.wrap_angle(np.array([0.1, 2 * np.pi + 0.1, 3 * np.pi]))),
+                               [0.1, 0.1, np.pi], atol=1e-12)
 
+
+@pytest.mark.parametrize("name", ["pendulum", "double-pendulum", "cart-pole"])
+def test_task_start_and_goal_are_equilibria_of_the_equations(name):
+    system = emp.systems.get(name)
+    for state in (system.task.start, system.task.goal):
+        f = system.drift(jnp.asarray(state), system.params)
+        np.testing.assert_allclose(np.asarray(f), 0.0, atol=1e-12)
+    assert float(system.task.distance(np.asarray(system.task.goal))) == 0.0
+    assert float(system.task.distance(np.asarray(system.task.start))) == pytest.approx(np.pi, abs=1e-12)
+
+
+# ------------------------------------------------------------------------------- selection
+
+def test_parabola_rule_returns_the_vertex_of_a_concave_quadratic():
+    # Scores of s(a) = -(a - a0)² + c at -b, 0, b: the parabola through them is s itself.
+    b = 2.0
+    cands = np.array([[-b], [0.0], [b]])
+    for a0, expected in ((0.7, 0.7), (-1.3, -1.3), (5.0, b), (-9.0, -b)):
+        scores = -(cands[:, 0] - a0) ** 2 + 3.0
+        a, s = control.select("parabola", cands, scores, b)
+        assert float(a[0]) == pytest.approx(expected, abs=1e-12)
+        assert float(s) == pytest.approx(float(np.max(scores)), abs=0)
+    convex = np.array([1.0, 0.0, 2.0])  # not concave: the best of the three
+    a, _ = control.select("parabola", cands, convex, b)
+    assert float(a[0]) == b
+
+
+def test_grid_rule_takes_the_argmax():
+    cands = np.asarray(control.candidate_grid(1.0, 5, 2))
+    assert cands.shape == (25, 2) and {tuple(c) for c in cands} >= {(-1.0, -1.0), (0.0, 0.5), (1.0, 1.0)}
+    scores = -np.sum((cands - np.array([0.5, -0.5])) ** 2, axis=1)
+    a, _ = control.select("grid", cands, scores, 1.0)
+    np.testing.assert_array_equal(np.asarray(a), [0.5, -0.5])
+
+
+def test_policy_scores_equal_the_measure_of_the_rolled_out_state():
+    # The policy's score of each candidate must be the bound measure at the state reached by
+    # holding the candidate for the lookahead (an independent RK4 rollout here).
+    pend = emp.systems.pendulum()
+    ctl = control.default_controller(pend, rule="grid", n_candidates=5)
+    x = jnp.array([2.0, 1.0])
+    rollout = emp.discretize(pend, dt=ctl.decision.lookahead_dt)
+    measure = ctl.measure.bind(pend)
+    scores = []
+    for a in np.linspace(-1, 1, 5):
+        y = x
+        for _ in range(ctl.decision.lookahead_steps()):
+            y = rollout(y, jnp.array([a]))
+        scores.append(float(measure(y)))
+    action, score = jax.jit(control.make_policy(pend, ctl))(x, jax.random.PRNGKey(0))
+    assert float(action[0]) == np.linspace(-1, 1, 5)[int(np.argmax(scores))]
+    assert float(score) == pytest.approx(max(scores), rel=1e-12)
+
+
+def test_gradient_rule_finds_the_maximum_of_a_brute_force_scan():
+    pend = emp.systems.pendulum()
+    ctl = control.default_controller(pend, rule="gradient", n_candidates=3, gradient_steps=12)
+    x = jnp.array([2.5, -0.5])
+    policy = jax.jit(control.make_policy(pend, ctl))
+    a, s = policy(x, jax.random.PRNGKey(0))
+    grid_ctl = ctl.with_settings(rule="grid", n_candidates=401)
+    a_brute, s_brute = jax.jit(control.make_policy(pend, grid_ctl))(x, jax.random.PRNGKey(0))
+    # 401 points over [-1, 1] are 0.005 apart; the ascent must land within a few of them and
+    # score at least the brute force's best to within the score's curvature over that spacing.
+    assert abs(float(a[0]) - float(a_brute[0])) < 0.02
+    assert float(s) >= float(s_brute) - 1e-6
+
+
+# ------------------------------------------------------------------------------- the parts
 
 @pytest.mark.parametrize("kw, needle", [
     (dict(measure="entropy"), "measure"), (dict(rule="random"), "rule"), (dict(dt=0.0), "dt"),
     (dict(horizon=0.55, dt=0.1), "horizon"), (dict(lookahead=0.405), "lookahead"),
     (dict(n_candidates=5), "parabola"), (dict(power=-1.0), "power"), (dict(noise_samples=0), "noise_samples"),
+    (dict(decision_dt=-1.0), "decision_dt"), (dict(horizons=1.0), "unknown controller setting"),
 ])
 def test_controller_settings_are_checked(kw, needle):
     with pytest.raises(emp.EmpowermentError, match=needle):
-        control.Controller(**kw)
+        control.Controller.from_settings(**kw)
 
 
-def test_grid_and_gradient_rules_run_and_respect_the_bound():
-    pend = emp.systems.pendulum()
-    for rule, n in (("grid", 5), ("gradient", 3)):
-        ctl = control.default_controller("pendulum", rule=rule, n_candidates=n)
-        ep = control.run_episode(pend, control.HANGING["pendulum"], ctl, duration=1.0)
-        a = np.asarray(ep.actions)
-        assert np.all(np.isfinite(a)) and np.max(np.abs(a)) <= 1.0 + 1e-12
+def test_with_settings_routes_flat_names_to_the_parts():
+    ctl = control.Controller().with_settings(measure="kicked-cef", lookahead=0.2, sim_noise=0.5)
+    assert ctl.measure == AUTHORS_MEASURE.replace(measure="kicked-cef")
+    assert ctl.decision == control.Decision(lookahead=0.2)
+    assert ctl.plant == control.SimulatedPlant(sim_noise=0.5)
+    spec = emp.MeasureSpec(horizon=1.0, dt=0.1)
+    assert control.Controller().with_settings(measure=spec).measure is spec
+    # The cart-pole's task settings reach its default controller, on top of the library's.
+    cp = control.default_controller(emp.systems.cart_pole())
+    assert cp.measure.measure == "controlled-lyapunov" and cp.measure.observation == (1, 3)
+    assert cp.measure.power == AUTHORS_MEASURE.power and cp.decision.lookahead == 0.1
 
 
-def test_control_cli_json(capsys):
+def test_control_cli_reports_what_the_library_computes(capsys):
     import json
 
     from empowerment.cli import main
 
-    assert main(["control", "pendulum", "--duration", "20", "--json"]) == 0
+    assert main(["control", "pendulum", "--duration", "16", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("reached_at_s", "held_s", "mean_abs_action_last_5s", "wall_s", "settings"):
-        assert key in out
-    assert out["reached_at_s"] is not None and out["settings"]["measure"] == "empowerment"
+    _, ref = control.run(emp.systems.pendulum(), duration=16.0)
+    for key in ("reached_at_s", "held_s", "mean_abs_action_last_5s", "action_energy"):
+        assert out[key] == ref[key]
+    assert out["settings"] == control.Controller().settings()

@@ -10,7 +10,8 @@ xr = pytest.importorskip("xarray")
 pytest.importorskip("matplotlib")
 
 from empowerment import cli, outputs, systems  # noqa: E402
-from empowerment.experiments import landscapes  # noqa: E402
+from empowerment.experiments import landscape_files as landscapes  # noqa: E402
+from empowerment.measure_spec import MeasureSpec  # noqa: E402
 
 ARGS = ["landscape", "pendulum", "--grid", "6x5", "--dt", "0.05", "--horizon", "0.5", "--no-progress"]
 
@@ -68,12 +69,13 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.nc"]
 
 
-SETTINGS = dict(measure="empowerment", grid=(7, 6), horizon=0.5, dt=0.05, chunk_size=8)
+SPEC = MeasureSpec(measure="empowerment", horizon=0.5, dt=0.05)
+SETTINGS = dict(grid=(7, 6), chunk_size=8)
 
 
 def test_resume_from_partial_gives_same_numbers(tmp_path, monkeypatch):
     pend = systems.pendulum()
-    fresh = landscapes.compute_landscape(pend, **SETTINGS)["empowerment"].values
+    fresh = landscapes.compute_landscape(pend, SPEC, **SETTINGS)["empowerment"].values
     partial = tmp_path / ".partial.npz"
     import empowerment as emp
 
@@ -88,12 +90,12 @@ def test_resume_from_partial_gives_same_numbers(tmp_path, monkeypatch):
 
     monkeypatch.setattr(emp, "landscape", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        landscapes.compute_landscape(pend, partial_path=partial, **SETTINGS)
+        landscapes.compute_landscape(pend, SPEC, partial_path=partial, **SETTINGS)
     values, done = np.load(partial)["values"], np.load(partial)["done"]
     assert done.sum() == 16 and np.isfinite(values[done]).all()
 
     calls["n"] = -100  # no more interruptions; count the chunks actually computed
-    resumed = landscapes.compute_landscape(pend, partial_path=partial, **SETTINGS)["empowerment"].values
+    resumed = landscapes.compute_landscape(pend, SPEC, partial_path=partial, **SETTINGS)["empowerment"].values
     assert calls["n"] == -100 + 6 - 2  # 42 states in chunks of 8: 6 chunks, 2 already done
     np.testing.assert_array_equal(resumed, fresh)
 
@@ -102,7 +104,7 @@ def test_partial_with_other_settings_is_ignored(tmp_path):
     pend = systems.pendulum()
     partial = tmp_path / ".partial.npz"
     outputs.save_partial(partial, "other run", np.zeros(42), np.ones(42, bool))
-    out = landscapes.compute_landscape(pend, partial_path=partial, **SETTINGS)["empowerment"].values
+    out = landscapes.compute_landscape(pend, SPEC, partial_path=partial, **SETTINGS)["empowerment"].values
     assert np.all(out > 0)
 
 
@@ -116,7 +118,8 @@ def test_same_command_and_seed_same_numbers(tmp_path):
 
 
 def test_double_pendulum_slice(tmp_path):
-    ds = landscapes.compute_landscape(systems.double_pendulum(), axes=(0, 1), grid=(3, 4), horizon=0.2, dt=0.1)
+    ds = landscapes.compute_landscape(systems.double_pendulum(), MeasureSpec(horizon=0.2, dt=0.1), axes=(0, 1),
+                                      grid=(3, 4))
     f = ds["empowerment"]
     assert f.dims == ("theta1", "theta2") and list(ds.attrs["slice_axes"]) == [0, 1]
     assert list(ds.attrs["base_state"]) == [0, 0, 0, 0]

@@ -174,11 +174,11 @@ def test_pendulum_v1_swings_up_from_hanging_with_the_defaults():
     # Measured: upright (< 0.2 rad) for good from 3.30 s; 16 starts perturbed by ±0.3 all by 3.6 s.
     # 4.5 s leaves room for rounding-level differences, not for a controller that merely swings.
     episode, summary = eg.run_controller("Pendulum-v1", duration=10.0)
-    assert summary["env_id"] == "Pendulum-v1" and summary["x0"] == [np.pi, 0.0]
+    assert summary["info"]["env_id"] == "Pendulum-v1" and summary["x0"] == [np.pi, 0.0]
     assert summary["reached_at_s"] is not None and summary["reached_at_s"] <= 4.5
     assert summary["held_s"] >= 10.0 - 4.5
     assert summary["mean_abs_action_last_5s"] < 1e-3
-    assert summary["settings"]["decision_dt"] == 0.05
+    assert summary["settings"]["plant"]["decision_dt"] == 0.05
     assert np.max(np.abs(episode.actions)) <= 2.0 + 1e-12
     # The states are the env's own: each is one env step (semi-implicit Euler, clips) from the last.
     g, m, l, dt = 10.0, 1.0, 1.0, 0.05

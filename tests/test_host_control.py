@@ -12,16 +12,22 @@ from empowerment.host_control import run_host_episode
 def test_host_loop_matches_compiled_episode():
     # Same plant (RK4, 10 substeps), same policy, same keys: the states must agree to rounding.
     pend = emp.systems.pendulum()
-    ctl = control.default_controller("pendulum")
-    x0 = np.array(control.HANGING["pendulum"])
-    compiled = control.run_episode(pend, x0, ctl, duration=1.0, seed=3)
-    plant = emp.discretize(pend, dt=ctl.decision_dt, method=ctl.sim_integrator, substeps=ctl.sim_substeps)
+    ctl = control.default_controller(pend)
+    compiled, s_compiled = control.run(pend, ctl, duration=1.0, seed=3)
+    p = ctl.plant
+    plant = emp.discretize(pend, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
     step = jax.jit(lambda x, a: plant.step(x, a, np.zeros(1), plant.params))
-    policy = jax.jit(control.make_policy(pend, ctl))
-    host = run_host_episode(step, policy, x0, decision_dt=ctl.decision_dt, duration=1.0, seed=3)
+    host_plant = control.HostPlant(system=pend, policy=jax.jit(control.make_policy(pend, ctl)), step=step,
+                                   decision_dt=p.decision_dt)
+    host, s_host = control.run(host_plant, ctl, duration=1.0, seed=3)
     assert host.states.shape == (101, 2) and host.actions.shape == (100, 1)
     np.testing.assert_allclose(host.states, np.asarray(compiled.states), rtol=0, atol=1e-10)
     np.testing.assert_allclose(host.actions, np.asarray(compiled.actions), rtol=0, atol=1e-10)
+    for key in ("reached_at_s", "held_s", "closest_to_upright_rad", "goal"):
+        assert s_host[key] == pytest.approx(s_compiled[key], abs=1e-9)
+    # The host plant's step is fixed: a controller deciding at another step is refused.
+    with pytest.raises(emp.EmpowermentError, match="decision_dt"):
+        control.run(host_plant, ctl.with_settings(decision_dt=0.02), duration=1.0)
 
 
 def test_host_loop_names_the_step_of_a_nonfinite_plant():

@@ -20,12 +20,14 @@ def test_landscape_equals_one_state_calls():
     np.testing.assert_allclose(out, ref, rtol=1e-12)  # same computation batched: round-off only
 
 
-@pytest.mark.parametrize("n", [1, 7])
-def test_use_cpu_cores_honours_n(monkeypatch, n):
-    # An explicit n is used as given (the flag is only read when JAX starts, so this is safe).
-    from jax._src import xla_bridge
+def test_use_cpu_cores_gives_that_many_devices_only_before_jax_starts():
+    # In a fresh process: asked before the first operation, JAX then has 3 host devices; asked
+    # again after it started, it says no and the devices stay as they were.
+    import subprocess
+    import sys
 
-    monkeypatch.delenv("XLA_FLAGS", raising=False)
-    monkeypatch.setattr(xla_bridge, "backends_are_initialized", lambda: False)
-    assert emp.use_cpu_cores(n) is True
-    assert os.environ["XLA_FLAGS"].split() == [f"--xla_force_host_platform_device_count={n}"]
+    code = ("import empowerment as emp, jax; a = emp.use_cpu_cores(3); n = jax.local_device_count(); "
+            "b = emp.use_cpu_cores(5); print(a, n, b, jax.local_device_count())")
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert out.stdout.split() == ["True", "3", "False", "3"], out.stderr

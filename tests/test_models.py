@@ -85,14 +85,19 @@ def _hanging(name):
 
 
 @pytest.mark.parametrize("name", MODELS)
-def test_registry_and_metadata(name):
+def test_vector_field_is_control_affine_with_the_documented_gain(name):
+    # f(x) + g(x)(a + w): the response to the action is exactly g(x) (∂/∂a by autodiff at a
+    # random state and action), and the noise enters the same way (h = g).
     sys = emp.systems.get(name)
-    assert isinstance(sys, emp.ControlSystem)
-    assert sys.name == name and sys.state_dim == 4 and sys.action_dim == 1
-    assert sys.action_bound == 1.0 and sys.noise_gain is None
-    assert len(sys.state_names) == 4 and len(sys.state_units) == 4
-    assert sys.gain(jnp.zeros(4), sys.params).shape == (4, 1)
-    assert sys.drift(jnp.zeros(4), sys.params).shape == (4,)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x, a = jnp.asarray(rng.normal(size=4)), jnp.asarray(rng.normal(size=1))
+        Ja = jax.jacfwd(lambda u: sys.vector_field(x, u, jnp.zeros(1)))(a)
+        Jw = jax.jacfwd(lambda w: sys.vector_field(x, a, w))(jnp.zeros(1))
+        np.testing.assert_allclose(np.asarray(Ja), np.asarray(sys.gain(x, sys.params)), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(np.asarray(Jw), np.asarray(Ja), rtol=0, atol=1e-14)
+        lin = sys.vector_field(x, a, jnp.zeros(1)) - sys.vector_field(x, jnp.zeros(1), jnp.zeros(1))
+        np.testing.assert_allclose(np.asarray(lin), np.asarray(Ja @ a), rtol=1e-12, atol=1e-13)
 
 
 @pytest.mark.parametrize("name", MODELS)

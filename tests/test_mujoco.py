@@ -210,10 +210,11 @@ def test_run_controller_short_episode():
     assert s["goal"] == "upright within 0.2 rad" and s["reached_at_s"] is None
     # As control.make_policy: the measure is one RK4 step of dt = 0.1 s, the rollout and the
     # plant MuJoCo's own 0.01 s steps.
-    assert s["plant"] == {"timestep_s": 0.01, "integrator": "mujoco-rk4", "plant_frame_skip": 1,
-                          "rollout_frame_skip": 1, "measure_timestep_s": 0.1, "measure_frame_skip": 1,
-                          "derivatives": "fd"}
-    assert s["x0"] == [np.pi, 0.0] and s["settings"]["measure"] == "empowerment"
+    info = {k: v for k, v in s["info"].items() if k != "model"}
+    assert info == {"matches_builtin": "pendulum", "timestep_s": 0.01, "integrator": "mujoco-rk4",
+                    "plant_frame_skip": 1, "rollout_frame_skip": 1, "measure_timestep_s": 0.1,
+                    "measure_frame_skip": 1, "derivatives": "fd"}
+    assert s["x0"] == [np.pi, 0.0] and s["settings"]["measure"]["measure"] == "empowerment"
     # The plant is MuJoCo's step: replaying the actions reproduces the states.
     plant = emj.load("pendulum")
     x = np.array(s["x0"])
@@ -226,10 +227,11 @@ def test_run_controller_short_episode():
 
 def test_landscape_on_a_mujoco_model_matches_the_builtin():
     pytest.importorskip("xarray")
-    from empowerment.experiments import landscapes
+    from empowerment.experiments import landscape_files
 
-    kw = dict(grid=(3, 4), horizon=0.5, power=40.0, process_noise=1.0)
-    mj = landscapes.compute_landscape(emj.load("pendulum", frame_skip=10), **kw)
-    ref = landscapes.compute_landscape(emp.discretize(emp.systems.pendulum(), dt=0.1, substeps=10), **kw)
+    spec = emp.MeasureSpec(horizon=0.5, power=40.0, process_noise=1.0)
+    mj = landscape_files.compute_landscape(emj.load("pendulum", frame_skip=10), spec, grid=(3, 4))
+    ref = landscape_files.compute_landscape(emp.discretize(emp.systems.pendulum(), dt=0.1, substeps=10), spec,
+                                            grid=(3, 4))
     np.testing.assert_allclose(mj["empowerment"].values, ref["empowerment"].values, rtol=1e-6)
     assert list(mj.coords) == ["theta", "theta_dot"] and mj.attrs["integrator"] == "mujoco-rk4x10"

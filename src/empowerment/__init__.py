@@ -13,6 +13,8 @@ Quick start::
     emp.empowerment(pend, [0.0, 0.0], T_e=pend.steps(0.5), power=1.0)   # nats
 """
 
+from importlib import metadata as _metadata
+
 from . import systems
 from ._checks import EmpowermentError, NonFiniteDynamicsError
 from .capacity import (
@@ -24,7 +26,9 @@ from .capacity import (
     whitened_gains,
 )
 from .discretize import discretize, euler_step, rk4_step
-from .landscape import landscape, state_grid, use_cpu_cores
+from .devices import use_cpu_cores
+from .landscape import landscape, state_grid
+from .measure_spec import MeasureSpec
 from .linearize import Linearization, finite_difference_jacobian, linearize, nominal_trajectory, step_jacobians
 from .lyapunov import controlled_lyapunov_spectrum, lyapunov_spectrum
 from .measures import (
@@ -47,11 +51,14 @@ from .response import (
 )
 from .systems import BlackBoxSystem, ControlSystem, DiscreteSystem, as_black_box, discrete_map
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("empowerment")
+except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
 
 __all__ = [
     "BlackBoxSystem", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",
-    "MEASURES", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
+    "MEASURES", "MeasureSpec", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
     "channel_gains", "check_window", "controlled_lyapunov", "controlled_lyapunov_spectrum",
     "discrete_map", "discretize", "empowerment", "euler_step", "final_state_gramians",
     "final_state_response", "finite_difference_jacobian", "gaussian_channel_capacity",

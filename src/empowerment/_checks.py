@@ -27,6 +27,12 @@ def is_concrete(x) -> bool:
     return not any(isinstance(leaf, jax.core.Tracer) for leaf in leaves)
 
 
+def require_concrete(what: str, hint: str, *values) -> None:
+    """Refuse traced values where only concrete ones can be computed (host code, NumPy)."""
+    if not is_concrete(values):
+        raise EmpowermentError(f"{what}: it cannot run under jit/vmap/grad ({hint})")
+
+
 def positive_float(name: str, value) -> float:
     try:
         v = float(value)

@@ -28,7 +28,14 @@ UNITS = ("nats", "bits")
 
 
 def to_units(nats, units: str):
-    """Convert a value in nats to `units` ("nats" or "bits")."""
+    """Convert an information value from nats to the requested units.
+
+    **Arguments:**
+
+    - `nats`: the value (scalar or array) in nats.
+    - `units`: "nats" (returned unchanged) or "bits" (divided by ln 2); anything else raises
+      `EmpowermentError`.
+    """
     if units == "nats":
         return nats
     if units == "bits":
@@ -80,7 +87,14 @@ def water_filling(gains, power) -> WaterFilling:
 
 
 def capacity_from_gains(gains, power, units: str = "nats"):
-    """Water-filling capacity $\\tfrac12\\sum\\ln(1+\\rho_i\\sigma_i)$ for `gains` and `power`."""
+    """Water-filling capacity $\\tfrac12\\sum\\ln(1+\\rho_i\\sigma_i)$ for `gains` and `power`.
+
+    **Arguments:**
+
+    - `gains`: the 1-D channel gains $\\rho_i \\ge 0$ (see `water_filling`).
+    - `power`: the total power budget P ≥ 0.
+    - `units`: "nats" (default) or "bits".
+    """
     return to_units(water_filling(gains, power).capacity, units)
 
 

@@ -1,7 +1,7 @@
 r"""The "LQR catch": an optional extension of the greedy controller, **not the paper's rule**.
 
 The paper's greedy rule (eq. EmpOptAction) swings the double pendulum near upright but cannot
-balance it with $|a| \le 1$. With `Controller(catch="lqr")` the greedy rule still does the
+balance it with $|a| \le 1$. With `Controller(catch=LQRCatch())` the greedy rule still does the
 swing-up; once the state enters an estimate of the region of attraction of a clipped LQR around
 upright, the clipped LQR $a = \mathrm{clip}(-K\,\delta x, -b, b)$ takes over (same bound $b$).
 
@@ -15,8 +15,9 @@ $$S = Q + A_d^\top S A_d - A_d^\top S B_d (R + B_d^\top S B_d)^{-1} B_d^\top S A
 
 by the structure-preserving doubling algorithm (`solve_dare`; quadratic convergence, pure JAX so
 system parameters may be traced), and take $K = (R + B_d^\top S B_d)^{-1} B_d^\top S A_d$.
-Defaults $Q = I$, $R = I$. The deviation $\delta x = x - x^\star$ has its angles wrapped to
-$(-\pi, \pi]$; coordinates that are free (the cart position) are dropped from the design.
+Defaults $Q = I$, $R = I$. The equilibrium $x^\star$ is the goal of the system's `Task`; the
+deviation $\delta x = x - x^\star$ has its angles wrapped to $(-\pi, \pi]$, and coordinates
+that are free (the cart position) are dropped from the design (`Task.deviation`).
 
 **Region** (`estimate_level`): the level set $V(\delta x) = \delta x^\top S\,\delta x < c$ of the
 LQR cost-to-go. $c$ is found by simulating the clipped LQR on the true plant (the controller's
@@ -25,77 +26,82 @@ ellipsoid $\delta x^\top S\,\delta x = 1$, each scaled to a geometric grid of le
 *held* if after `duration` seconds $|\delta x|_\infty < 10^{-3}$ and no angle ever left
 `angle_limit` (1 rad) of upright, i.e. it neither fell nor turned over. Per direction the
 first level that is not held bounds the region; $c$ = `safety` × the smallest such level over
-all directions (levels 2^(k/4) apart, `safety` 0.8). `CATCH_LEVELS` holds the value for
-each built-in system at its default parameters (bound 1, $\Delta t$ = 0.01 s, RK4 × 10), from
-`python -m empowerment.catch`; for other systems or parameters pass `Controller(catch_level=...)`.
+all directions (levels 2^(k/4) apart, `safety` 0.8). Each built-in's task holds the value at
+its default parameters (bound 1, $\Delta t$ = 0.01 s, RK4 × 10) as a `CatchCalibration`, from
+`python -m empowerment.catch`; for other systems or parameters pass `LQRCatch(level=...)`.
 
 **Latch:** the switch has hysteresis: the catch engages when $V < c$ and lets go (back to the
-greedy rule) only when $V > $ `catch_release` × $c$, so the actions do not chatter at the boundary
+greedy rule) only when $V > $ `release` × $c$, so the actions do not chatter at the boundary
 of the level set, where the clipped LQR may transiently raise $V$.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import dataclasses
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import EmpowermentError, is_concrete
+from ._checks import EmpowermentError, is_concrete, positive_float
 from .discretize import discretize
-from .systems._base import ControlSystem
-
-CATCHES = (None, "lqr")
+from .systems import ControlSystem, Task, require_task
 
 
-class Equilibrium(NamedTuple):
-    """An upright equilibrium: the state, the indices of its angles (wrapped before taking the
-    deviation) and of free coordinates (dropped: every value is an equilibrium)."""
+@dataclasses.dataclass(frozen=True)
+class LQRCatch:
+    """The optional LQR catch as a controller part: `Controller(catch=LQRCatch())`.
 
-    state: tuple[float, ...]
-    angles: tuple[int, ...] = ()
-    free: tuple[int, ...] = ()
+    - `level`: c of the region V < c; None: the calibrated level of the system's task (refused
+      outside its calibration: another decision step, bound or parameters).
+    - `release`: the latch lets go when V > `release` × c (≥ 1)."""
+
+    level: float | None = None
+    release: float = 10.0
+
+    def __post_init__(self):
+        if self.level is not None:
+            object.__setattr__(self, "level", positive_float("catch level", self.level))
+        if isinstance(self.release, bool) or not isinstance(self.release, (int, float)) or not self.release >= 1.0:
+            raise EmpowermentError(f"catch release must be a number >= 1, got {self.release!r}")
+
+    def bind(self, system: ControlSystem, decision_dt: float) -> "BoundCatch":
+        """The catch for `system` at decision step `decision_dt`, as pure functions."""
+        action, value, level = make_catch(system, decision_dt, self.level)
+        return BoundCatch(action, value, level, float(self.release))
 
 
-#: The upright equilibria of the built-in systems (see each system's module docstring):
-#: pendulum θ = 0; double pendulum θ₁ = θ₂ = 0 (θ₁ from upright, θ₂ relative to link 1);
-#: cart-pole θ = 0 upright (±π hanging), any cart position x.
-UPRIGHT = {
-    "pendulum": Equilibrium((0.0, 0.0), angles=(0,)),
-    "double-pendulum": Equilibrium((0.0, 0.0, 0.0, 0.0), angles=(0, 1)),
-    "cart-pole": Equilibrium((0.0, 0.0, 0.0, 0.0), angles=(1,), free=(0,)),
-}
+class BoundCatch(NamedTuple):
+    """`action(x)` (the clipped LQR), `value(x)` = δxᵀSδx, the level c and the release factor."""
 
-#: Levels c of the catch region V < c for the built-ins at their default parameters, bound 1,
-#: decision_dt 0.01 s, RK4 × 10, Q = I, R = I (`python -m empowerment.catch` recomputes them:
-#: 0.8 × the smallest failing level over 64 rays, held = converged after 10 s without leaving
-#: 1 rad).
-CATCH_LEVELS: dict[str, float] = {"pendulum": 60.8874, "double-pendulum": 51.2, "cart-pole": 36.2039}
-#: The conditions `CATCH_LEVELS` were calibrated under; elsewhere a level must be given.
-#: ($S$ scales like $1/\Delta t$, so a level is meaningless at another decision step.)
-CALIBRATION = {"decision_dt": 0.01, "action_bound": 1.0}
+    action: Callable
+    value: Callable
+    level: float
+    release: float
+
+    def update(self, caught, x):
+        """The latch after seeing state `x` (see `latch`)."""
+        return latch(caught, self.value(x), self.level, self.release)
 
 
 def _calibrated_level(system: ControlSystem, dt: float) -> float:
-    """`CATCH_LEVELS[system.name]`, refused where the calibration does not apply: another
-    decision step or action bound, or (when they are concrete) other parameters."""
-    from . import systems
-
-    if system.name not in CATCH_LEVELS:
-        raise EmpowermentError(f"no calibrated catch level for {system.name!r}; pass catch_level "
+    """The level of the system's `task.catch` calibration, refused where it does not apply:
+    another decision step or action bound, or (when they are concrete) other parameters."""
+    cal = require_task(system, "the LQR catch").catch
+    if cal is None:
+        raise EmpowermentError(f"no calibrated catch level for {system.name!r}; pass LQRCatch(level=...) "
                                "(see empowerment.catch.estimate_level)")
-    same = (abs(dt - CALIBRATION["decision_dt"]) < 1e-12 and system.action_bound == CALIBRATION["action_bound"])
+    same = abs(dt - cal.decision_dt) < 1e-12 and system.action_bound == cal.action_bound
     if same and is_concrete(system.params):
-        defaults = systems.get(system.name).params
-        same = all(np.allclose(np.asarray(a), np.asarray(b), rtol=0, atol=0) for a, b in
-                   zip(jax.tree_util.tree_leaves(system.params), jax.tree_util.tree_leaves(defaults)))
+        leaves = [float(v) for v in jax.tree_util.tree_leaves(system.params)]
+        same = leaves == list(cal.params)
     if not same:
         raise EmpowermentError(
-            f"the catch level of {system.name!r} was calibrated at decision_dt = {CALIBRATION['decision_dt']} s, "
-            f"action bound {CALIBRATION['action_bound']} and the default parameters; for other settings pass "
-            "catch_level (see empowerment.catch.estimate_level)")
-    return CATCH_LEVELS[system.name]
+            f"the catch level of {system.name!r} was calibrated at decision_dt = {cal.decision_dt} s, "
+            f"action bound {cal.action_bound} and the default parameters; for other settings pass "
+            "LQRCatch(level=...) (see empowerment.catch.estimate_level)")
+    return cal.level
 
 
 class LQR(NamedTuple):
@@ -109,26 +115,6 @@ class LQR(NamedTuple):
     B: jax.Array
     Ad: jax.Array
     Bd: jax.Array
-
-
-def equilibrium_of(system: ControlSystem) -> Equilibrium:
-    if system.name not in UPRIGHT:
-        raise EmpowermentError(f"no upright equilibrium defined for system {system.name!r} "
-                               f"(built-in: {', '.join(UPRIGHT)})")
-    return UPRIGHT[system.name]
-
-
-def _kept(eq: Equilibrium, state_dim: int):
-    return np.array([i for i in range(state_dim) if i not in eq.free], dtype=int)
-
-
-def deviation(eq: Equilibrium, x):
-    r"""$\delta x = x - x^\star$ with angles wrapped to $(-\pi, \pi]$ and free coordinates dropped."""
-    d = jnp.asarray(x) - jnp.asarray(eq.state, dtype=jnp.result_type(float))
-    if eq.angles:
-        idx = np.asarray(eq.angles)
-        d = d.at[..., idx].set(jnp.pi - jnp.mod(jnp.pi - d[..., idx], 2 * jnp.pi))
-    return d[..., _kept(eq, len(eq.state))]
 
 
 def solve_dare(A, B, Q, R, iterations: int = 40):
@@ -167,13 +153,13 @@ def discretize_linear(A, B, dt: float):
     return E[:n, :n], E[:n, n:]
 
 
-def lqr(system: ControlSystem, dt: float, Q=None, R=None, equilibrium: Equilibrium | None = None) -> LQR:
-    """The discrete LQR of `system` about its upright equilibrium, for actions held over `dt`
-    seconds (see the module docstring). `Q` (d_r × d_r, reduced coordinates) and `R`
-    (d_a × d_a) default to identities."""
-    eq = equilibrium_of(system) if equilibrium is None else equilibrium
-    kept = _kept(eq, system.state_dim)
-    x_star = jnp.asarray(eq.state, dtype=jnp.result_type(float))
+def lqr(system: ControlSystem, dt: float, Q=None, R=None, task: Task | None = None) -> LQR:
+    """The discrete LQR of `system` about its task's goal equilibrium, for actions held over
+    `dt` seconds (see the module docstring). `Q` (d_r × d_r, reduced coordinates) and `R`
+    (d_a × d_a) default to identities; `task` defaults to `system.task`."""
+    task = require_task(system, "the LQR catch") if task is None else task
+    kept = task.kept
+    x_star = jnp.asarray(task.goal, dtype=jnp.result_type(float))
     A = jax.jacfwd(lambda x: system.drift(x, system.params))(x_star)[np.ix_(kept, kept)]
     B = jnp.asarray(system.gain(x_star, system.params))[kept]
     Q = jnp.eye(len(kept)) if Q is None else jnp.asarray(Q, dtype=float)
@@ -187,18 +173,18 @@ def lqr(system: ControlSystem, dt: float, Q=None, R=None, equilibrium: Equilibri
 def make_catch(system: ControlSystem, dt: float, level: float | None = None):
     """The catch as pure functions: `(action(x), value(x), level)` with
     `action(x) = clip(-K δx, -b, b)`, `value(x) = δxᵀ S δx`, and the level c of the region."""
-    eq = equilibrium_of(system)
+    task = require_task(system, "the LQR catch")
     if level is None:
         level = _calibrated_level(system, dt)
-    design = lqr(system, dt, equilibrium=eq)
+    design = lqr(system, dt, task=task)
     bound = system.action_bound
 
     def value(x):
-        d = deviation(eq, x)
+        d = task.deviation(x)
         return d @ design.S @ d
 
     def action(x):
-        return jnp.clip(-design.K @ deviation(eq, x), -bound, bound)
+        return jnp.clip(-design.K @ task.deviation(x), -bound, bound)
 
     return action, value, float(level)
 
@@ -209,16 +195,16 @@ def latch(caught, value, level: float, release: float):
 
 
 def catch_mask(system: ControlSystem, controller, states):
-    """Replays the latch over an episode's `states` (n+1, d_x): True where the decision at that
-    state was the catch's (the last state's entry is where the next decision would be)."""
-    _, value, level = make_catch(system, controller.decision_dt, controller.catch_level)
-    values = jax.vmap(value)(jnp.asarray(states))
+    """Replays the latch of `controller.catch` over an episode's `states` (n+1, d_x): True where
+    the decision at that state was the catch's (the last state's entry is where the next
+    decision would be)."""
+    bound = controller.catch.bind(system, controller.decision_dt)
 
-    def body(caught, v):
-        c = latch(caught, v, level, controller.catch_release)
+    def body(caught, x):
+        c = bound.update(caught, x)
         return c, c
 
-    return jax.lax.scan(body, jnp.asarray(False), values)[1]
+    return jax.lax.scan(body, jnp.asarray(False), jnp.asarray(states))[1]
 
 
 # ------------------------------------------------------------------------------- region
@@ -235,24 +221,24 @@ def simulate_lqr(system: ControlSystem, x0s, dt: float = 0.01, duration: float =
 
 
 def _simulate(system, x0s, *, dt, n, sim_integrator, sim_substeps, angle_limit):
-    eq = equilibrium_of(system)
-    design = lqr(system, dt, equilibrium=eq)
+    task = require_task(system, "the LQR catch")
+    design = lqr(system, dt, task=task)
     plant = discretize(system, dt=dt, method=sim_integrator, substeps=sim_substeps)
     bound = system.action_bound
-    angle_pos = np.array([list(_kept(eq, system.state_dim)).index(i) for i in eq.angles], dtype=int)
+    angle_pos = np.array([list(task.kept).index(i) for i in task.angles], dtype=int)
 
     def one(x0):
         def body(carry, _):
             x, vmax, amax = carry
-            a = jnp.clip(-design.K @ deviation(eq, x), -bound, bound)
+            a = jnp.clip(-design.K @ task.deviation(x), -bound, bound)
             xn = plant.step(x, a, jnp.zeros(plant.noise_dim), plant.params)
-            dn = deviation(eq, xn)
+            dn = task.deviation(xn)
             return (xn, jnp.maximum(vmax, dn @ design.S @ dn), jnp.maximum(amax, jnp.max(jnp.abs(dn[angle_pos])))), None
 
-        d0 = deviation(eq, x0)
+        d0 = task.deviation(x0)
         v0 = d0 @ design.S @ d0
         (xT, vmax, amax), _ = jax.lax.scan(body, (x0, v0, jnp.max(jnp.abs(d0[angle_pos]))), None, length=n)
-        held = (jnp.max(jnp.abs(deviation(eq, xT))) < 1e-3) & (amax < angle_limit)
+        held = (jnp.max(jnp.abs(task.deviation(xT))) < 1e-3) & (amax < angle_limit)
         return held, vmax / v0
 
     return jax.vmap(one)(x0s)
@@ -264,13 +250,13 @@ _simulate_jit = jax.jit(_simulate, static_argnames=("dt", "n", "sim_integrator",
 def ray_states(system: ControlSystem, dt: float, n_directions: int, seed: int = 0):
     """`n_directions` deviations uniform in direction on the ellipsoid δxᵀSδx = 1, as full states
     (free coordinates at the equilibrium's value)."""
-    eq = equilibrium_of(system)
-    S = np.asarray(lqr(system, dt, equilibrium=eq).S)
+    task = require_task(system, "the LQR catch")
+    S = np.asarray(lqr(system, dt, task=task).S)
     u = np.random.default_rng(seed).normal(size=(n_directions, S.shape[0]))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     d = np.linalg.solve(np.linalg.cholesky(S).T, u.T).T  # dᵀ S d = |u|² = 1
-    x = np.tile(np.asarray(eq.state, dtype=float), (n_directions, 1))
-    x[:, _kept(eq, system.state_dim)] += d
+    x = np.tile(np.asarray(task.goal, dtype=float), (n_directions, 1))
+    x[:, task.kept] += d
     return x
 
 
@@ -282,8 +268,7 @@ def estimate_level(system: ControlSystem, dt: float = 0.01, n_directions: int = 
     the increasing grid of levels tried on every ray (default: 2^(k/4), k = -24..40). Returns
     `(c, info)` with `info` = dict(first_fail (per ray), max_value_ratio among held runs)."""
     levels = np.exp2(np.arange(-24, 41) / 4.0) if levels is None else np.asarray(levels, dtype=float)
-    eq = equilibrium_of(system)
-    x_star = np.asarray(eq.state, dtype=float)
+    x_star = np.asarray(require_task(system, "the LQR catch").goal, dtype=float)
     rays = ray_states(system, dt, n_directions, seed) - x_star
     x0s = x_star + (np.sqrt(levels)[None, :, None] * rays[:, None, :]).reshape(-1, system.state_dim)
     held, ratio = (np.asarray(v).reshape(n_directions, len(levels))
@@ -296,11 +281,11 @@ def estimate_level(system: ControlSystem, dt: float = 0.01, n_directions: int = 
                                                "max_value_ratio": float(np.max(ratio[held & below]))}
 
 
-if __name__ == "__main__":  # recompute CATCH_LEVELS
+if __name__ == "__main__":  # recompute the built-ins' calibrated levels (their tasks' `catch`)
     jax.config.update("jax_enable_x64", True)
     from . import systems
 
-    for name in UPRIGHT:
+    for name in ("pendulum", "double-pendulum", "cart-pole"):
         c, info = estimate_level(systems.get(name))
         print(f"{name}: c = {c:.6g} (first failing level over rays: min {np.min(info['first_fail']):.4g}, "
               f"median {np.median(info['first_fail']):.4g}); max V(t)/V(0) among held runs below it "

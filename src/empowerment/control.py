@@ -1,41 +1,52 @@
-r"""The greedy empowerment-maximizing controller (the paper's eq. EmpOptAction) and episodes.
+r"""Running the empowerment-maximizing controller: the decision rule on a JAX model, compiled
+episodes, and `run`, the one function that runs an episode on any plant.
 
-At every decision step the controller scores candidate actions by the expected measure of the
-state they lead to,
+The controller's parts (`Controller`, `Decision`, `SimulatedPlant`), the selection rule and
+the episode metrics live in `empowerment.controller` and are re-exported here. Two kinds of
+plant:
 
-$$a^* = \arg\max_{a\in\mathcal A}\ \mathbb E_\eta\,\mathcal C\big(x(t + \Delta t')\big),$$
+* a `ControlSystem`: the whole episode, plant and controller, is one compiled `lax.scan`
+  (`run_episode`; `run_episodes` vmaps over initial states and seeds);
+* a `HostPlant`: a simulator that steps itself on the host (Gymnasium, MuJoCo, any
+  black box), one decision at a time (`host_control.run_host_episode`).
 
-where $x(t+\Delta t')$ is the state reached by holding $a$ for the lookahead $\Delta t'$ from
-the current state, with process noise $\eta$ sampled `noise_samples` times (seeded), and then
-applies $a^*$ to the true simulation for one decision step. Candidate rules:
-
-* "grid" — `n_candidates` evenly spaced actions over the box $[-b, b]^{d_a}$ (per axis);
-* "parabola" — the authors' rule: score $-b, 0, b$, take the vertex of the parabola through
-  the three scores, clipped to $[-b, b]$ (the best of the three if the parabola is convex);
-* "gradient" — start from the best grid candidate and take `gradient_steps` projected,
-  normalized ascent steps on the differentiable score.
-
-A whole episode is one `lax.scan`; `run_episodes` vmaps over initial states and seeds.
+`run(plant, controller)` takes either and returns the episode and the same summary.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+import time
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from . import _checks
-from . import catch as _catch
-from .catch import CATCHES
 from ._checks import EmpowermentError
-from .discretize import INTEGRATORS, discretize
-from .measures import MEASURES, generalized_empowerment, named_window
-from .systems._base import ControlSystem
+from .controller import (
+    RULES,
+    Controller,
+    Decision,
+    Episode,
+    SimulatedPlant,
+    candidate_grid,
+    default_controller,
+    episode_metrics,
+    require_bound,
+    select,
+    summarize,
+)
+from .devices import devices_for
+from .discretize import discretize
+from .host_control import run_host_episode
+from .systems import ControlSystem, wrap_angle
 
-RULES = ("grid", "parabola", "gradient")
+__all__ = ["RULES", "Controller", "Decision", "Episode", "HostPlant", "SimulatedPlant", "candidate_grid",
+           "default_controller", "episode_metrics", "make_policy", "run", "run_episode", "run_episodes",
+           "select", "summarize", "wrap_angle"]
+
 EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode, for d_x <= 2
 
 
@@ -48,131 +59,30 @@ def episode_unroll(state_dim: int) -> int:
     return EPISODE_UNROLL if state_dim <= 2 else 1
 
 
-@dataclasses.dataclass(frozen=True)
-class Controller:
-    r"""Every choice of the empowerment-maximizing controller, with defaults that work for
-    the pendulum (see each system's `default_controller`).
-
-    **Measure:** `measure` ("empowerment", "kicked-cef", "controlled-lyapunov"), `horizon`
-    t_e [s], `dt` Δt of its discretization [s], `integrator` of the measure's model, `power`
-    P, `obs_noise` (variance), `process_noise` (intensity Q, used both in the measure and in
-    the expectation over η), `observation` (None: the system's own).
-
-    **Decision:** `lookahead` Δt' [s] a candidate is held before scoring, `lookahead_dt` the
-    step of that rollout [s], `rule`, `n_candidates` (grid and gradient start),
-    `gradient_steps`, `noise_samples` M and `lookahead_noise`, the Wiener intensity of the
-    noise η sampled in the lookahead rollouts (0: a deterministic rollout, and M is moot).
-
-    **True simulation:** `decision_dt` [s] between decisions, `sim_integrator`,
-    `sim_substeps` per decision step, `sim_noise` (Wiener intensity of the true plant's
-    process noise; 0 for deterministic).
-
-    **Optional extension, not the paper's rule:** `catch` None (default: the greedy rule alone)
-    or "lqr": the "LQR catch" of `empowerment.catch` — once the state enters the estimated
-    region of attraction $\delta x^\top S\,\delta x < c$ of a clipped LQR about upright
-    (`catch_level` c; None: the calibrated `catch.CATCH_LEVELS` of the built-in system), the
-    clipped LQR acts instead of the greedy rule (same bound), until $V > $ `catch_release` × c.
-    """
-
-    measure: str = "empowerment"
-    horizon: float = 0.5
-    dt: float = 0.1
-    integrator: str = "rk4"
-    power: float = 40.0
-    obs_noise: float = 1.0
-    process_noise: float = 1.0
-    observation: tuple[int, ...] | None = None
-    lookahead: float = 0.4
-    lookahead_dt: float = 0.01
-    rule: str = "parabola"
-    n_candidates: int = 3
-    gradient_steps: int = 5
-    noise_samples: int = 1
-    lookahead_noise: float = 0.0
-    decision_dt: float = 0.01
-    sim_integrator: str = "rk4"
-    sim_substeps: int = 10
-    sim_noise: float = 0.0
-    catch: str | None = None
-    catch_level: float | None = None
-    catch_release: float = 10.0
-
-    def __post_init__(self):
-        _checks.choice("measure", self.measure, MEASURES)
-        _checks.choice("rule", self.rule, RULES)
-        _checks.choice("integrator", self.integrator, INTEGRATORS)
-        _checks.choice("sim_integrator", self.sim_integrator, INTEGRATORS)
-        if self.catch not in CATCHES:
-            raise EmpowermentError(f"catch must be one of {CATCHES}, got {self.catch!r}")
-        if self.catch_level is not None:
-            _checks.positive_float("catch_level", self.catch_level)
-        if not (isinstance(self.catch_release, (int, float)) and self.catch_release >= 1.0):
-            raise EmpowermentError(f"catch_release must be a number >= 1, got {self.catch_release!r}")
-        for name in ("horizon", "dt", "lookahead_dt", "decision_dt"):
-            _checks.positive_float(name, getattr(self, name))
-        for name in ("power", "process_noise", "sim_noise", "lookahead", "lookahead_noise"):
-            _checks.nonnegative_float(name, getattr(self, name))
-        _checks.positive_float("obs_noise", self.obs_noise)
-        for name, lo in (("n_candidates", 2), ("noise_samples", 1), ("sim_substeps", 1), ("gradient_steps", 0)):
-            _checks.step_count(name, getattr(self, name), lo)
-        if self.rule == "parabola" and self.n_candidates != 3:
-            raise EmpowermentError("rule='parabola' uses exactly 3 candidates; set n_candidates=3")
-        _checks.steps_from_seconds("horizon", self.horizon, self.dt)
-        if self.lookahead > 0:
-            _checks.steps_from_seconds("lookahead", self.lookahead, self.lookahead_dt)
-
-    def replace(self, **changes) -> "Controller":
-        return dataclasses.replace(self, **changes)
-
-    def settings(self) -> dict:
-        """The settings as a plain dict (for JSON output)."""
-        return dataclasses.asdict(self)
-
-
-class Episode(NamedTuple):
-    """One episode: `times` (n+1,) [s], `states` (n+1, d_x), `actions` (n, d_a) applied over
-    each decision step, `scores` (n,) the best candidate's expected measure [nats]
-    (for "gradient", that of the final action)."""
-
-    times: jax.Array
-    states: jax.Array
-    actions: jax.Array
-    scores: jax.Array
-
-
-def _candidate_grid(bound: float, n: int, action_dim: int):
-    axis = jnp.linspace(-bound, bound, n)
-    mesh = jnp.meshgrid(*([axis] * action_dim), indexing="ij")
-    return jnp.stack([m.ravel() for m in mesh], axis=-1)
-
-
 def make_policy(system: ControlSystem, controller: Controller):
-    """The decision rule as a pure function `policy(x, key) -> (action, score)`."""
+    r"""The decision rule of `controller` on the JAX model `system` as a pure function
+    `policy(x, key) -> (action, score)`.
+
+    Each candidate is held for the lookahead with RK4 steps of `lookahead_dt` (with sampled
+    noise η when `lookahead_noise` > 0, the same draws for every candidate), the state reached
+    is scored by `controller.measure` bound to `system`, and `select` picks the action;
+    "gradient" then ascends the score by autodiff."""
     if not isinstance(system, ControlSystem):
         raise EmpowermentError("the controller needs a continuous-time ControlSystem (it discretizes it twice: "
-                               "for the measure and for the true simulation)")
-    c = controller
-    bound = system.action_bound
-    if bound is None:
-        raise EmpowermentError(f"system {system.name!r} has no action_bound; the controller needs a bounded action box")
-    model_sys = system if c.observation is None else system.replace(observation=c.observation)
-    model = discretize(model_sys, dt=c.dt, method=c.integrator)
-    T_e = _checks.steps_from_seconds("horizon", c.horizon, c.dt)
-    T_a, delta_T = named_window(c.measure, T_e)
-    rollout = discretize(system, dt=c.lookahead_dt, method="rk4")
-    n_look = 0 if c.lookahead == 0 else _checks.steps_from_seconds("lookahead", c.lookahead, c.lookahead_dt)
+                               "for the measure and for the lookahead)")
+    d = controller.decision
+    bound = require_bound(system)
+    measure = controller.measure.bind(system)
+    rollout = discretize(system, dt=d.lookahead_dt, method="rk4")
+    n_look = d.lookahead_steps()
     dw = system.noise_dim
-    noise_scale = np.sqrt(c.lookahead_noise / c.lookahead_dt)
-
-    def measure(x):
-        return generalized_empowerment(model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=c.power,
-                                       obs_noise=c.obs_noise, process_noise=c.process_noise)
+    noise_scale = np.sqrt(d.lookahead_noise / d.lookahead_dt)
 
     def reached(x, a, key):
         # Hold `a` for the lookahead with the sampled process noise.
         if n_look == 0:
             return x
-        if c.lookahead_noise == 0:
+        if d.lookahead_noise == 0:
             return jax.lax.scan(lambda y, _: (rollout.step(y, a, jnp.zeros(dw), rollout.params), None),
                                 x, None, length=n_look)[0]
         w = noise_scale * jax.random.normal(key, (n_look, dw))
@@ -184,30 +94,25 @@ def make_policy(system: ControlSystem, controller: Controller):
         return y
 
     def score(x, a, key):
-        if c.lookahead_noise == 0:  # deterministic rollout: one sample, no random numbers
+        if d.lookahead_noise == 0:  # deterministic rollout: one sample, no random numbers
             return measure(reached(x, a, key))
-        keys = jax.random.split(key, c.noise_samples)
+        keys = jax.random.split(key, d.noise_samples)
         return jnp.mean(jax.vmap(lambda k: measure(reached(x, a, k)))(keys))
 
-    grid = _candidate_grid(bound, c.n_candidates, system.action_dim)
+    grid = candidate_grid(bound, d.n_candidates, system.action_dim)
+    if d.rule == "parabola" and system.action_dim != 1:
+        raise EmpowermentError(f"rule='parabola' needs a one-dimensional action (action_dim = "
+                               f"{system.action_dim}); use rule='grid'")
 
     def policy(x, key):
         # Common random numbers: every candidate sees the same noise samples.
         scores = jax.vmap(lambda a: score(x, a, key))(grid)
-        best = jnp.argmax(scores)
-        if c.rule == "grid":
-            return grid[best], scores[best]
-        if c.rule == "parabola":
-            s_lo, s_mid, s_hi = scores[0], scores[1], scores[2]
-            curvature = s_lo - 2.0 * s_mid + s_hi
-            vertex = bound * 0.5 * (s_lo - s_hi) / jnp.where(curvature < 0, curvature, -1.0)
-            a = jnp.where(curvature < 0, jnp.clip(vertex, -bound, bound), grid[best, 0])
-            return a[None], scores[best]
-        # gradient ascent from the best grid point, step halving each iteration
-        a = grid[best]
+        a, s = select(d.rule, grid, scores, bound)
+        if d.rule != "gradient":
+            return a, s
         grad_fn = jax.grad(lambda a: score(x, a, key))
-        step = bound / (c.n_candidates - 1)
-        for i in range(c.gradient_steps):
+        step = bound / (d.n_candidates - 1)
+        for i in range(d.gradient_steps):  # normalized ascent from the best grid point, step halving
             g = grad_fn(a)
             a = jnp.clip(a + step * 0.5**i * g / (jnp.linalg.norm(g) + 1e-30), -bound, bound)
         return a, score(x, a, key)
@@ -215,20 +120,30 @@ def make_policy(system: ControlSystem, controller: Controller):
     return policy
 
 
-def run_episode(system: ControlSystem, x0, controller: Controller = Controller(), duration: float = 30.0,
+# ------------------------------------------------------------------------------- compiled episodes
+
+def _key(seed):
+    return jax.random.PRNGKey(seed) if np.ndim(seed) == 0 and not isinstance(seed, jax.Array) else seed
+
+
+def run_episode(system: ControlSystem, x0=None, controller: Controller | None = None, duration: float = 30.0,
                 seed: int | jax.Array = 0) -> Episode:
-    """Simulate one episode of `duration` seconds from `x0`, compiled as one `lax.scan`.
+    """Simulate one episode of `system` for `duration` seconds from `x0` (default: the task's
+    start), compiled as one `lax.scan`, with `controller` (default: `default_controller(system)`).
 
     `seed` seeds both the expectation's noise samples and the true plant's noise."""
-    x0 = _checks.state_vector(x0, system.state_dim, "x0")
+    controller = default_controller(system) if controller is None else controller
+    x0 = _start(system, x0)
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
-    key = jax.random.PRNGKey(seed) if np.ndim(seed) == 0 and not isinstance(seed, jax.Array) else seed
-    return _episode_jit(system, x0, key, controller=controller, n=n)
+    return _episode_jit(system, x0, _key(seed), controller=controller, n=n)
 
 
-def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller = Controller(),
+def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller | None = None,
                  duration: float = 30.0) -> Episode:
-    """Many episodes in one compiled call: vmap over initial states (k, d_x) and seeds (k,)."""
+    """Many episodes of `system` in one compiled call: vmap over initial states `x0s` (k, d_x)
+    and `seeds` (k,), each `duration` seconds with `controller` (default: the system's
+    default), split over the devices `devices.devices_for` allows."""
+    controller = default_controller(system) if controller is None else controller
     x0s = jnp.asarray(x0s, dtype=float)
     if x0s.ndim != 2 or x0s.shape[1] != system.state_dim:
         raise EmpowermentError(f"x0s must have shape (k, {system.state_dim}), got {x0s.shape}")
@@ -236,12 +151,7 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller = Con
     if keys.shape[0] != x0s.shape[0]:
         raise EmpowermentError(f"need one seed per initial state: {keys.shape[0]} seeds for {x0s.shape[0]} states")
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
-    # Episodes are independent: split them evenly over the local devices (one per core with
-    # `use_cpu_cores`), dispatch asynchronously, and gather.
-    devices = jax.local_devices()
-    observed = system.observed_dim if controller.observation is None else len(controller.observation)
-    if observed > 2:  # the measure's eigenvalues come from LAPACK: one device (see landscape.calls_lapack)
-        devices = devices[:1]
+    devices = devices_for(_episodes_jit, system, x0s[:1], keys[:1], controller=controller, n=n)
     parts = np.array_split(np.arange(x0s.shape[0]), min(len(devices), x0s.shape[0]))
     # Slice on the host: indexing a device array would queue behind the first device's work.
     x0s_host, keys_host = np.asarray(x0s), np.asarray(keys)
@@ -255,46 +165,37 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller = Con
 def _episode(system, x0, key, *, controller, n):
     # `system` is a traced pytree argument: one compiled program serves every system with the
     # same functions and shapes, whatever its parameter values.
-    c = controller
+    c, p = controller, controller.plant
     policy = make_policy(system, c)
-    plant = discretize(system, dt=c.decision_dt, method=c.sim_integrator, substeps=c.sim_substeps)
-    plant_noise = np.sqrt(c.sim_noise / c.decision_dt)
-    noisy_plant = c.sim_noise > 0
+    plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
+    plant_noise = np.sqrt(p.sim_noise / p.decision_dt)
+    noisy_plant = p.sim_noise > 0
     unroll = episode_unroll(system.state_dim)
+    catch = None if c.catch is None else c.catch.bind(system, p.decision_dt)
 
-    def decide_and_step(x, k, catch_to=None):
+    def body(carry, k):
+        x, caught = carry
         k_policy, k_plant = jax.random.split(k) if noisy_plant else (k, None)
         a, s = policy(x, k_policy)
-        if catch_to is not None:
-            a = catch_to(a)
+        if catch is not None:  # the optional catch (not the paper's rule): the latch rides in the carry
+            caught = catch.update(caught, x)
+            a = jnp.where(caught, catch.action(x), a)
         if noisy_plant:
             w = plant_noise * jax.random.normal(k_plant, (system.noise_dim,))
         else:
             w = jnp.zeros(system.noise_dim, dtype=x.dtype)
-        return plant.step(x, a, w, plant.params), a, s
+        xn = plant.step(x, a, w, plant.params)
+        return (xn, caught), (xn, a, s)
 
     keys = jax.random.split(key, n)
-    if c.catch is None:  # the paper's rule alone
-        def body(x, k):
-            xn, a, s = decide_and_step(x, k)
-            return xn, (xn, a, s)
-
-        _, (xs, actions, scores) = jax.lax.scan(body, x0, keys, unroll=unroll)
-    else:  # the optional LQR catch (not the paper's rule): the latch rides in the carry
-        catch_action, catch_value, level = _catch.make_catch(system, c.decision_dt, c.catch_level)
-
-        def body_catch(carry, k):
-            x, caught = carry
-            caught = _catch.latch(caught, catch_value(x), level, c.catch_release)
-            xn, a, s = decide_and_step(x, k, lambda a_greedy: jnp.where(caught, catch_action(x), a_greedy))
-            return (xn, caught), (xn, a, s)
-
-        _, (xs, actions, scores) = jax.lax.scan(body_catch, (x0, jnp.asarray(False)), keys, unroll=unroll)
-    times = jnp.arange(n + 1) * c.decision_dt
+    _, (xs, actions, scores) = jax.lax.scan(body, (x0, jnp.asarray(False)), keys, unroll=unroll)
+    times = jnp.arange(n + 1) * p.decision_dt
     return Episode(times, jnp.concatenate([x0[None], xs]), actions, scores)
 
 
 _episode_jit = jax.jit(_episode, static_argnames=("controller", "n"))
+
+
 def _episodes(system, x0s, keys, *, controller, n):
     return jax.vmap(lambda x0, key: _episode(system, x0, key, controller=controller, n=n))(x0s, keys)
 
@@ -302,97 +203,86 @@ def _episodes(system, x0s, keys, *, controller, n):
 _episodes_jit = jax.jit(_episodes, static_argnames=("controller", "n"))
 
 
-# ------------------------------------------------------------------------------- metrics
+# ------------------------------------------------------------------------------- any plant
 
-def wrap_angle(theta):
-    """Angle wrapped to (−π, π]."""
-    return jnp.pi - jnp.mod(jnp.pi - theta, 2 * jnp.pi)
+@dataclasses.dataclass(frozen=True)
+class HostPlant:
+    r"""A plant that steps itself on the host, as `run` needs it (built by
+    `adapters.gym.host_plant`, `adapters.mujoco.host_plant`, or by hand).
+
+    - `system`: the plant's state coordinates (names, units) and `Task` (start, goal).
+    - `policy`: the decision rule `policy(x, key) -> (a, score)` (e.g. `make_policy(model,
+      controller)` jitted, or `host_control.host_policy(black_box, controller)`).
+    - `step(x, a) -> x'`: one decision step of `decision_dt` seconds.
+    - `decision_dt`: the plant's decision step [s]; the controller's must equal it.
+    - `reset(x0, seed)`: puts the plant in state `x0` before the episode (optional).
+    - `metrics(episode) -> dict`: the plant's own summary numbers (optional).
+    - `info`: a description of the plant for the summary (JSON-able).
+    - `close()`: releases the simulator after the episode (optional).
+
+    (The callables: `step`, `reset`, `metrics`, `close`.)
+    """
+
+    system: object
+    policy: Callable
+    step: Callable
+    decision_dt: float
+    reset: Callable | None = None
+    metrics: Callable | None = None
+    info: dict = dataclasses.field(default_factory=dict)
+    close: Callable | None = None
 
 
-def upright_error(system_name: str, states):
-    """Distance from upright [rad] for the built-in systems (max over links)."""
-    s = jnp.asarray(states)
-    if system_name == "pendulum":
-        return jnp.abs(wrap_angle(s[..., 0]))
-    if system_name == "double-pendulum":
-        return jnp.maximum(jnp.abs(wrap_angle(s[..., 0])), jnp.abs(wrap_angle(s[..., 0] + s[..., 1])))
-    if system_name == "cart-pole":
-        return jnp.abs(wrap_angle(s[..., 1]))
-    raise EmpowermentError(f"no goal region defined for system {system_name!r}")
+def _start(system, x0):
+    if x0 is None:
+        task = getattr(system, "task", None)
+        if task is None:
+            raise EmpowermentError(f"give x0 for {system.name!r}: it has no task, so no start state")
+        x0 = task.start
+    return _checks.state_vector(x0, system.state_dim, "x0")
 
 
-GOAL_TOLERANCE = {"pendulum": 0.2, "double-pendulum": 0.3, "cart-pole": 0.3}
+def run(plant, controller: Controller | None = None, *, x0=None, duration: float = 30.0, seed: int = 0):
+    """Run one episode of `controller` (default: `default_controller` of the plant's system)
+    on `plant`, a `ControlSystem` (compiled) or a `HostPlant`, for `duration` seconds from
+    `x0` (default: the task's start), with `seed` for the noise samples and a noisy plant. Returns `(episode, summary)`: `summarize`'s metrics plus `system`, `x0`,
+    `duration_s`, `seed`, `wall_s` (the whole call, compilation included), `settings`, and a
+    host plant's `compile_s` (its policy's first call), `info` and own metrics."""
+    import empowerment
 
-
-def episode_metrics(episode: Episode, in_goal, dt: float, last_s: float = 5.0) -> dict:
-    """Metrics of one episode as plain numbers.
-
-    - `reached_at_s`: the time from which the state stays in the goal for good (None if it is
-      not in the goal at the end);
-    - `held_s`: the longest continuous time in the goal region;
-    - `mean_abs_action_last_5s`: mean |a| over the last `last_s` seconds;
-    - `action_energy`: $\\int|a|^2dt$ over the episode.
-
-    `in_goal` is a boolean array over the episode's states."""
-    inside = np.asarray(in_goal, dtype=bool)
-    actions = np.asarray(episode.actions)
-    times = np.asarray(episode.times)
-    n_last = max(1, int(round(last_s / dt)))
-    longest, run = 0, 0
-    for v in inside:
-        run = run + 1 if v else 0
-        longest = max(longest, run)
-    if inside[-1]:
-        outside = np.flatnonzero(~inside)
-        first = 0 if outside.size == 0 else outside[-1] + 1
-        reached = float(times[first])
+    host = isinstance(plant, HostPlant)
+    system = plant.system if host else plant
+    if not host and not isinstance(plant, ControlSystem):
+        raise EmpowermentError(f"run needs a ControlSystem or a HostPlant, got {type(plant).__name__}")
+    controller = default_controller(system) if controller is None else controller
+    if host and not np.isclose(controller.decision_dt, plant.decision_dt, rtol=1e-12, atol=0):
+        raise EmpowermentError(f"decision_dt is the plant's step ({plant.decision_dt} s for {system.name}); "
+                               f"got {controller.decision_dt}")
+    duration = _checks.positive_float("duration", duration)
+    start = time.perf_counter()
+    if host:
+        x = np.asarray(_start(system, x0), dtype=float)
+        try:
+            if plant.reset is not None:
+                plant.reset(x, seed)
+            t0 = time.perf_counter()
+            jax.block_until_ready(plant.policy(x, jax.random.PRNGKey(0)))
+            compile_s = time.perf_counter() - t0
+            episode = run_host_episode(plant.step, plant.policy, x, decision_dt=plant.decision_dt,
+                                       duration=duration, seed=seed)
+        finally:
+            if plant.close is not None:
+                plant.close()
     else:
-        reached = None
-    return {
-        "reached_at_s": reached,
-        "held_s": float(max(longest - 1, 0) * dt),
-        "mean_abs_action_last_5s": float(np.mean(np.abs(actions[-n_last:]))),
-        "action_energy": float(np.sum(actions**2) * dt),
-    }
-
-
-# ------------------------------------------------------------------------------- defaults
-
-#: The state "hanging at rest" of each built-in system (the start of every swing-up).
-HANGING = {"pendulum": (np.pi, 0.0), "double-pendulum": (np.pi, 0.0, 0.0, 0.0), "cart-pole": (0.0, np.pi, 0.0, 0.0)}
-
-#: Controller settings that work for each built-in system (measured in the README's table).
-DEFAULT_CONTROLLERS = {
-    "pendulum": Controller(),
-    # Cart-pole: measured from HANGING at rest, 30 s, deterministic plant: upright (< 0.3 rad) from
-    # 16.54 s and held to the end (13.46 s), cart excursion 1.53 m. With sim_noise=1e-3, seeds 0-3:
-    # reached 15.5-17.8 s, held 12.2-14.5 s, excursion 1.2-7.2 m. (Observing the full state, or
-    # lookahead 0.2 s, stalls at a ~1.2 rad swing; empowerment/kicked-cef stay at rest.)
-    "cart-pole": Controller(measure="controlled-lyapunov", horizon=1.0, observation=(1, 3), lookahead=0.1,
-                            process_noise=0.1),
-    # Double pendulum: no entry. No setting tried reached upright and held it (best: 0.036 rad for
-    # 0.16 s); from 0.005 rad off upright the greedy rule falls in ~2.2 s in every setting tried.
-    # The optional LQR catch (catch="lqr", an extension, not the paper's rule) did not help either:
-    # its region (V < 51.2) is never entered; closest swing-up (controlled-lyapunov, t_e 1 s,
-    # observing the angles, lookahead 0.1-0.15 s, Q = 0.1) passes at V = 5.8 c (0.007-0.07 rad
-    # from upright, but too fast): 0 of 8 episodes caught.
-}
-
-
-def default_controller(system_name: str, **changes) -> Controller:
-    """The built-in defaults for `system_name` (the pendulum's for unknown systems), with `changes`."""
-    return DEFAULT_CONTROLLERS.get(system_name, Controller()).replace(**changes)
-
-
-def summarize(system: ControlSystem, episode: Episode, controller: Controller) -> dict:
-    """`episode_metrics` with the built-in goal region of `system` (upright within
-    `GOAL_TOLERANCE`), plus the goal's definition."""
-    if system.name not in GOAL_TOLERANCE:
-        raise EmpowermentError(f"no goal region defined for system {system.name!r}")
-    tol = GOAL_TOLERANCE[system.name]
-    err = np.asarray(upright_error(system.name, episode.states))
-    out = episode_metrics(episode, err < tol, controller.decision_dt)
-    out["goal"] = f"upright within {tol} rad"
-    if system.name == "cart-pole":
-        out["cart_excursion_m"] = float(np.max(np.abs(np.asarray(episode.states)[:, 0])))
-    return out
+        x = _start(system, x0)
+        episode = run_episode(system, x, controller, duration=duration, seed=seed)
+        jax.block_until_ready(episode)
+    wall = time.perf_counter() - start
+    summary = summarize(system, episode, controller)
+    summary.update({"system": system.name, "x0": np.asarray(x, dtype=float).tolist(), "duration_s": duration,
+                    "seed": seed, "wall_s": wall, "settings": controller.settings(),
+                    "version": empowerment.__version__})
+    if host:
+        summary.update(compile_s=round(compile_s, 3), info=plant.info,
+                       **({} if plant.metrics is None else plant.metrics(episode)))
+    return episode, summary

@@ -18,12 +18,30 @@ INTEGRATORS = ("euler", "rk4")
 
 
 def euler_step(vf: Callable, x, h: float):
-    """$x + h\\,v(x)$."""
+    """One explicit Euler step, $x + h\\,v(x)$.
+
+    **Arguments:**
+
+    - `vf`: the vector field $v$, a function of the state alone (inputs already held).
+    - `x`: the state at the start of the step.
+    - `h`: the step length in seconds.
+
+    **Returns:** the state after the step.
+    """
     return x + h * vf(x)
 
 
 def rk4_step(vf: Callable, x, h: float):
-    """The classical Runge–Kutta step of order 4 for $\\dot x = v(x)$."""
+    """The classical Runge–Kutta step of order 4 for $\\dot x = v(x)$.
+
+    **Arguments:**
+
+    - `vf`: the vector field $v$, a function of the state alone (inputs already held).
+    - `x`: the state at the start of the step.
+    - `h`: the step length in seconds.
+
+    **Returns:** the state after the step.
+    """
     k1 = vf(x)
     k2 = vf(x + 0.5 * h * k1)
     k3 = vf(x + 0.5 * h * k2)
@@ -68,5 +86,5 @@ def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: 
         observation=system.observation, action_bound=system.action_bound, integrator=label,
         noise_like_action=system.noise_gain is None,
         name=system.name, state_names=system.state_names, state_units=system.state_units,
-        action_units=system.action_units, description=system.description,
+        action_units=system.action_units, description=system.description, task=system.task,
     )

@@ -2,15 +2,14 @@ r"""A measure over many states: grids, slices, batching over devices.
 
 `landscape(fn, states)` evaluates a one-state function (e.g.
 `lambda x: emp.empowerment(sys, x, T_e=500)`) on an array of states of shape (..., d_x) in
-one compiled, vmapped call per chunk, spread over the available JAX devices. On CPU, JAX sees
-one device unless `XLA_FLAGS=--xla_force_host_platform_device_count=N` is set before JAX starts;
-the CLI and the benchmarks set it to the number of cores (see `use_cpu_cores`).
+one compiled, vmapped call per chunk, spread over the devices `devices.devices_for` allows.
+On CPU, JAX sees one device unless asked for more before it starts: the CLI and the benchmarks
+call `devices.use_cpu_cores()` for one per core.
 """
 
 from __future__ import annotations
 
 import functools
-import os
 from typing import Callable, Mapping
 
 import jax
@@ -18,25 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._checks import EmpowermentError
-
-
-def use_cpu_cores(n: int | None = None) -> bool:
-    """Ask XLA for `n` host devices (default: all cores) so `landscape` can use every core.
-
-    Works only before JAX initializes its backend; returns True if the flag was set."""
-    n = os.cpu_count() or 1 if n is None else n
-    flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_force_host_platform_device_count" in flags:
-        return False
-    try:
-        from jax._src import xla_bridge
-
-        if xla_bridge.backends_are_initialized():
-            return False
-    except Exception:  # pragma: no cover - private API moved
-        pass
-    os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
-    return True
+from .devices import devices_for
 
 
 def state_grid(axes: Mapping[int, np.ndarray], base_state) -> np.ndarray:
@@ -66,14 +47,8 @@ def _batched(fn):
 
 
 @functools.lru_cache(maxsize=64)
-def calls_lapack(fn, state_dim: int, dtype=None) -> bool:
-    """Whether `fn` (one state → scalar), batched, calls LAPACK (e.g. `eigvalsh` for more
-    than two observed components). With jaxlib 0.10.2, batched LAPACK calls running on two
-    XLA host devices at once were seen to deadlock (a 101×101 double-pendulum landscape hung
-    with every thread waiting), so such functions run on one device."""
-    dtype = jnp.result_type(float) if dtype is None else dtype
-    text = jax.jit(jax.vmap(fn)).lower(jax.ShapeDtypeStruct((2, state_dim), dtype)).as_text()
-    return "lapack" in text
+def _devices(batched, state_dim: int, dtype) -> tuple:
+    return tuple(devices_for(batched, np.zeros((2, state_dim), dtype)))
 
 
 def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
@@ -81,15 +56,30 @@ def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
     """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
 
     States are flattened, cut into chunks of at most `chunk_size`, and each chunk is split
-    evenly over `devices` (default: all local devices; one device when `fn` calls LAPACK,
-    see `calls_lapack`) and run asynchronously.
+    evenly over `devices` (default: `devices.devices_for`, all local devices, or one when
+    `fn` calls LAPACK) and run asynchronously.
     `progress(done, total)` is called after each chunk. A non-finite value is re-evaluated
     eagerly at its state, so the error says which state and why.
 
     `host=True` is the path for a function JAX cannot trace (a measure of a `BlackBoxSystem`,
     e.g. a MuJoCo model): `fn` is called on one state at a time on the host, with
     `progress(done, total)` after every `max(1, total // 100)` states, and an error names
-    the state it was raised at."""
+    the state it was raised at.
+
+    **Arguments:**
+
+    - `fn`: the one-state function, (d_x,) → scalar; JAX-traceable unless `host=True`. Keep
+      the same function object across calls to reuse its compiled program.
+    - `states`: an array of states, shape (..., d_x).
+    - `chunk_size`: the most states per compiled call (default 65536).
+    - `devices`: the devices to split each chunk over; `None` (default) for
+      `devices.devices_for`.
+    - `progress`: `None` (default) or a callback `progress(done, total)` (numbers of states).
+    - `host`: evaluate `fn` eagerly, one state at a time, on the host (default `False`);
+      `chunk_size` and `devices` are then unused.
+
+    **Returns:** a NumPy float array of shape (...), one value per state; raises
+    `EmpowermentError` if any value is not finite."""
     states = np.asarray(states, dtype=float)
     if states.ndim < 1:
         raise EmpowermentError("states must have shape (..., d_x)")
@@ -97,12 +87,10 @@ def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
     flat = states.reshape(-1, states.shape[-1])
     if host:
         return _landscape_host(fn, flat, progress).reshape(shape)
-    if devices is None:
-        devices = jax.local_devices()
-        if len(devices) > 1 and calls_lapack(fn, flat.shape[-1]):
-            devices = devices[:1]
-    devices = list(devices)
     batched = _batched(fn)
+    if devices is None:
+        devices = _devices(batched, flat.shape[-1], jnp.result_type(float))
+    devices = list(devices)
     out = np.empty(flat.shape[0])
     total = flat.shape[0]
     for start in range(0, total, chunk_size):

@@ -50,7 +50,16 @@ class Linearization(NamedTuple):
 def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
     """One step from `x` with zero inputs and its Jacobians: (x_next, A, B̃, W̃).
 
-    With `with_noise=False`, W̃ is returned as None (and not computed)."""
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem` whose `step` is differentiated (forward-mode autodiff).
+    - `x`: the state (d_x,) the step starts from; action and noise are held at zero.
+    - `with_noise`: also compute the noise Jacobian W̃ (default `True`). With
+      `with_noise=False`, W̃ is returned as None (and not computed).
+
+    **Returns:** `x_next` (d_x,), `A` (d_x, d_x), B̃ = ∂step/∂a / √Δt (d_x, d_a) and
+    W̃ = ∂step/∂w / √Δt (d_x, d_w). For a system whose noise enters like the action
+    (`noise_like_action`), W̃ is B̃ itself."""
     d, da, dw = system.state_dim, system.action_dim, system.noise_dim
     params = system.params
     zw = jnp.zeros(dw, dtype=jnp.result_type(x))
@@ -76,7 +85,14 @@ def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
 
 
 def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
-    """The action-free, noise-free trajectory $\\bar x_0..\\bar x_T$, shape (T+1, d_x)."""
+    """The action-free, noise-free trajectory $\\bar x_0..\\bar x_T$, shape (T+1, d_x).
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem` to step (with a = 0 and w = 0).
+    - `x0`: the initial state $\\bar x_0$, shape (d_x,).
+    - `n_steps`: the number of steps T ≥ 0 (T = 0 returns `x0` alone, shape (1, d_x)).
+    """
     n_steps = step_count("n_steps", n_steps, 0)
     zero_a = jnp.zeros(system.action_dim)
     zero_w = jnp.zeros(system.noise_dim)
@@ -92,9 +108,16 @@ def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
 def linearize(system, x0, n_steps: int) -> Linearization:
     """Nominal trajectory and step Jacobians for `n_steps` steps from `x0`.
 
-    Autodiff for a `DiscreteSystem` (works under jit/vmap/grad); for a `BlackBoxSystem` (eager,
-    NumPy) its own `jacobians` or else finite differences. A black box's `states` are in its own
-    coordinates (state_dim) and its A, B, W in its tangent space (tangent_dim)."""
+    **Arguments:**
+
+    - `system`: a `DiscreteSystem` (autodiff; works under jit/vmap/grad) or a `BlackBoxSystem`
+      (eager, NumPy: its own `jacobians`, or else central finite differences).
+    - `x0`: the initial state $\\bar x_0$, shape (d_x,).
+    - `n_steps`: the number of steps T ≥ 1.
+
+    **Returns:** a `Linearization`. A black box's `states` are in its own coordinates
+    (state_dim) and its A, B, W in its tangent space (tangent_dim); its W is its B (the noise
+    enters like the action)."""
     n_steps = step_count("n_steps", n_steps, 1)
     if isinstance(system, BlackBoxSystem):
         return _linearize_fd(system, np.asarray(x0, dtype=float), n_steps)
@@ -108,7 +131,15 @@ def linearize(system, x0, n_steps: int) -> Linearization:
 
 
 def finite_difference_jacobian(fun, z: np.ndarray, rel_step: float) -> np.ndarray:
-    """Central-difference Jacobian of `fun` at `z`, step $h_j = $ rel_step·max(1, |z_j|)."""
+    """Central-difference Jacobian of `fun` at `z`, step $h_j = $ rel_step·max(1, |z_j|).
+
+    **Arguments:**
+
+    - `fun`: a NumPy function of the 1-D vector `z` returning a 1-D vector.
+    - `z`: the point (1-D) at which to differentiate.
+    - `rel_step`: the relative step; coordinate j is perturbed by ±`rel_step`·max(1, |z_j|).
+
+    **Returns:** the (len(fun(z)), len(z)) Jacobian."""
     z = np.asarray(z, dtype=float)
     h = rel_step * np.maximum(1.0, np.abs(z))
     cols = []

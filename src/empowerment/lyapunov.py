@@ -42,7 +42,7 @@ def _spectrum(system: DiscreteSystem, x0, Q0, n_steps: int, transient: int):
         Qn, R = jnp.linalg.qr(A @ Q)
         diag = jnp.diagonal(R)
         # Keep the frame's orientation fixed (sign of R_ii) so Q evolves continuously.
-        Qn = Qn * jnp.sign(jnp.where(diag == 0, 1.0, diag))
+        Qn = Qn * jnp.sign(jnp.where(diag == 0, 1.0, diag))[None, :]
         return (xn, Qn, logs + jnp.log(jnp.abs(diag))), None
 
     (x, Q, logs), _ = jax.lax.scan(body, (x0, Q0, jnp.zeros(Q0.shape[1])), None, length=n_steps)
@@ -51,7 +51,18 @@ def _spectrum(system: DiscreteSystem, x0, Q0, n_steps: int, transient: int):
 
 def lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int = 0):
     r"""The Lyapunov spectrum (d_x exponents, 1/s, largest first) along the action-free
-    trajectory from `x0`, after `transient` discarded steps, averaged over `n_steps` steps."""
+    trajectory from `x0`, after `transient` discarded steps, averaged over `n_steps` steps.
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`; its step Jacobians $A_k$ are taken by autodiff.
+    - `x0`: the initial state, shape (d_x,).
+    - `n_steps`: the number of steps (≥ 1) the exponents are averaged over, i.e. a time of
+      `n_steps`·Δt seconds.
+    - `transient`: steps (≥ 0, default 0) run first and discarded, to reach the attractor.
+
+    **Returns:** a (d_x,) array of exponents in 1/s (per unit time, not per step). Raises
+    `NonFiniteDynamicsError` (when not traced) if a value is not finite."""
     n_steps = _checks.step_count("n_steps", n_steps, 1)
     transient = _checks.step_count("transient", transient, 0)
     x0 = _checks.state_vector(x0, system.state_dim)
@@ -62,7 +73,19 @@ def lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int =
 def controlled_lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int = 0):
     r"""The controlled Lyapunov spectrum (eq. LyapExp; d_a exponents, 1/s, largest first): growth
     rates of the response $\Phi(t, 1)\,\tilde B_0$ to one action at the start, with the frame
-    initialized from the action gain at the state reached after `transient` steps."""
+    initialized from the action gain at the state reached after `transient` steps.
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`; its Jacobians $A_k$, $\tilde B_0$ are taken by autodiff.
+    - `x0`: the initial state, shape (d_x,).
+    - `n_steps`: the number of steps (≥ 1) the exponents are averaged over, counted after the
+      step that applies the action (from $x_1$), i.e. a time of `n_steps`·Δt seconds.
+    - `transient`: steps (≥ 0, default 0) run first and discarded; the action gain is taken at
+      the state they reach.
+
+    **Returns:** a (d_a,) array of exponents in 1/s. With g = identity it equals
+    `lyapunov_spectrum`. Raises `NonFiniteDynamicsError` (when not traced) if not finite."""
     n_steps = _checks.step_count("n_steps", n_steps, 1)
     transient = _checks.step_count("transient", transient, 0)
     x0 = _checks.state_vector(x0, system.state_dim)

@@ -22,8 +22,6 @@ Set `jax.config.update("jax_enable_x64", True)` for float64 (the CLI and tests d
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -52,14 +50,30 @@ MEASURES = ("empowerment", "kicked-cef", "controlled-lyapunov")
 
 
 def named_window(measure: str, T_e: int) -> tuple[int, int]:
-    """(T_a, ΔT) of a named measure with horizon T_e (see the table in the module docstring)."""
+    """(T_a, ΔT) of a named measure with horizon T_e (see the table in the module docstring).
+
+    **Arguments:**
+
+    - `measure`: "empowerment" (T_e, 0), "kicked-cef" (1, 0) or "controlled-lyapunov"
+      (1, T_e − 1).
+    - `T_e`: the horizon in steps (≥ 1).
+    """
     _checks.choice("measure", measure, MEASURES)
     T_e = _checks.step_count("T_e", T_e, 1)
     return {"empowerment": (T_e, 0), "kicked-cef": (1, 0), "controlled-lyapunov": (1, T_e - 1)}[measure]
 
 
 def check_window(T_e, T_a, delta_T) -> tuple[int, int, int]:
-    """Validate a window: 1 ≤ T_a ≤ T_e, ΔT ≥ 0, T_a + ΔT ≤ T_e."""
+    """Validate a window: 1 ≤ T_a ≤ T_e, ΔT ≥ 0, T_a + ΔT ≤ T_e.
+
+    **Arguments:**
+
+    - `T_e`: the horizon in steps (≥ 1).
+    - `T_a`: the number of action steps (≥ 1).
+    - `delta_T`: the gap ΔT in steps between the last action and the first observed state (≥ 0).
+
+    **Returns:** `(T_e, T_a, delta_T)` as Python ints; raises `EmpowermentError` otherwise.
+    """
     T_e = _checks.step_count("T_e", T_e, 1)
     T_a = _checks.step_count("T_a", T_a, 1)
     delta_T = _checks.step_count("delta_T", delta_T, 0)
@@ -116,6 +130,10 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
       matrix; eager only, for reference).
 
     Returns a 1-D array of gains (any order; zeros for unused channels).
+
+    A `DiscreteSystem` is linearized inside the compiled recursion; a black box is linearized
+    on the host first and its `Linearization` handed to the same compiled function (so a
+    black box's measure cannot run under jit/vmap/grad).
     """
     _check_system(system)
     T_e, T_a, delta_T = check_window(T_e, T_a, delta_T)
@@ -128,38 +146,22 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
                                    scalar_meaning="process-noise intensity")
     Q = None if q_zero else Q
     q_iso = np.ndim(process_noise) == 0
-    if isinstance(system, BlackBoxSystem):
-        if not _checks.is_concrete((x0, R, Q)):
-            raise EmpowermentError("a BlackBoxSystem is stepped on the host: its measures cannot run under "
-                                   "jit/vmap/grad (use landscape(), which evaluates it one state at a time)")
-        lin = linearize(system, x0, T_e)
-        view = _TangentView(system.tangent_dim, system.action_dim, system.noise_dim, np.asarray(system.observation))
-        if method == "dense":
-            return _gains(view, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin, q_iso=q_iso)
-        # One compiled program per (sizes, window, method); the trajectory's Jacobians are traced.
-        return _gains_lin_jit(view.observation, x0, R, Q, lin, dims=view[:3], T_e=T_e, T_a=T_a, delta_T=delta_T,
-                              method=method, q_iso=q_iso)
-    if method == "dense":
-        if not _checks.is_concrete((x0, R, Q, system.params)):
-            raise EmpowermentError("method='dense' is a NumPy reference; it cannot run under jit/vmap/grad")
-        lin = linearize(system, x0, T_e)
-        return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, lin=lin, q_iso=q_iso)
-    if _checks.is_concrete((x0, R, Q, system)):
-        # Called eagerly: reuse one compiled program per (system, window, method).
-        return _gains_jit(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, q_iso=q_iso)
-    return _gains(system, x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, q_iso=q_iso)
-
-
-def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None, q_iso=False):
-    """The gains for validated inputs (Q None: no process noise)."""
     C = jnp.asarray(system.observation, dtype=float)
+    host = isinstance(system, BlackBoxSystem)
+    if host or method == "dense":
+        what = "a BlackBoxSystem is stepped on the host" if host else "method='dense' is a NumPy reference"
+        _checks.require_concrete(what, "use landscape(), which evaluates it one state at a time" if host
+                                 else "use method='auto'", x0, R, Q, getattr(system, "params", None))
     if method == "dense":
-        s1 = T_a + delta_T
-        F = sensitivity_matrix(lin, T_e, T_a, delta_T)
-        n_obs = T_e - s1 + 1
-        F_obs = np.kron(np.eye(n_obs), np.asarray(C)) @ F
-        Sigma = observed_noise_covariance(lin, T_e, s1, C, R, Q)
-        return whitened_gains(jnp.asarray(F_obs), jnp.asarray(Sigma))
+        return _dense_gains(linearize(system, x0, T_e), C, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T)
+    lin, model = (linearize(system, x0, T_e), None) if host else (None, system)
+    return _gains_jit(model, lin, x0, C, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method, q_iso=q_iso)
+
+
+def _gains(system, lin, x0, C, R, Q, *, T_e, T_a, delta_T, method, q_iso):
+    r"""The gains for validated inputs, as one pure function: the linear response of `system`
+    linearized on the fly (`lin` None), or of a stored `lin` (`system` None); Q None means no
+    process noise."""
     if method == "gramian":
         Ga, Gw = final_state_gramians(system, x0, T_e, T_a, Q, lin=lin, q_isotropic=q_iso)
         N = R if Gw is None else R + C @ Gw @ C.T
@@ -173,26 +175,21 @@ def _gains(system, x0, R, Q, *, T_e, T_a, delta_T, method, lin=None, q_iso=False
     return symmetric_eigvals(J)
 
 
-_gains_jit = jax.jit(_gains, static_argnames=("T_e", "T_a", "delta_T", "method", "lin", "q_iso"))
+# Eager calls reuse one compiled program per (system functions, window, method); inside an outer
+# jit/vmap/grad the call is inlined.
+_gains_jit = jax.jit(_gains, static_argnames=("T_e", "T_a", "delta_T", "method", "q_iso"))
 
 
-class _TangentView(NamedTuple):
-    """What the response recursions read of a system when its Jacobians are given: for a
-    black box the sizes of its tangent space (MuJoCo: 2nv + na), not of its state vector."""
-
-    state_dim: int
-    action_dim: int
-    noise_dim: int
-    observation: object
-
-
-def _gains_from_lin(C, x0, R, Q, lin, *, dims, T_e, T_a, delta_T, method, q_iso):
-    return _gains(_TangentView(*dims, C), x0, R, Q, T_e=T_e, T_a=T_a, delta_T=delta_T, method=method,
-                  lin=lin, q_iso=q_iso)
+def _dense_gains(lin, C, R, Q, *, T_e, T_a, delta_T):
+    """The reference: the explicit sensitivity matrix and noise covariance, whitened (NumPy)."""
+    s1 = T_a + delta_T
+    F = sensitivity_matrix(lin, T_e, T_a, delta_T)
+    F_obs = np.kron(np.eye(T_e - s1 + 1), np.asarray(C)) @ F
+    Sigma = observed_noise_covariance(lin, T_e, s1, C, R, Q)
+    return whitened_gains(jnp.asarray(F_obs), jnp.asarray(Sigma))
 
 
 _capacity_jit = jax.jit(capacity_from_gains, static_argnames=("units",))
-_gains_lin_jit = jax.jit(_gains_from_lin, static_argnames=("dims", "T_e", "T_a", "delta_T", "method", "q_iso"))
 
 
 def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, power=1.0,
@@ -201,18 +198,33 @@ def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0,
     r"""Generalized empowerment $\mathcal C^{T_e,T_a,\Delta T}(x_0)$, the capacity of the channel
     from the actions at steps $0..T_a-1$ to the observations at steps $T_a+\Delta T..T_e$.
 
-    `power` is the budget P ≥ 0: the total action energy $\int|a|^2dt = \sum_k|a_k|^2\Delta t$
-    over the action window (units of action² · s). Other arguments as `channel_gains`;
-    `units` is "nats" (default) or "bits".
+    **Arguments:**
+
+    - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
+      `discretize`d first).
+    - `x0`: the state, shape (d_x,) (a black box's own coordinates).
+    - `T_e`: the horizon in steps (time T_e·Δt).
+    - `T_a`: the number of action steps (1 ≤ T_a ≤ T_e).
+    - `delta_T`: the gap ΔT ≥ 0 in steps between the last action and the first observed state
+      (default 0; T_a + ΔT ≤ T_e).
+    - `power`: the budget P ≥ 0 (default 1): the total action energy
+      $\int|a|^2dt = \sum_k|a_k|^2\Delta t$ over the action window (units of action² · s).
+    - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
+      (d_y, d_y) covariance R, at every observed step; must be positive definite.
+    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
+      0 (default) for none.
+    - `units`: "nats" (default) or "bits".
+    - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
+      `channel_gains`).
+
+    **Returns:** the capacity (a scalar) in `units`. Differentiable in `x0` and
+    `system.params` for a `DiscreteSystem`.
     """
     _checks.choice("units", units, UNITS)
     power = _checks.nonnegative_scalar("power", power)
     gains = channel_gains(system, x0, T_e=T_e, T_a=T_a, delta_T=delta_T, obs_noise=obs_noise,
                           process_noise=process_noise, method=method)
-    if isinstance(system, BlackBoxSystem):  # host values: one compiled call, not op-by-op water-filling
-        value = _capacity_jit(gains, power, units=units)
-    else:
-        value = capacity_from_gains(gains, power, units)
+    value = _capacity_jit(gains, power, units=units)
     if _checks.is_concrete(value) and not np.isfinite(np.asarray(value)):
         _raise_nonfinite(system, x0, T_e)
     return value
@@ -234,7 +246,26 @@ def _raise_nonfinite(system, x0, T_e):
 
 def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
                 units: str = "nats", method: str = "auto"):
-    r"""Empowerment $\mathcal C^{T_e,T_e,0}$: actions at every step, the final state observed."""
+    r"""Empowerment $\mathcal C^{T_e,T_e,0}$: actions at every step, the final state observed.
+
+    **Arguments:**
+
+    - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
+      `discretize`d first).
+    - `x0`: the state, shape (d_x,) (a black box's own coordinates).
+    - `T_e`: the horizon in steps (time T_e·Δt).
+    - `power`: the budget P ≥ 0 (default 1): the total action energy
+      $\int|a|^2dt = \sum_k|a_k|^2\Delta t$ over the action window (units of action² · s).
+    - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
+      (d_y, d_y) covariance R, at every observed step; must be positive definite.
+    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
+      0 (default) for none.
+    - `units`: "nats" (default) or "bits".
+    - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
+      `channel_gains`).
+
+    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`.
+    """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=T_e, delta_T=0, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
                                    units=units, method=method)
@@ -243,7 +274,26 @@ def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise
 def kicked_cef(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
                units: str = "nats", method: str = "auto"):
     r"""Kicked causal entropic forcing $\mathcal C^{T_e,1,0}$: one action at step 0, the whole
-    trajectory $x_1..x_{T_e}$ observed."""
+    trajectory $x_1..x_{T_e}$ observed.
+
+    **Arguments:**
+
+    - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
+      `discretize`d first).
+    - `x0`: the state, shape (d_x,) (a black box's own coordinates).
+    - `T_e`: the horizon in steps (time T_e·Δt).
+    - `power`: the budget P ≥ 0 (default 1): the total action energy
+      $|a_0|^2\Delta t$ of the single kick at step 0 (units of action² · s).
+    - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
+      (d_y, d_y) covariance R, at every observed step; must be positive definite.
+    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
+      0 (default) for none.
+    - `units`: "nats" (default) or "bits".
+    - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
+      `channel_gains`).
+
+    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`.
+    """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=0, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
                                    units=units, method=method)
@@ -252,14 +302,40 @@ def kicked_cef(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=
 def controlled_lyapunov(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
                         units: str = "nats", method: str = "auto"):
     r"""Controlled Lyapunov measure $\mathcal C^{T_e,1,T_e-1}$: one action at step 0, the state at
-    $T_e$ observed (the finite-horizon form of eq. LyapExp)."""
+    $T_e$ observed (the finite-horizon form of eq. LyapExp).
+
+    **Arguments:**
+
+    - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
+      `discretize`d first).
+    - `x0`: the state, shape (d_x,) (a black box's own coordinates).
+    - `T_e`: the horizon in steps (time T_e·Δt).
+    - `power`: the budget P ≥ 0 (default 1): the total action energy
+      $|a_0|^2\Delta t$ of the single kick at step 0 (units of action² · s).
+    - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
+      (d_y, d_y) covariance R, at every observed step; must be positive definite.
+    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
+      0 (default) for none.
+    - `units`: "nats" (default) or "bits".
+    - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
+      `channel_gains`).
+
+    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`.
+    """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=T_e - 1, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
                                    units=units, method=method)
 
 
 def measure(name: str):
-    """The measure function for a CLI-style name ("empowerment", "kicked-cef", "controlled-lyapunov")."""
+    """The measure function for a CLI-style name ("empowerment", "kicked-cef", "controlled-lyapunov").
+
+    **Arguments:**
+
+    - `name`: "empowerment", "kicked-cef" or "controlled-lyapunov".
+
+    **Returns:** `empowerment`, `kicked_cef` or `controlled_lyapunov`.
+    """
     _checks.choice("measure", name, MEASURES)
     return {"empowerment": empowerment, "kicked-cef": kicked_cef,
             "controlled-lyapunov": controlled_lyapunov}[name]

@@ -13,17 +13,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import secrets
 from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
 
 from ._checks import EmpowermentError
-
-
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 
 
 class OutputExistsError(EmpowermentError):
@@ -54,15 +50,26 @@ def check_targets(out_dir, names: Iterable[str], force: bool = False) -> Path:
     return out
 
 
+def _new_temporary(path: Path) -> str:
+    """A new, empty file beside `path` with the usual mode (0o666 less the process umask, as
+    the OS applies it: no need to read or change the umask)."""
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp{path.suffix}"
+        try:
+            os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+            return str(tmp)
+        except FileExistsError:
+            continue
+    raise EmpowermentError(f"could not create a temporary file beside {path}")  # pragma: no cover
+
+
 def atomic_write(path, write: Callable[[str], None]) -> Path:
     """Call `write(tmp_path)` and move the temporary file onto `path`; on error remove it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
-    os.close(fd)
+    tmp = _new_temporary(path)
     try:
         write(tmp)
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private; give it the usual mode
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

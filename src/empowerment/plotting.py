@@ -1,19 +1,21 @@
 """Figures: landscapes with trajectories, episode traces, animations, Δt convergence.
 
 The only module that imports matplotlib (the `plots` extra); it draws, it computes nothing.
+Importing it changes no global state: figures are made by `subplots`/`figure` here, which
+draw with the library's style (`STYLE`) on the non-interactive Agg canvas, whatever
+matplotlib's backend is.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
 from .outputs import require
 
-_mpl = require("matplotlib")
-_mpl.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-plt.rcParams.update({"figure.constrained_layout.use": True, "font.size": 9, "axes.titlesize": 9})
+#: The figures' style, applied to each figure made here (not to matplotlib's global settings).
+STYLE = {"figure.constrained_layout.use": True, "font.size": 9, "axes.titlesize": 9}
 
 _SYMBOLS = {"theta": r"\theta", "theta1": r"\theta_1", "theta2": r"\theta_2", "x": "x", "y": "y", "z": "z"}
 MEASURE_LABELS = {"empowerment": "empowerment", "kicked-cef": "kicked CEF",
@@ -38,15 +40,52 @@ def measure_label(measure: str, units: str) -> str:
     return f"{MEASURE_LABELS.get(measure, measure)} [{units}]"
 
 
+def _matplotlib():
+    require("matplotlib")
+    import matplotlib.figure
+
+    return matplotlib
+
+
+def style():
+    """A context in which matplotlib draws with the library's `STYLE` (text sizes are fixed
+    when text is made, so a figure's drawing code runs inside it)."""
+    return _matplotlib().rc_context(STYLE)
+
+
+def _styled(draw):
+    @functools.wraps(draw)
+    def wrapper(*args, **kw):
+        with style():
+            return draw(*args, **kw)
+    return wrapper
+
+
+def figure(**kw):
+    """A new figure with the library's style, not attached to any pyplot window (so it needs
+    no display and is freed when dropped; `close` is kept for symmetry)."""
+    with style():
+        return _matplotlib().figure.Figure(**kw)
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, height_ratios=None, width_ratios=None, **kw):
+    """`(figure, axes)` as `matplotlib.pyplot.subplots`, with the library's style."""
+    with style():
+        fig = _matplotlib().figure.Figure(figsize=figsize)
+        axes = fig.subplots(nrows, ncols, height_ratios=height_ratios, width_ratios=width_ratios, **kw)
+    return fig, axes
+
+
 def close(fig):
-    plt.close(fig)
+    """Release a figure's memory (figures made here are not registered with pyplot)."""
+    fig.clear()
 
 
 def _wrap(v):
     return np.pi - np.mod(np.pi - v, 2 * np.pi)
 
 
-def _path(x, y, wrap_x: bool, wrap_y: bool):
+def wrapped_path(x, y, wrap_x: bool, wrap_y: bool):
     """Coordinates with angles wrapped to (−π, π] and NaN breaks where the wrap jumps."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if wrap_x:
@@ -59,9 +98,10 @@ def _path(x, y, wrap_x: bool, wrap_y: bool):
     return np.insert(x, idx, np.nan), np.insert(y, idx, np.nan)
 
 
+@_styled
 def landscape_axes(ax, ds, *, trajectories=(), colorbar: bool = True, title: str | None = None,
                    cmap: str = "viridis", vmin=None, vmax=None):
-    """Draw a landscape Dataset (from `experiments.landscapes.compute_landscape`) on `ax`.
+    """Draw a landscape Dataset (from `experiments.landscape_files.compute_landscape`) on `ax`.
 
     `trajectories`: (label, states (n, d_x)) pairs, drawn in the slice's two coordinates
     (angles wrapped), starting with a white circle and ending with a star."""
@@ -77,7 +117,7 @@ def landscape_axes(ax, ds, *, trajectories=(), colorbar: bool = True, title: str
     for k, (label, states) in enumerate(trajectories):
         s = np.asarray(states)
         ux, uy = ds[dx].attrs.get("units"), ds[dy].attrs.get("units")
-        px, py = _path(s[:, ix], s[:, iy], ux == "rad", uy == "rad")
+        px, py = wrapped_path(s[:, ix], s[:, iy], ux == "rad", uy == "rad")
         c = colours[k % len(colours)]
         ax.plot(px, py, color="black", lw=2.2, alpha=0.6)
         ax.plot(px, py, color=c, lw=1.0, label=label)
@@ -95,8 +135,9 @@ def landscape_axes(ax, ds, *, trajectories=(), colorbar: bool = True, title: str
     return mesh
 
 
+@_styled
 def landscape_figure(ds, *, trajectories=(), title: str | None = None):
-    fig, ax = plt.subplots(figsize=(5.2, 4.0))
+    fig, ax = subplots(figsize=(5.2, 4.0))
     if title is None:
         title = (f"{MEASURE_LABELS.get(ds.attrs['measure'], ds.attrs['measure'])} of {ds.attrs['system']}, "
                  f"$t_e$ = {float(ds.attrs['horizon_s']):g} s, $\\Delta t$ = {float(ds.attrs['dt_s']):g} s, "
@@ -105,13 +146,14 @@ def landscape_figure(ds, *, trajectories=(), title: str | None = None):
     return fig
 
 
+@_styled
 def trace_axes(axes, episode, system, *, label: str | None = None, color=None, score_units: str = "nats"):
     """State (angles wrapped), action and score over time on three axes."""
     t = np.asarray(episode.times)
     s = np.asarray(episode.states)
     a = np.asarray(episode.actions)
     for i, (n, u) in enumerate(zip(system.state_names, system.state_units)):
-        tt, v = _path(t, s[:, i], False, u == "rad")
+        tt, v = wrapped_path(t, s[:, i], False, u == "rad")
         axes[0].plot(tt, v, lw=1, color=color if system.state_dim == 1 else None,
                      label=f"{axis_label(n, u)}" + (f" ({label})" if label and i == 0 else ""))
     axes[0].set_ylabel("state [SI]")
@@ -126,9 +168,10 @@ def trace_axes(axes, episode, system, *, label: str | None = None, color=None, s
         ax.grid(alpha=0.3)
 
 
+@_styled
 def episode_figure(episode, system, *, title: str | None = None, reached_at=None):
     """State, action and the controller's score over time."""
-    fig, axes = plt.subplots(3, 1, figsize=(6.5, 5.5), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(6.5, 5.5), sharex=True)
     trace_axes(axes, episode, system)
     if reached_at is not None:
         for ax in axes:
@@ -140,28 +183,13 @@ def episode_figure(episode, system, *, title: str | None = None, reached_at=None
     return fig
 
 
-def _links(system_name: str, x, params):
-    """Joint positions (k, 2) of a built-in system at state x (θ from upright)."""
-    if system_name == "pendulum":
-        l = float(getattr(params, "l", 1.0))
-        return np.array([[0.0, 0.0], [l * np.sin(x[0]), l * np.cos(x[0])]])
-    if system_name == "double-pendulum":
-        l1 = float(getattr(params, "l1", 1.0))
-        l2 = float(getattr(params, "l2", 1.0))
-        p1 = np.array([l1 * np.sin(x[0]), l1 * np.cos(x[0])])
-        p2 = p1 + [l2 * np.sin(x[0] + x[1]), l2 * np.cos(x[0] + x[1])]
-        return np.array([[0.0, 0.0], p1, p2])
-    if system_name == "cart-pole":
-        l = float(getattr(params, "l", 0.5))
-        c = np.array([x[0], 0.0])
-        return np.array([c, c + [l * np.sin(x[1]), l * np.cos(x[1])]])
-    raise ValueError(f"no drawing for system {system_name!r}")
+def can_animate(system) -> bool:
+    """Whether `system` can be drawn: its task gives the links' positions."""
+    task = getattr(system, "task", None)
+    return task is not None and task.links is not None
 
 
-def can_animate(system_name: str) -> bool:
-    return system_name in ("pendulum", "double-pendulum", "cart-pole")
-
-
+@_styled
 def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi: int = 72):
     """A GIF of the system moving (PillowWriter), frames subsampled to at most `max_frames`."""
     require("PIL")
@@ -170,16 +198,17 @@ def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi:
     t = np.asarray(episode.times)
     s = np.asarray(episode.states)
     frames = np.unique(np.linspace(0, len(t) - 1, min(max_frames, len(t))).astype(int))
-    pts = np.array([_links(system.name, s[k], system.params) for k in frames])
+    links, params = system.task.links, getattr(system, "params", None)
+    pts = np.array([links(s[k], params) for k in frames])
     reach = np.abs(pts[..., 1]).max() * 1.15 + 0.05
     xs = pts[..., 0]
-    fig, ax = plt.subplots(figsize=(4, 3.2))
+    fig, ax = subplots(figsize=(4, 3.2))
     ax.set_aspect("equal")
     ax.set_xlim(min(xs.min(), -reach) - 0.1, max(xs.max(), reach) + 0.1)
     ax.set_ylim(-reach, reach)
     ax.set_xlabel("horizontal [m]")
     ax.set_ylabel("vertical [m]")
-    if system.name == "cart-pole":
+    if system.task.ground:
         ax.axhline(0, color="0.6", lw=1)
     line, = ax.plot([], [], "o-", color="tab:blue", lw=3, ms=6, mfc="tab:red")
     label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=8)
@@ -191,13 +220,14 @@ def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi:
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
     anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
-    plt.close(fig)
+    close(fig)
 
 
+@_styled
 def convergence_figure(dts, values, *, units: str = "nats", title: str | None = None, reference=None):
     """Fig. 3: the measure at one state against Δt, and its change under fourfold refinement."""
     dts, values = np.asarray(dts, float), np.asarray(values, float)
-    fig, (a0, a1) = plt.subplots(1, 2, figsize=(8, 3.3))
+    fig, (a0, a1) = subplots(1, 2, figsize=(8, 3.3))
     a0.semilogx(dts, values, "o-")
     a0.set_xlabel(r"$\Delta t$ [s]")
     a0.set_ylabel(f"measure at the landscape maximum [{units}]")
@@ -216,12 +246,3 @@ def convergence_figure(dts, values, *, units: str = "nats", title: str | None = 
     if title:
         fig.suptitle(title)
     return fig
-
-
-def figure(*args, **kw):
-    """`plt.figure` re-exported for the experiments' composite figures."""
-    return plt.figure(*args, **kw)
-
-
-def subplots(*args, **kw):
-    return plt.subplots(*args, **kw)

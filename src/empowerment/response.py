@@ -20,7 +20,9 @@ noise R) at steps $s_1 = T_a+\Delta T$ to $T_e$. Three ways to get what the capa
   reference and tests.
 
 JAX systems are linearized on the fly inside the recursion (nothing of size T is stored);
-a precomputed `Linearization` (e.g. from finite differences) can be passed instead.
+a precomputed `Linearization` (e.g. a black box's, from finite differences) can be passed
+instead, with `system=None`: the sizes are then read from its Jacobians (a black box's tangent
+space, d_t × d_t), and the system is not needed at all.
 """
 
 from __future__ import annotations
@@ -33,6 +35,13 @@ from .linearize import Linearization, step_jacobians
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
 UNROLL_STEPS = 10  # time steps per loop iteration of the fused scan (amortizes loop overhead)
+
+
+def _sizes(system, lin: Linearization | None) -> tuple[int, int]:
+    """(d, d_a) of the linear response: the Jacobians' sizes when stored, else the system's."""
+    if lin is not None:
+        return int(lin.A.shape[-1]), int(lin.B.shape[-1])
+    return system.state_dim, system.action_dim
 
 
 # ---------------------------------------------------------------- marching along the trajectory
@@ -134,10 +143,26 @@ def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
 
     With `q_isotropic` (Q = q·I) and noise entering like the action, $G_w = q\,G_{all}$ where
     $G_{all}$ is the action Gramian over all $T_e$ steps: no separate noise recursion.
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`, linearized on the fly inside the recursion; `None` when
+      `lin` is given.
+    - `x0`: the initial state $\bar x_0$, shape (d_x,). With a stored `lin` only its dtype is
+      used.
+    - `T_e`: the horizon in steps (the last observed state is $x_{T_e}$).
+    - `T_a`: the number of action steps, actions $\tilde a_0..\tilde a_{T_a-1}$ (1 ≤ T_a ≤ T_e).
+    - `Q`: the process-noise Wiener intensity, (d_w, d_w) (covariance Q·Δt per step); `None`
+      (default) for no process noise.
+    - `lin`: a precomputed `Linearization` of at least T_e steps (e.g. a black box's), used
+      instead of linearizing `system`; `None` (default) to linearize on the fly.
+    - `q_isotropic`: promise that Q = q·I (enables the shortcut above when `lin` is None).
+
+    **Returns:** `(G_a, G_w)`, each (d_x, d_x); `G_w` is None without `Q`.
     """
-    if Q is not None and q_isotropic and lin is None and getattr(system, "noise_like_action", False):
+    if Q is not None and q_isotropic and lin is None and system.noise_like_action:
         return _gramians_noise_like_action(system, x0, T_e, T_a, Q[0, 0])
-    d = system.state_dim
+    d, _ = _sizes(system, lin)
     ops = _sym_ops(d) if lin is None else _Dense(d)
     dtype = jnp.result_type(x0, float)
     with_noise = Q is not None
@@ -145,7 +170,7 @@ def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
     if with_noise:
         # Q = Lq Lqᵀ (Q may be singular): symmetric square root from its eigendecomposition.
         ev, V = jnp.linalg.eigh(Q)
-        Qh = V * jnp.sqrt(jnp.maximum(ev, 0.0))
+        Qh = V * jnp.sqrt(jnp.maximum(ev, 0.0))[None, :]
 
     def make_update(drive):
         def update(c, k, A, B, W):
@@ -184,8 +209,24 @@ def final_state_response(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
     in forward action order, and the process-noise Gramian at T_e (None without `Q`).
 
     Cheaper than the Gramian when d_a·T_a is smaller than d_y (e.g. the controlled Lyapunov
-    exponent, T_a = 1)."""
-    d, da = system.state_dim, system.action_dim
+    exponent, T_a = 1).
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`, linearized on the fly inside the recursion; `None` when
+      `lin` is given.
+    - `x0`: the initial state $\bar x_0$, shape (d_x,). With a stored `lin` only its dtype is
+      used.
+    - `T_e`: the horizon in steps (the last observed state is $x_{T_e}$).
+    - `T_a`: the number of action steps, actions $\tilde a_0..\tilde a_{T_a-1}$ (1 ≤ T_a ≤ T_e).
+    - `Q`: the process-noise Wiener intensity, (d_w, d_w) (covariance Q·Δt per step); `None`
+      (default) for no process noise.
+    - `lin`: a precomputed `Linearization` of at least T_e steps (e.g. a black box's), used
+      instead of linearizing `system`; `None` (default) to linearize on the fly.
+
+    **Returns:** `(M, G_w)`: the (d_x, d_a T_a) response and the (d_x, d_x) noise Gramian (or
+    None)."""
+    d, da = _sizes(system, lin)
     dtype = jnp.result_type(x0, float)
     with_noise = Q is not None
 
@@ -216,8 +257,28 @@ def information_matrix(system, x0, T_e: int, T_a: int, delta_T: int, C, R, Q=Non
     covariance $S_s = CP_sC^\top + R$, $J = \sum_s D_s^\top C^\top S_s^{-1} C D_s$; the update
     $D \leftarrow (I - K_sC)D$ and prediction $D\leftarrow A D + \tilde B E_s$ follow the filter.
     The innovations are independent, so this equals the whitened big matrix exactly.
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`, linearized on the fly inside the recursion; `None` when
+      `lin` is given.
+    - `x0`: the initial state $\bar x_0$, shape (d_x,). With a stored `lin` only its dtype is
+      used.
+    - `T_e`: the horizon in steps (the last observed state is $x_{T_e}$).
+    - `T_a`: the number of action steps, actions $\tilde a_0..\tilde a_{T_a-1}$ (1 ≤ T_a ≤ T_e).
+    - `delta_T`: the gap ΔT ≥ 0 in steps between the last action and the first observed state
+      (T_a + ΔT ≤ T_e).
+    - `C`: the (d_y, d_x) observation matrix.
+    - `R`: the (d_y, d_y) observation-noise covariance, positive definite.
+    - `Q`: the process-noise Wiener intensity, (d_w, d_w) (covariance Q·Δt per step); `None`
+      (default) for no process noise.
+    - `lin`: a precomputed `Linearization` of at least T_e steps (e.g. a black box's), used
+      instead of linearizing `system`; `None` (default) to linearize on the fly.
+
+    **Returns:** the symmetric (m, m) information matrix J; its eigenvalues are the channel
+    gains.
     """
-    d, da = system.state_dim, system.action_dim
+    d, da = _sizes(system, lin)
     m = da * T_a
     s1 = T_a + delta_T
     dtype = jnp.result_type(x0, float)
@@ -271,6 +332,15 @@ def sensitivity_matrix(lin: Linearization, T_e: int, T_a: int, delta_T: int):
     paper writes it), d_x rows each; columns: actions $r = r_2 = T_a-1$ down to $r_1 = 0$, d_a
     columns each. Block (s, r) is $\Phi(s, r+1)\tilde B_r$ for s > r, zero otherwise.
     Built naively from products of Jacobians, for reference: $O(T^3)$.
+
+    **Arguments:**
+
+    - `lin`: the `Linearization` (at least T_e steps) whose `A` and `B` are multiplied out.
+    - `T_e`: the horizon in steps (the last observed step).
+    - `T_a`: the number of action steps (actions $0..T_a-1$).
+    - `delta_T`: the gap ΔT ≥ 0 in steps; the first observed step is $s_1 = T_a+\Delta T$.
+
+    **Returns:** a NumPy array of shape ((T_e − s_1 + 1)·d_x, T_a·d_a).
     """
     A, B = np.asarray(lin.A), np.asarray(lin.B)
     d, da = B.shape[1], B.shape[2]
@@ -291,7 +361,20 @@ def observed_noise_covariance(lin: Linearization, T_e: int, s1: int, C, R, Q=Non
     r"""Covariance of the stacked observation noise for steps $T_e$ down to $s_1$:
     $\mathrm{Cov}(C\delta x_s, C\delta x_{s'}) + R\,\delta_{ss'}$ with the process noise
     $\delta x_s = \sum_{k<s}\Phi(s, k+1)\tilde W_k\tilde w_k$, $\tilde w_k\sim\mathcal N(0,Q)$.
-    Explicit, for reference."""
+    Explicit, for reference.
+
+    **Arguments:**
+
+    - `lin`: the `Linearization` (at least T_e steps) whose `A` and `W` are multiplied out.
+    - `T_e`: the last observed step.
+    - `s1`: the first observed step $s_1$ (= T_a + ΔT).
+    - `C`: the (d_y, d_x) observation matrix.
+    - `R`: the (d_y, d_y) observation-noise covariance, added at every observed step.
+    - `Q`: the process-noise Wiener intensity, (d_w, d_w); `None` (default) for none, which
+      leaves the block-diagonal I ⊗ R.
+
+    **Returns:** a NumPy array of shape ((T_e − s_1 + 1)·d_y, (T_e − s_1 + 1)·d_y), blocks in
+    the same reverse step order as `sensitivity_matrix`."""
     A, W = np.asarray(lin.A), np.asarray(lin.W)
     C, R = np.asarray(C), np.asarray(R)
     steps = list(range(T_e, s1 - 1, -1))

@@ -38,8 +38,10 @@ N·m, so a continuous action is applied as the nearest available torque (`torque
 The env terminates when the tip height exceeds 1 (`run_controller` keeps stepping and reports
 when that first happened).
 
-Goal regions, on the environment's state: pendulum |θ| < 0.2 rad from upright; acrobot both
-links within 0.3 rad of upright ($|\theta_1 - \pi|$ and $|\theta_1 + \theta_2 - \pi|$, wrapped).
+Each matching model carries its `Task` in the env's coordinates (`system.task`): start
+hanging at rest, goal upright (pendulum |θ| < 0.2 rad; acrobot both links within 0.3 rad,
+$|\theta_1 - \pi|$ and $|\theta_1 + \theta_2 - \pi|$ wrapped), and the controller settings found
+by experiment for the env (`decision_dt` is the env's `dt`).
 
 gymnasium is an optional extra (`pip install 'empowerment[gym]'`), imported only when a
 function here runs; `EmpowermentReward` is created on first access.
@@ -47,23 +49,15 @@ function here runs; `EmpowermentReward` is created on first access.
 
 from __future__ import annotations
 
-import time
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .. import _checks
 from .._checks import EmpowermentError
-from ..control import Controller, episode_metrics, make_policy, upright_error
-from ..discretize import discretize
-from ..host_control import run_host_episode
-from ..measures import generalized_empowerment, named_window
-from ..systems._base import ControlSystem
-from ..systems.double_pendulum import _drift as _dp_drift
-from ..systems.double_pendulum import _gain as _dp_gain
-from ..systems.double_pendulum import DoublePendulumParams
-from ..systems.pendulum import pendulum
+from ..control import Controller, HostPlant, default_controller, make_policy, run
+from ..measure_spec import MeasureSpec
+from ..systems import ControlSystem, DoublePendulumParams, Task, double_pendulum, pendulum
 from . import require
 
 SUPPORTED_ENVS = ("Pendulum-v1", "Acrobot-v1")
@@ -72,36 +66,28 @@ SUPPORTED_ENVS = ("Pendulum-v1", "Acrobot-v1")
 BUILTIN = {"Pendulum-v1": "pendulum", "Acrobot-v1": "double-pendulum"}
 _SHIFT = {"Pendulum-v1": np.zeros(2), "Acrobot-v1": np.array([np.pi, 0.0, 0.0, 0.0])}
 
-#: Hanging at rest in each env's own coordinates (the start of every swing-up).
-HANGING = {"Pendulum-v1": (np.pi, 0.0), "Acrobot-v1": (0.0, 0.0, 0.0, 0.0)}
-
-GOAL_TOLERANCE = {"Pendulum-v1": 0.2, "Acrobot-v1": 0.3}
-
-#: Controller settings per env id (decision_dt = the env's dt), found by experiment; the
-#: measured results are in the comments and in the README.
-DEFAULT_CONTROLLERS = {
-    # Pendulum-v1, from hanging at rest, 30 s: upright (< 0.2 rad) for good from 3.30 s with
-    # empowerment, kicked CEF and controlled Lyapunov alike (mean |a| over the last 5 s < 1e-13);
-    # 16/16 starts perturbed by ±0.3 reach it within 3.6 s. The pendulum's defaults (t_e = 0.5 s,
-    # lookahead 0.4 s) never get above 1.15 rad here; t_e ≤ 0.3 s with lookahead 0.1-0.4 s all work,
-    # and t_e = 0.5 s works with P ≤ 10 and lookahead 0.2 s.
-    "Pendulum-v1": Controller(decision_dt=0.05, horizon=0.2, lookahead=0.2),
-    # Acrobot-v1: not solved. Torques are the env's {-1, 0, +1}, so "grid" over exactly those.
-    # From hanging at rest, 30 s: closest approach 0.69 rad from upright, env termination
-    # (tip height > 1) first at 28.4 s; in 60 s: closest 0.038 rad (at 54.8 s), in the goal for at
-    # most 0.2 s at a time. Kicked CEF and controlled Lyapunov with these settings never leave
-    # rest, nor does empowerment with t_e = 1.5 or 2.5 s. From 6 starts within ±0.1 of hanging
-    # (the env's own reset range), 5 met the env's termination within 30 s (closest 0.42-1.49 rad).
-    "Acrobot-v1": Controller(decision_dt=0.2, rule="grid", horizon=2.0, lookahead=0.4),
-}
+#: Pendulum-v1, from hanging at rest, 30 s: upright (< 0.2 rad) for good from 3.30 s with
+#: empowerment, kicked CEF and controlled Lyapunov alike (mean |a| over the last 5 s < 1e-13);
+#: 16/16 starts perturbed by ±0.3 reach it within 3.6 s. The pendulum's defaults (t_e = 0.5 s,
+#: lookahead 0.4 s) never get above 1.15 rad here; t_e ≤ 0.3 s with lookahead 0.1-0.4 s all work,
+#: and t_e = 0.5 s works with P ≤ 10 and lookahead 0.2 s.
+PENDULUM_CONTROLLER = {"decision_dt": 0.05, "horizon": 0.2, "lookahead": 0.2}
+#: Acrobot-v1: not solved. Torques are the env's {-1, 0, +1}, so "grid" over exactly those.
+#: From hanging at rest, 30 s: closest approach 0.69 rad from upright, env termination
+#: (tip height > 1) first at 28.4 s; in 60 s: closest 0.038 rad (at 54.8 s), in the goal for at
+#: most 0.2 s at a time. Kicked CEF and controlled Lyapunov with these settings never leave
+#: rest, nor does empowerment with t_e = 1.5 or 2.5 s. From 6 starts within ±0.1 of hanging
+#: (the env's own reset range), 5 met the env's termination within 30 s (closest 0.42-1.49 rad).
+ACROBOT_CONTROLLER = {"decision_dt": 0.2, "rule": "grid", "horizon": 2.0, "lookahead": 0.4}
 
 
 def _gym():
     return require("gymnasium", "gym")
 
 
-def _env_id(env) -> str:
-    """The env id of a Gymnasium env (wrapped or not) or an id string; refuse unsupported ones."""
+def env_id_of(env) -> str:
+    """The env id of a Gymnasium env (wrapped or not) or an id string (with or without the
+    `gym:` prefix); refuses unsupported ones."""
     if isinstance(env, str):
         env_id = env
     else:
@@ -120,30 +106,34 @@ def _env_id(env) -> str:
 
 def _acrobot_drift(x, p):
     # The env's θ₁ is from hanging; the built-in double pendulum's from upright.
-    return _dp_drift(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+    return double_pendulum().drift(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
 
 
 def _acrobot_gain(x, p):
-    return _dp_gain(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+    return double_pendulum().gain(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+
+
+def _acrobot_links(x, params=None):
+    return double_pendulum().task.links(np.asarray(x) - _SHIFT["Acrobot-v1"], params)
 
 
 def matching_model(env) -> ControlSystem:
     """The continuous-time model of `env` (a Gymnasium env or an env id) in the env's own state
-    coordinates, with the env's parameters; see the module docstring for the equations."""
+    coordinates, with the env's parameters and its `Task` (see the module docstring)."""
     if isinstance(env, str):
         gym = _gym()
-        env_id = _env_id(env)
-        made = gym.make(env_id)
+        made = gym.make(env_id_of(env))
         try:
             return matching_model(made)
         finally:
             made.close()
-    env_id = _env_id(env)
+    env_id = env_id_of(env)
     u = env.unwrapped
     if env_id == "Pendulum-v1":
         m, l, g = float(u.m), float(u.l), float(u.g)
-        return pendulum(m=0.75 * m, l=2.0 * l / 3.0, g=g, action_bound=float(u.max_torque)).replace(
-            name="gym:Pendulum-v1",
+        builtin = pendulum(m=0.75 * m, l=2.0 * l / 3.0, g=g, action_bound=float(u.max_torque))
+        return builtin.replace(
+            name="gym:Pendulum-v1", task=builtin.task.replace(controller=PENDULUM_CONTROLLER, catch=None),
             description=f"Gymnasium Pendulum-v1 (uniform rod m={m}, l={l}, g={g}) as the point-mass pendulum "
                         f"m'=3m/4, l'=2l/3; theta from upright",
         )
@@ -154,11 +144,15 @@ def matching_model(env) -> ControlSystem:
         m1=float(u.LINK_MASS_1), m2=float(u.LINK_MASS_2), l1=float(u.LINK_LENGTH_1), l2=float(u.LINK_LENGTH_2),
         lc1=float(u.LINK_COM_POS_1), lc2=float(u.LINK_COM_POS_2), I1=float(u.LINK_MOI), I2=float(u.LINK_MOI),
         g=9.8)  # g is hard-coded in AcrobotEnv._dsdt
+    book = double_pendulum().task
+    shift = tuple(_SHIFT["Acrobot-v1"])
+    task = book.replace(start=(0.0, 0.0, 0.0, 0.0), goal=shift, controller=ACROBOT_CONTROLLER, catch=None,
+                        links=_acrobot_links)
     return ControlSystem(
         drift=_acrobot_drift, gain=_acrobot_gain, params=params, state_dim=4, action_dim=1,
         action_bound=float(np.max(np.abs(u.AVAIL_TORQUE))), name="gym:Acrobot-v1",
         state_names=("theta1", "theta2", "theta1_dot", "theta2_dot"), state_units=("rad", "rad", "rad/s", "rad/s"),
-        action_units="N m",
+        action_units="N m", task=task,
         description="Gymnasium Acrobot-v1 (book dynamics), theta1 from hanging, theta2 relative to link 1: "
                     "the built-in double pendulum at theta1 - pi",
     )
@@ -167,8 +161,7 @@ def matching_model(env) -> ControlSystem:
 def to_builtin(env_id: str, states) -> np.ndarray:
     """States in the env's coordinates → the coordinates of the matching built-in system
     (`BUILTIN[env_id]`): θ₁ − π for Acrobot-v1, unchanged for Pendulum-v1."""
-    env_id = _env_id(env_id)
-    return np.asarray(states, dtype=float) - _SHIFT[env_id]
+    return np.asarray(states, dtype=float) - _SHIFT[env_id_of(env_id)]
 
 
 def torque_index(torques, a: float) -> int:
@@ -176,152 +169,102 @@ def torque_index(torques, a: float) -> int:
     return int(np.argmin(np.abs(np.asarray(torques, dtype=float) - float(a))))
 
 
-def default_controller(env_id: str, **changes) -> Controller:
-    """The default controller of `env_id`, with `changes` (decision_dt stays the env's dt)."""
-    env_id = _env_id(env_id)
-    base = DEFAULT_CONTROLLERS[env_id]
-    if "decision_dt" in changes and not np.isclose(float(changes["decision_dt"]), base.decision_dt):
-        raise EmpowermentError(f"decision_dt is the environment's dt ({base.decision_dt} s for {env_id}); "
-                               f"got {changes['decision_dt']}")
-    return base.replace(**changes)
+def _acrobot_metrics(episode) -> dict:
+    """When the env's own termination condition (tip height > 1 m) first held."""
+    states = np.asarray(episode.states)
+    tip = -np.cos(states[:, 0]) - np.cos(states[:, 0] + states[:, 1])
+    hit = np.flatnonzero(tip > 1.0)
+    return {"env_terminated_at_s": None if hit.size == 0 else round(float(np.asarray(episode.times)[hit[0]]), 9),
+            "max_tip_height_m": float(np.max(tip))}
 
 
-def _stepper(env_id, base):
-    """`step(x, a) -> x'` on the real (unwrapped) env; `x` is ignored (the env keeps its state)."""
-    if env_id == "Pendulum-v1":
-        def step(x, a):
-            base.step(np.asarray(a, dtype=np.float64).reshape(1))
-            return np.array(base.state, dtype=float)
-    else:
-        torques = list(base.AVAIL_TORQUE)
+def host_plant(env_id: str, controller: Controller) -> HostPlant:
+    """The Gymnasium environment `env_id` itself as the plant of `control.run`.
+
+    Built with `gymnasium.make(env_id)`; `reset(x0, seed)` resets it with `seed` and sets its
+    internal state to `x0` (env coordinates); each decision (every env `dt`) the policy
+    `make_policy(matching_model(env), controller)` scores candidates on the model and the
+    action is applied by `env.unwrapped.step` (no time limit; Acrobot keeps going after
+    `terminated`; its continuous action is applied as the nearest available torque, and that
+    torque is what the episode records)."""
+    gym = _gym()
+    env_id = env_id_of(env_id)
+    if controller.catch is not None:
+        raise EmpowermentError("the LQR catch runs in compiled episodes of built-in systems only, not on a "
+                               "Gymnasium plant; leave catch unset")
+    if controller.plant.sim_noise > 0:
+        raise EmpowermentError(f"sim_noise must be 0 for {env_id}: the environment itself is the plant and "
+                               "adds no noise of ours (Acrobot-v1's own torque_noise_max is its setting)")
+    env = gym.make(env_id)
+    base = env.unwrapped
+    model = matching_model(env)
+    raw = jax.jit(make_policy(model, controller))
+    if env_id == "Acrobot-v1":
+        torques = np.asarray(base.AVAIL_TORQUE, dtype=float)
+
+        def policy(x, key):
+            a, s = raw(x, key)
+            return np.array([torques[torque_index(torques, np.asarray(a)[0])]]), s
 
         def step(x, a):
             base.step(torque_index(torques, a[0]))
             return np.array(base.state, dtype=float)
-    return step
+    else:
+        policy = raw
 
+        def step(x, a):
+            base.step(np.asarray(a, dtype=np.float64).reshape(1))
+            return np.array(base.state, dtype=float)
 
-def summarize(env_id: str, episode, controller: Controller) -> dict:
-    """`control.episode_metrics` on the env's states with the env's goal region, plus the
-    closest approach to upright and, for Acrobot-v1, when the env's termination condition
-    (tip height > 1) first held."""
-    env_id = _env_id(env_id)
-    states = np.asarray(episode.states)
-    err = np.asarray(upright_error(BUILTIN[env_id], to_builtin(env_id, states)))
-    tol = GOAL_TOLERANCE[env_id]
-    out = episode_metrics(episode, err < tol, controller.decision_dt)
-    out["goal"] = f"upright within {tol} rad" + (" (both links)" if env_id == "Acrobot-v1" else "")
-    out["closest_to_upright_rad"] = float(np.min(err))
-    out["closest_at_s"] = float(np.asarray(episode.times)[int(np.argmin(err))])
-    if env_id == "Acrobot-v1":
-        tip = -np.cos(states[:, 0]) - np.cos(states[:, 0] + states[:, 1])
-        hit = np.flatnonzero(tip > 1.0)
-        out["env_terminated_at_s"] = None if hit.size == 0 else float(np.asarray(episode.times)[hit[0]])
-        out["max_tip_height_m"] = float(np.max(tip))
-    for key in ("reached_at_s", "held_s", "closest_at_s", "env_terminated_at_s"):  # 3.3, not 3.3000000000000003
-        if out.get(key) is not None:
-            out[key] = round(out[key], 9)
-    return out
+    def reset(x0, seed):
+        env.reset(seed=seed)
+        base.state = np.asarray(x0, dtype=float).copy()
+
+    return HostPlant(system=model, policy=policy, step=step, decision_dt=float(base.dt), reset=reset,
+                     metrics=_acrobot_metrics if env_id == "Acrobot-v1" else None,
+                     info={"env_id": env_id}, close=env.close)
 
 
 def run_controller(env_id: str, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0,
                    x0=None):
-    """Run the greedy empowerment controller on the Gymnasium environment `env_id` itself.
-
-    Builds the env with `gymnasium.make(env_id)`, resets it with `seed`, sets its internal state
-    to `x0` (in the env's coordinates; default hanging at rest, `HANGING[env_id]`) and runs
-    `host_control.run_host_episode`: each decision (every env `dt`) the policy
-    `make_policy(matching_model(env), controller)` scores candidates on the model, and the
-    action is applied by `env.unwrapped.step` (no time limit; Acrobot keeps going after
-    `terminated`; its continuous action is applied as the nearest available torque, and that
-    torque is what the episode records). `changes` overrides fields of
-    `default_controller(env_id)`.
-
-    Returns `(episode, summary)`: the episode holds the env's states, and the summary
-    `summarize`'s metrics plus env_id, x0, duration_s, seed, compile_s (first policy call),
-    wall_s (the episode loop) and settings.
-    """
-    gym = _gym()
-    env_id = _env_id(env_id)
-    controller = default_controller(env_id, **(changes or {}))
-    if controller.catch is not None:
-        raise EmpowermentError("catch='lqr' (the optional LQR catch) runs in compiled episodes of built-in "
-                               "systems only, not on a Gymnasium plant; leave catch unset")
-    if controller.sim_noise > 0:
-        raise EmpowermentError(f"sim_noise must be 0 for {env_id}: the environment itself is the plant and "
-                               "adds no noise of ours (Acrobot-v1's own torque_noise_max is its setting)")
-    duration = _checks.positive_float("duration", duration)
-    env = gym.make(env_id)
-    try:
-        env.reset(seed=seed)
-        base = env.unwrapped
-        if not np.isclose(float(base.dt), controller.decision_dt):
-            raise EmpowermentError(f"{env_id} has dt = {base.dt} s but the controller decides every "
-                                   f"{controller.decision_dt} s")
-        model = matching_model(env)
-        start = HANGING[env_id] if x0 is None else x0
-        start = np.asarray(_checks.state_vector(start, model.state_dim, "x0"), dtype=float)
-        base.state = start.copy()
-        raw = jax.jit(make_policy(model, controller))
-        if env_id == "Acrobot-v1":
-            torques = np.asarray(base.AVAIL_TORQUE, dtype=float)
-
-            def policy(x, key):
-                a, s = raw(x, key)
-                return np.array([torques[torque_index(torques, np.asarray(a)[0])]]), s
-        else:
-            policy = raw
-        t0 = time.perf_counter()
-        jax.block_until_ready(raw(start, jax.random.PRNGKey(0)))
-        compile_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        episode = run_host_episode(_stepper(env_id, base), policy, start, decision_dt=controller.decision_dt,
-                                   duration=duration, seed=seed)
-        wall_s = time.perf_counter() - t0
-    finally:
-        env.close()
-    summary = summarize(env_id, episode, controller)
-    summary.update(env_id=env_id, x0=start.tolist(), duration_s=duration, seed=seed,
-                   compile_s=round(compile_s, 3), wall_s=round(wall_s, 3), settings=controller.settings())
-    return episode, summary
+    """Run the greedy empowerment controller on the Gymnasium environment `env_id` itself:
+    `control.run(host_plant(env_id, controller), controller, ...)` with the matching model's
+    default controller and `changes` (flat `Controller.with_settings` names). Returns
+    `(episode, summary)`; the episode holds the env's states."""
+    controller = default_controller(matching_model(env_id), **(changes or {}))
+    return run(host_plant(env_id, controller), controller, x0=x0, duration=duration, seed=seed)
 
 
-def measure_function(env, controller: Controller | None = None, **changes):
-    """The jitted `x -> measure [nats]` of the controller's measure settings (measure, horizon,
-    dt, integrator, power, noises, observation) on `matching_model(env)`, x in the env's
-    coordinates. Default settings: `default_controller(env)`."""
-    env_id = _env_id(env)
-    c = (default_controller(env_id) if controller is None else controller).replace(**changes)
-    system = matching_model(env)
-    if c.observation is not None:
-        system = system.replace(observation=c.observation)
-    model = discretize(system, dt=c.dt, method=c.integrator)
-    T_e = _checks.steps_from_seconds("horizon", c.horizon, c.dt)
-    T_a, delta_T = named_window(c.measure, T_e)
-    return jax.jit(lambda x: generalized_empowerment(model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=c.power,
-                                                     obs_noise=c.obs_noise, process_noise=c.process_noise))
+def measure_function(env, spec: MeasureSpec | None = None, **changes):
+    """The jitted `x -> measure [nats]` of `spec` (default: the measure of the env's default
+    controller, with `changes` as `MeasureSpec` fields) on `matching_model(env)`, x in the
+    env's coordinates."""
+    model = matching_model(env)
+    spec = default_controller(model).measure if spec is None else spec
+    return jax.jit(spec.replace(**changes).bind(model))
 
 
 def _make_reward_wrapper(gym):
     class EmpowermentReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """Exposes the measure of the environment's current internal state as an intrinsic reward.
 
-        After every `reset` and `step`, the measure (empowerment by default; any measure
-        setting of `Controller` via `controller` or keyword `changes`, e.g. `measure="kicked-cef"`)
-        of `env.unwrapped.state` on the matching model is put in `info["empowerment"]` [nats];
+        After every `reset` and `step`, the measure (the env's default controller's by default;
+        any `MeasureSpec` via `spec`, or its fields as keyword `changes`, e.g.
+        `measure="kicked-cef"`) of `env.unwrapped.state` on the matching model is put in
+        `info["empowerment"]` [nats];
         with `scale` ≠ 0, `step` adds `scale * value` to the reward. Works for any env with a
         matching model (`SUPPORTED_ENVS`), wrapped or not.
         """
 
-        def __init__(self, env, scale: float = 0.0, controller: Controller | None = None, **changes):
+        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, **changes):
             # Recorded so that `env.spec` can recreate the wrapped env (gymnasium's check_env does).
-            gym.utils.RecordConstructorArgs.__init__(self, scale=scale, controller=controller, **changes)
+            gym.utils.RecordConstructorArgs.__init__(self, scale=scale, spec=spec, **changes)
             gym.Wrapper.__init__(self, env)
             self.scale = float(scale)
             if not np.isfinite(self.scale):
                 raise EmpowermentError(f"scale must be finite, got {scale!r}")
-            self.env_id = _env_id(env)
-            self._measure = measure_function(env, controller, **changes)
+            self.env_id = env_id_of(env)
+            self._measure = measure_function(env, spec, **changes)
 
         def empowerment(self) -> float:
             """The measure of the current internal state [nats]."""

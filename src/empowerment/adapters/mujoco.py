@@ -58,14 +58,14 @@ when a function here is called.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 
 from .. import _checks
 from .._checks import EmpowermentError, NonFiniteDynamicsError
-from ..systems._base import BlackBoxSystem
+from ..control import HostPlant
+from ..systems import BlackBoxSystem
 from . import require
 
 #: Shipped models: name -> (file in empowerment/models, the built-in system it matches).
@@ -136,12 +136,30 @@ def load_model(spec):
 
 def load(spec, **options) -> BlackBoxSystem:
     """`mujoco_system` of a shipped model's name ("pendulum", "acrobot", "cart-pole") or a
-    model file path: what `empowerment ... mujoco:SPEC` uses. `options` as `mujoco_system`."""
+    model file path: what `empowerment ... mujoco:SPEC` uses. `options` as `mujoco_system`.
+
+    A shipped model carries the `Task` of the built-in it matches (their coordinates are the
+    same): start, goal, tolerance, controller defaults, drawing."""
     model, path = load_model(spec)
     if "name" not in options:
-        stem = str(spec) if path is None or ALIASES.get(str(spec), str(spec)) in SHIPPED else path.stem
-        options["name"] = f"mujoco:{ALIASES.get(stem, stem)}"
-    return mujoco_system(model, _path=path, **options)
+        options["name"] = _name(spec, path)
+    if "task" not in options:
+        options["task"] = builtin_task(spec)
+    return mujoco_system(model, path=path, **options)
+
+
+def _name(spec, path) -> str:
+    stem = str(spec) if path is None or ALIASES.get(str(spec), str(spec)) in SHIPPED else path.stem
+    return f"mujoco:{ALIASES.get(stem, stem)}"
+
+
+def builtin_task(spec):
+    """The task of the built-in system a shipped model matches, without the LQR catch (which
+    runs in compiled episodes only); None for other models."""
+    from .. import systems
+
+    name = builtin_name(spec)
+    return None if name is None else systems.get(name).task.replace(catch=None)
 
 
 # ------------------------------------------------------------------------------ naming
@@ -340,7 +358,7 @@ def resolve_derivatives(model, derivatives: str = "auto") -> str:
 
 def mujoco_system(model_or_path, *, frame_skip: int = 1, observation=None, action_bound="ctrlrange",
                   eps: float = 1e-6, centered: bool = True, derivatives: str = "auto", name: str | None = None,
-                  _path=None) -> BlackBoxSystem:
+                  task=None, path=None) -> BlackBoxSystem:
     """A MuJoCo model (an `MjModel`, or a path to an MJCF file) as a `BlackBoxSystem`.
 
     **Arguments:**
@@ -355,12 +373,14 @@ def mujoco_system(model_or_path, *, frame_skip: int = 1, observation=None, actio
       step, as MuJoCo's `mjd_transitionFD`; Jacobian error ≈ 1e-10, see the module docstring).
     - `derivatives`: "auto", "transitionFD" or "fd" (see the module docstring).
     - `name`: the system's name (default "mujoco:<file stem>").
+    - `task`: the system's `Task` (start, goal, controller defaults), or None.
+    - `path`: the model's file, for the description, when `model_or_path` is an `MjModel`.
 
     The state is (qpos, qvel, act) of size nq + nv + na; the Jacobians are in the tangent
     space of size 2nv + na (`tangent_dim`)."""
     mujoco = _mujoco()
     if isinstance(model_or_path, mujoco.MjModel):
-        model, path = model_or_path, _path
+        model = model_or_path
     else:
         model, path = load_model(model_or_path)
     if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) or frame_skip < 1:
@@ -384,7 +404,7 @@ def mujoco_system(model_or_path, *, frame_skip: int = 1, observation=None, actio
         dt=frame_skip * float(model.opt.timestep), observation=observation, action_bound=bound,
         name=name, state_names=tuple(names), state_units=tuple(units),
         action_units="ctrl", description=desc, jacobians=stepper.jacobians,
-        tangent_dim=stepper.nt, integrator=label,
+        tangent_dim=stepper.nt, integrator=label, task=task,
     )
     return system
 
@@ -399,52 +419,40 @@ def _frame_skip(name: str, seconds: float, timestep: float) -> int:
     return int(n)
 
 
-def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0, x0=None,
-                   measure_substeps: int | None = None):
-    """The greedy empowerment-maximizing controller on a MuJoCo model, in MuJoCo's physics:
-    what `empowerment control mujoco:SPEC` runs. Returns `(Episode, summary)`.
+def host_plant(spec, controller, *, measure_substeps: int | None = None) -> HostPlant:
+    """A MuJoCo model as the plant of `control.run`, in MuJoCo's physics.
 
-    `spec`: a shipped model ("pendulum", "acrobot", "cart-pole") or a model file. The
-    controller is the matching built-in's default (`control.default_controller`; the
-    pendulum's for other models) with `changes` (a dict of `Controller` fields). Three
-    black boxes of the model mirror `control.make_policy`:
+    `spec`: a shipped model ("pendulum", "acrobot", "cart-pole") or a model file. Three black
+    boxes of the model mirror `control.make_policy`:
 
-    - the **measure**'s, with steps of `controller.dt` made of `measure_substeps` MuJoCo steps
-      (the model's timestep set to dt / measure_substeps). Default: 1 for the shipped models,
-      one RK4 step per Δt exactly like the built-in controller's measure model
-      (`discretize(system, dt)`), which is 10× cheaper than ten 0.01 s steps; for other
-      models the model's own timestep (measure_substeps = dt / timestep), since an arbitrary
-      model (contacts, stiff joints) need not be stable at a step of dt;
+    - the **measure**'s, with steps of the measure's `dt` made of `measure_substeps` MuJoCo
+      steps (the model's timestep set to dt / measure_substeps). Default: 1 for the shipped
+      models, one RK4 step per Δt exactly like the built-in controller's measure model
+      (`discretize(system, dt)`), which is 10× cheaper than ten 0.01 s steps; for other models
+      the model's own timestep (measure_substeps = dt / timestep), since an arbitrary model
+      (contacts, stiff joints) need not be stable at a step of dt;
     - the **lookahead rollout**'s, `lookahead_dt / timestep` MuJoCo steps per step;
     - the **plant**, `decision_dt / timestep` MuJoCo steps per decision. `sim_integrator` and
       `sim_substeps` do not apply (the plant is MuJoCo's own integrator). `sim_noise` > 0
-      adds white noise of that intensity to `ctrl` over each decision step (MuJoCo then clamps
-      it to `ctrlrange`).
+      adds white noise of that intensity to `ctrl` over each decision step, seeded by the
+      episode's seed (MuJoCo then clamps it to `ctrlrange`).
 
-    `x0`: default hanging at rest for the shipped models (their coordinates are the
-    built-ins'), else the model's `qpos0` at rest. The summary has `reached_at_s`, `held_s`,
-    `mean_abs_action_last_5s`, `action_energy` (see `control.episode_metrics`), `goal` (the
-    built-in's goal region for the shipped models, else None and no reach time), `wall_s`,
-    `settings`, `model`, `system`, `x0`, `seed`, `duration_s`, `plant` (the time steps used)."""
+    The plant's system is `load(spec)`: a shipped model's task is its built-in's (start hanging
+    at rest); another model has none (`control.run` then needs `x0`)."""
     import copy
 
-    import jax
+    from ..host_control import host_policy
 
-    import empowerment as emp
-    from .. import control
-    from ..host_control import host_policy, run_host_episode
-
+    if controller.catch is not None:
+        raise EmpowermentError("the LQR catch runs in compiled episodes of built-in systems only, not on a "
+                               "MuJoCo plant; leave catch unset")
     model, path = load_model(spec)
     builtin = builtin_name(spec)
-    ctl = control.default_controller(builtin or "", **(changes or {}))
-    if ctl.catch is not None:
-        raise EmpowermentError("catch='lqr' (the optional LQR catch) runs in compiled episodes of built-in "
-                               "systems only, not on a MuJoCo plant; leave catch unset")
     ts = float(model.opt.timestep)
-    label = str(spec) if path is None or builtin else path.stem
-    name = f"mujoco:{ALIASES.get(label, label)}" if isinstance(spec, (str, Path)) else "mujoco"
+    name = _name(spec, path) if isinstance(spec, (str, Path)) else "mujoco"
+    dt = controller.measure.dt
     if measure_substeps is None and builtin is None:
-        measure_substeps = _frame_skip("dt", ctl.dt, ts)
+        measure_substeps = _frame_skip("dt", dt, ts)
         measure_model = model
     else:
         measure_substeps = 1 if measure_substeps is None else measure_substeps
@@ -452,40 +460,48 @@ def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0,
                 or measure_substeps < 1:
             raise EmpowermentError(f"measure_substeps must be a positive integer, got {measure_substeps!r}")
         measure_model = copy.deepcopy(model)
-        measure_model.opt.timestep = ctl.dt / measure_substeps
-    measure_sys = mujoco_system(measure_model, frame_skip=int(measure_substeps), name=name, _path=path)
-    rollout = mujoco_system(model, frame_skip=_frame_skip("lookahead_dt", ctl.lookahead_dt, ts), name=name,
-                            _path=path)
-    plant = mujoco_system(model, frame_skip=_frame_skip("decision_dt", ctl.decision_dt, ts), name=name, _path=path)
-    if x0 is None:
-        x0 = (np.array(control.HANGING[builtin]) if builtin in control.HANGING
-              else np.concatenate([model.qpos0, np.zeros(model.nv + model.na)]))
-    x0 = np.asarray(_checks.state_vector(x0, plant.state_dim, "x0"), dtype=float)
-    policy = host_policy(measure_sys, ctl, rollout=rollout)
-    noise_scale = np.sqrt(ctl.sim_noise / ctl.decision_dt)
-    rng = np.random.default_rng(seed)
+        measure_model.opt.timestep = dt / measure_substeps
+    task = builtin_task(spec)
+    measure_sys = mujoco_system(measure_model, frame_skip=int(measure_substeps), name=name, path=path, task=task)
+    lookahead_dt, decision_dt = controller.decision.lookahead_dt, controller.decision_dt
+    rollout = mujoco_system(model, frame_skip=_frame_skip("lookahead_dt", lookahead_dt, ts), name=name, path=path)
+    plant = mujoco_system(model, frame_skip=_frame_skip("decision_dt", decision_dt, ts), name=name, path=path,
+                          task=task)
+    sim_noise = controller.plant.sim_noise
+    noise_scale = np.sqrt(sim_noise / decision_dt)
+    rng = [np.random.default_rng(0)]
+
+    def reset(x0, seed):
+        rng[0] = np.random.default_rng(seed)
 
     def step(x, a):
-        if ctl.sim_noise > 0:
-            a = a + noise_scale * rng.standard_normal(a.shape)
+        if sim_noise > 0:
+            a = a + noise_scale * rng[0].standard_normal(a.shape)
         return plant.step(x, a)
 
-    start = time.perf_counter()
-    episode = run_host_episode(step, policy, x0, decision_dt=ctl.decision_dt, duration=duration, seed=seed)
-    wall = time.perf_counter() - start
-    if builtin in control.GOAL_TOLERANCE:
-        summary = control.summarize(emp.systems.get(builtin), episode, ctl)
-    else:
-        summary = control.episode_metrics(episode, np.zeros(len(episode.times), bool), ctl.decision_dt)
-        summary["goal"] = None
-    summary.update({
-        "system": name, "model": str(path) if path is not None else None, "matches_builtin": builtin,
-        "x0": x0.tolist(), "seed": seed, "duration_s": float(duration), "wall_s": wall,
-        "settings": ctl.settings(), "version": emp.__version__,
-        "plant": {"timestep_s": ts, "integrator": plant.integrator, "plant_frame_skip": round(ctl.decision_dt / ts),
-                  "rollout_frame_skip": round(ctl.lookahead_dt / ts),
-                  "measure_timestep_s": float(measure_model.opt.timestep), "measure_frame_skip": int(measure_substeps),
-                  "derivatives": resolve_derivatives(model)},
-    })
-    jax.block_until_ready(episode.states)
-    return episode, summary
+    info = {"model": str(path) if path is not None else None, "matches_builtin": builtin, "timestep_s": ts,
+            "integrator": plant.integrator, "plant_frame_skip": round(decision_dt / ts),
+            "rollout_frame_skip": round(lookahead_dt / ts), "measure_timestep_s": float(measure_model.opt.timestep),
+            "measure_frame_skip": int(measure_substeps), "derivatives": resolve_derivatives(model)}
+    return HostPlant(system=plant, policy=host_policy(measure_sys, controller, rollout=rollout), step=step,
+                     decision_dt=decision_dt, reset=reset, info=info)
+
+
+def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0, x0=None,
+                   measure_substeps: int | None = None):
+    """The greedy empowerment-maximizing controller on a MuJoCo model, in MuJoCo's physics:
+    what `empowerment control mujoco:SPEC` runs, `control.run(host_plant(spec, controller), ...)`.
+
+    The controller is the model's task's default (a shipped model's built-in's; the library's
+    defaults for other models) with `changes` (flat `Controller.with_settings` names). `x0`:
+    default the task's start (hanging at rest) for the shipped models, else the model's
+    `qpos0` at rest. Returns `(Episode, summary)`; the summary's `info` names the time steps
+    used (see `host_plant`)."""
+    from ..control import default_controller, run
+
+    controller = default_controller(load(spec), **(changes or {}))
+    plant = host_plant(spec, controller, measure_substeps=measure_substeps)
+    if x0 is None and plant.system.task is None:
+        model, _ = load_model(spec)
+        x0 = np.concatenate([model.qpos0, np.zeros(model.nv + model.na)])
+    return run(plant, controller, x0=x0, duration=duration, seed=seed)

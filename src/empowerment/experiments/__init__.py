@@ -1,6 +1,6 @@
 """The paper's figures, one module per figure: each computes its data, then plots it.
 
-- `landscapes`: a measure over a 2-D grid or slice, resumable, as labelled netCDF;
-- `episodes`: one controller episode written as data, a trace figure and a GIF;
+- `landscape_files`: a `MeasureSpec` over a 2-D grid or slice, resumable, as labelled netCDF and a figure;
+- `episode_files`: one controller episode written as data, a trace figure and a GIF;
 - `fig2` … `fig5`: the paper's figures; `reproduce` runs them all and writes a report.
 """

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import control, outputs, plotting, systems
+from .. import control, plotting, systems
 from ..measures import MEASURES
 from ._shared import controller_landscape, episode, fmt_time, save
 
@@ -21,7 +21,7 @@ def compute(quick: bool = False, seed: int = 0) -> dict:
     duration = 20.0 if quick else 30.0
     rows = []
     for m in MEASURES:
-        ctl = control.default_controller("pendulum", measure=m)
+        ctl = control.default_controller(pend, measure=m)
         ds = controller_landscape(pend, ctl, grid=grid)
         ep, summary, wall = episode(pend, ctl, duration, seed)
         rows.append({"measure": m, "landscape": ds, "episode": ep, "summary": summary, "wall_s": wall})
@@ -36,7 +36,7 @@ def plot(data):
         plotting.landscape_axes(axes[0, k], r["landscape"], trajectories=[("from hanging", r["episode"].states)],
                                 title=f"{label}: upright {fmt_time(r['summary']['reached_at_s'])}")
         t = r["episode"].times
-        tt, th = plotting._path(t, r["episode"].states[:, 0], False, True)
+        tt, th = plotting.wrapped_path(t, r["episode"].states[:, 0], False, True)
         axes[1, k].plot(tt, th, lw=1)
         axes[1, k].set_ylabel(r"$\theta$ [rad]")
         axes[2, k].step(t[:-1], r["episode"].actions[:, 0], where="post", lw=0.8, color="tab:red")
@@ -53,7 +53,7 @@ def plot(data):
 
 def run(out, quick: bool = False, seed: int = 0) -> dict:
     data = compute(quick, seed)
-    files = save(plot(data), out, "fig2", outputs)
+    files = save(plot, data, out, "fig2")
     lines = []
     for r in data["rows"]:
         f = r["landscape"][next(iter(r["landscape"].data_vars))]

@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import outputs, plotting, systems
-from .landscapes import compute_landscape, measure_function
+from .. import plotting, systems
+from ..measure_spec import MeasureSpec
 from ._shared import save
+from .landscape_files import compute_landscape
 
 HORIZON = 0.512  # a whole number of steps for every Δt below
 DTS = (0.016, 0.004, 0.001, 0.00025)
@@ -24,12 +25,12 @@ def compute(quick: bool = False, seed: int = 0, measures=None) -> dict:
     grid = (21, 21) if quick else (61, 61)
     rows = []
     for m in measures:
-        ds = compute_landscape(pend, measure=m, grid=grid, horizon=HORIZON, dt=DTS[0])
+        ds = compute_landscape(pend, MeasureSpec(measure=m, horizon=HORIZON, dt=DTS[0]), grid=grid)
         f = ds[next(iter(ds.data_vars))]
         i = np.unravel_index(int(np.argmax(f.values)), f.shape)
         x = np.array([float(ds["theta"][i[0]]), float(ds["theta_dot"][i[1]])])
         for integrator in INTEGRATORS:
-            values = [float(measure_function(pend, measure=m, horizon=HORIZON, dt=dt, integrator=integrator)[0](x))
+            values = [float(MeasureSpec(measure=m, horizon=HORIZON, dt=dt, integrator=integrator).bind(pend)(x))
                       for dt in DTS]
             rows.append({"measure": m, "integrator": integrator, "state": x, "values": values})
     return {"rows": rows, "grid": grid}
@@ -62,7 +63,7 @@ def plot(data):
 
 def run(out, quick: bool = False, seed: int = 0) -> dict:
     data = compute(quick, seed)
-    files = save(plot(data), out, "fig3", outputs)
+    files = save(plot, data, out, "fig3")
     lines = []
     for r in data["rows"]:
         d = np.abs(np.diff(r["values"]))

@@ -3,26 +3,26 @@ components at 0), and the greedy controller's traversal from hanging drawn over 
 
 Paper's claim: the measure is maximal at the upright state in every slice, and climbing it
 drives the double pendulum upright. This library's greedy controller does not balance the
-double pendulum (see `control.DEFAULT_CONTROLLERS`): the episode is drawn as it is."""
+double pendulum (README, "Double pendulum"): the episode is drawn as it is."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .. import control, outputs, plotting, systems
+from .. import control, plotting, systems
 from ._shared import controller_landscape, episode, fmt_time, save
 
 SLICES = ((0, 1), (2, 3), (0, 2))
 
 #: The greedy setting that came closest to upright of those tried (README, "Double pendulum"):
 #: it pumps the links up but does not hold them. The slices show the paper's measure.
-TRAVERSAL = control.Controller(measure="controlled-lyapunov", horizon=1.0, observation=(0, 1), lookahead=0.1,
-                               process_noise=0.1)
+TRAVERSAL = control.Controller.from_settings(measure="controlled-lyapunov", horizon=1.0, observation=(0, 1),
+                                             lookahead=0.1, process_noise=0.1)
 
 
 def compute(quick: bool = False, seed: int = 0) -> dict:
     dp = systems.double_pendulum()
-    ctl = control.default_controller("double-pendulum")
+    ctl = control.default_controller(dp)
     grid = (21, 21) if quick else (101, 101)
     slices = [controller_landscape(dp, ctl, axes=ax, grid=grid) for ax in SLICES]
     duration = 30.0 if quick else 60.0
@@ -39,9 +39,10 @@ def plot(data):
         plotting.landscape_axes(axes[0, k], ds, trajectories=traj,
                                 title=f"slice ({', '.join(plotting.symbol(d) for d in ds[next(iter(ds.data_vars))].dims)}),"
                                       " others 0")
-    err = np.asarray(control.upright_error("double-pendulum", ep.states))
+    task = data["system"].task
+    err = np.asarray(task.distance(ep.states))
     axes[1, 0].plot(ep.times, err, lw=1)
-    axes[1, 0].axhline(control.GOAL_TOLERANCE["double-pendulum"], color="k", ls="--", lw=0.8, label="goal tolerance")
+    axes[1, 0].axhline(task.goal_tolerance, color="k", ls="--", lw=0.8, label="goal tolerance")
     axes[1, 0].set_ylabel("distance from upright [rad]")
     axes[1, 0].legend(fontsize=7)
     for i, n in enumerate(("theta1_dot", "theta2_dot")):
@@ -53,18 +54,18 @@ def plot(data):
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
-    c, tr = data["controller"], data["traversal"]
+    c, tr = data["controller"].measure, data["traversal"]
     fig.suptitle(f"Fig. 4: double pendulum, {plotting.MEASURE_LABELS[c.measure]} ($t_e$ = {c.horizon:g} s, "
                  f"$\\Delta t$ = {c.dt:g} s, P = {c.power:g})\nTraversal: greedy "
-                 f"{plotting.MEASURE_LABELS[tr.measure]} ($t_e$ = {tr.horizon:g} s, observing the angles, "
-                 f"lookahead {tr.lookahead:g} s): pumps up, does not balance (upright: "
+                 f"{plotting.MEASURE_LABELS[tr.measure.measure]} ($t_e$ = {tr.measure.horizon:g} s, observing the "
+                 f"angles, lookahead {tr.decision.lookahead:g} s): pumps up, does not balance (upright: "
                  f"{fmt_time(data['summary']['reached_at_s'])}, closest {float(err.min()):.2f} rad)", fontsize=10)
     return fig
 
 
 def run(out, quick: bool = False, seed: int = 0) -> dict:
     data = compute(quick, seed)
-    files = save(plot(data), out, "fig4", outputs)
+    files = save(plot, data, out, "fig4")
     lines = []
     for ds in data["slices"]:
         f = ds[next(iter(ds.data_vars))]
@@ -72,7 +73,7 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
         at = ", ".join(f"{d}={float(ds[d][j]):.2f}" for d, j in zip(f.dims, i))
         lines.append(f"| ({', '.join(f.dims)}) | {float(f.values[i]):.3f} nats at ({at}) | {float(f.values.min()):.3f} nats |")
     s = data["summary"]
-    err = np.asarray(control.upright_error("double-pendulum", data["episode"].states))
+    err = np.asarray(data["system"].task.distance(data["episode"].states))
     report = ("## Fig. 4: double pendulum slices and traversal\n\n"
               "Paper: the measure peaks at upright in every slice, and the greedy controller brings the double "
               "pendulum upright.\n\n"

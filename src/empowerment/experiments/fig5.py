@@ -1,5 +1,5 @@
 """Fig. 5: the cart-pole traversal under the greedy controller (`control.default_controller
-("cart-pole")`: controlled Lyapunov, t_e = 1 s, observing (θ, θ̇)), over the measure's
+(systems.cart_pole())`: controlled Lyapunov, t_e = 1 s, observing (θ, θ̇)), over the measure's
 (θ, θ̇) slice at x = ẋ = 0.
 
 Paper's claim: the greedy controller swings the pole up and balances it."""
@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import control, outputs, plotting, systems
+from .. import control, plotting, systems
 from ._shared import controller_landscape, episode, fmt_time, save
 
 
 def compute(quick: bool = False, seed: int = 0) -> dict:
     cp = systems.cart_pole()
-    ctl = control.default_controller("cart-pole")
+    ctl = control.default_controller(cp)
     ds = controller_landscape(cp, ctl, axes=(1, 3), grid=(31, 31) if quick else (101, 101))
     duration = 20.0 if quick else 30.0
     ep, summary, wall = episode(cp, ctl, duration, seed)
@@ -29,7 +29,7 @@ def plot(data):
     plotting.landscape_axes(ax, data["landscape"], trajectories=[("traversal from hanging", ep.states)],
                             title=r"slice ($\theta$, $\dot\theta$) at $x$ = $\dot x$ = 0")
     axes = [fig.add_subplot(gs[i, 1]) for i in range(3)]
-    tt, th = plotting._path(ep.times, ep.states[:, 1], False, True)
+    tt, th = plotting.wrapped_path(ep.times, ep.states[:, 1], False, True)
     axes[0].plot(tt, th, lw=1)
     axes[0].set_ylabel(r"$\theta$ [rad]")
     axes[1].plot(ep.times, ep.states[:, 0], lw=1, color="tab:green")
@@ -41,7 +41,7 @@ def plot(data):
         a.grid(alpha=0.3)
         if s["reached_at_s"] is not None:
             a.axvline(s["reached_at_s"], color="k", ls="--", lw=0.8)
-    c = data["controller"]
+    c = data["controller"].measure
     fig.suptitle(f"Fig. 5: cart-pole, greedy {plotting.MEASURE_LABELS[c.measure]} ($t_e$ = {c.horizon:g} s, "
                  f"observing $\\theta$, $\\dot\\theta$): upright {fmt_time(s['reached_at_s'])}")
     return fig
@@ -49,7 +49,7 @@ def plot(data):
 
 def run(out, quick: bool = False, seed: int = 0) -> dict:
     data = compute(quick, seed)
-    files = save(plot(data), out, "fig5", outputs)
+    files = save(plot, data, out, "fig5")
     s = data["summary"]
     report = ("## Fig. 5: cart-pole traversal\n\n"
               "Paper: the greedy controller swings the pole up and balances it.\n\n"

@@ -20,6 +20,7 @@ held-input form means $w \sim \mathcal N(0, Q/dt)$.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from typing import Any, Callable
 
@@ -27,7 +28,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._checks import EmpowermentError, positive_float
+from .._checks import EmpowermentError, positive_float, steps_from_seconds
+from .task import Task
 
 PyTree = Any
 
@@ -69,17 +71,79 @@ def _names(names, n, default):
     return names
 
 
-def _normalize_common(system):
-    """Shared `__post_init__` work: the observation as a matrix, names and units as tuples."""
-    d = system.state_dim
-    object.__setattr__(system, "observation", observation_matrix(system.observation, d))
-    object.__setattr__(system, "state_names", _names(system.state_names, d, "x"))
-    units = ("",) * d if system.state_units is None else _names(system.state_units, d, "")
-    object.__setattr__(system, "state_units", units)
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _System:
+    """What every system shares: its observation, action bound, documentation and `Task`
+    (keyword-only fields; sizes are each kind's own). Not a system by itself:
+    `ControlSystem`, `DiscreteSystem` and `BlackBoxSystem` are."""
+
+    name: str = "system"
+    observation: Any = None
+    action_bound: float | None = None
+    state_names: tuple[str, ...] | None = None
+    state_units: tuple[str, ...] | None = None
+    action_units: str = ""
+    description: str = ""
+    task: Task | None = None
+
+    def _observed_space_dim(self) -> int:
+        """The size of the space the observation acts on (the state, or a black box's tangent space)."""
+        return self.state_dim
+
+    def _normalize(self):
+        _check_dims(self.state_dim, self.action_dim)
+        d = self.state_dim
+        object.__setattr__(self, "observation", observation_matrix(self.observation, self._observed_space_dim()))
+        object.__setattr__(self, "state_names", _names(self.state_names, d, "x"))
+        units = ("",) * d if self.state_units is None else _names(self.state_units, d, "")
+        object.__setattr__(self, "state_units", units)
+        if self.task is not None and not isinstance(self.task, Task):
+            raise EmpowermentError(f"task must be an empowerment.systems.Task or None, got {type(self.task).__name__}")
+        if self.task is not None and len(self.task.goal) != d:
+            raise EmpowermentError(f"task goal has {len(self.task.goal)} components; the state has {d}")
+
+    @property
+    def observed_dim(self) -> int:
+        """d_y, the number of observed components."""
+        return int(np.shape(self.observation)[0])
+
+    def replace(self, **changes):
+        """A copy with some fields changed (e.g. `params=...`, `observation=(0,)`, `name=...`);
+        the task travels with it unless `task=` is given."""
+        return dataclasses.replace(self, **changes)
 
 
-@dataclasses.dataclass(frozen=True)
-class ControlSystem:
+class DiscreteBase(_System, abc.ABC):
+    r"""A system advanced in steps of `dt` seconds, as the measures see it.
+
+    Declares what the linear response reads: `state_dim` (d_x), `action_dim` (d_a),
+    `noise_dim` (d_w), `observation` (the matrix C, d_y × the size of the linearization's
+    space), `noise_like_action` (the noise enters exactly like the action, $\tilde W = \tilde B$)
+    and `dt`. `DiscreteSystem` (traced by JAX) and `BlackBoxSystem` (stepped on the host)
+    implement it.
+
+    Abstract: not constructed itself. Every system has the keyword fields `name`,
+    `observation`, `action_bound` (|a_i| ≤ this for controllers, or None), `state_names`,
+    `state_units`, `action_units`, `description` (documentation) and `task` (the swing-up
+    `Task`, or None), as in `ControlSystem`."""
+
+    @property
+    @abc.abstractmethod
+    def noise_dim(self) -> int:
+        """d_w, the size of the process-noise input."""
+
+    @property
+    @abc.abstractmethod
+    def noise_like_action(self) -> bool:
+        """Whether the noise enters exactly like the action (h = g)."""
+
+    def steps(self, seconds: float) -> int:
+        """The number of steps in `seconds` (must be a whole multiple of `dt`)."""
+        return steps_from_seconds("duration", seconds, self.dt)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ControlSystem(_System):
     r"""A continuous-time control-affine system $dx = f(x)dt + g(x)da + h(x)dW$.
 
     **Arguments:**
@@ -94,6 +158,10 @@ class ControlSystem:
       or a matrix C of shape (d_y, d_x).
     - `action_bound`: $|a_i| \le$ this, for controllers; `None` for unbounded.
     - `name`, `state_names`, `state_units`, `action_units`, `description`: documentation.
+    - `task`: the swing-up `Task` (start, goal, tolerance, controller defaults, drawing), or
+      None; it travels with `replace` and `discretize`.
+
+    Every argument is a keyword.
     """
 
     drift: Callable[[jax.Array, PyTree], jax.Array]
@@ -103,44 +171,27 @@ class ControlSystem:
     action_dim: int
     noise_gain: Callable[[jax.Array, PyTree], jax.Array] | None = None
     noise_dim: int | None = None
-    observation: Any = None
-    action_bound: float | None = None
-    name: str = "system"
-    state_names: tuple[str, ...] | None = None
-    state_units: tuple[str, ...] | None = None
-    action_units: str = ""
-    description: str = ""
 
     def __post_init__(self):
-        _check_dims(self.state_dim, self.action_dim)
-        _normalize_common(self)
+        self._normalize()
         if self.noise_gain is None:
             object.__setattr__(self, "noise_dim", self.action_dim)
         elif self.noise_dim is None:
             shape = jax.eval_shape(self.noise_gain, jnp.zeros(self.state_dim), self.params).shape
             object.__setattr__(self, "noise_dim", int(shape[1]))
 
-    @property
-    def observed_dim(self) -> int:
-        """d_y, the number of observed components."""
-        return int(np.shape(self.observation)[0])
-
     def vector_field(self, x, a, w, params=None):
         r"""$\dot x = f(x) + g(x)a + h(x)w$ with the inputs held constant."""
         p = self.params if params is None else params
         # g a as multiply-and-sum: XLA fuses it with the drift (a tiny `dot` is a separate kernel).
         if self.noise_gain is None:
-            return self.drift(x, p) + jnp.sum(self.gain(x, p) * (a + w), axis=-1)
-        return (self.drift(x, p) + jnp.sum(self.gain(x, p) * a, axis=-1)
-                + jnp.sum(self.noise_gain(x, p) * w, axis=-1))
-
-    def replace(self, **changes) -> "ControlSystem":
-        """A copy with some fields changed (e.g. `params=...`, `observation=(0,)`)."""
-        return dataclasses.replace(self, **changes)
+            return self.drift(x, p) + jnp.sum(self.gain(x, p) * (a + w)[None, :], axis=-1)
+        return (self.drift(x, p) + jnp.sum(self.gain(x, p) * a[None, :], axis=-1)
+                + jnp.sum(self.noise_gain(x, p) * w[None, :], axis=-1))
 
 
-@dataclasses.dataclass(frozen=True)
-class DiscreteSystem:
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class DiscreteSystem(DiscreteBase):
     r"""A discrete-time system, one step of duration `dt`: $x_{k+1} = \text{step}(x_k, a_k, w_k)$.
 
     `step(x, a, w, params)` takes the action $a$ (d_a,) and the noise input $w$ (d_w,), both
@@ -151,10 +202,29 @@ class DiscreteSystem:
     $|a|^2 dt$; process noise of intensity $Q$ is $w \sim \mathcal N(0, Q/dt)$. For a map with
     `dt = 1` this reads $\sum_k |a_k|^2 \le P$ and $w_k \sim \mathcal N(0, Q)$.
 
-    **Arguments:** as `ControlSystem`, plus `step`, `dt` (seconds), `integrator`
-    (a label: "euler", "rk4", "map", ...) and `noise_like_action`: True when the noise enters
-    exactly like the action (step(x, a, w) depends on a + w only; h = g), which lets the
-    noise Gramian reuse the action's Jacobians.
+    **Arguments:**
+
+    - `step`: `step(x, a, w, params) -> x'`, shape (d_x,), written in `jax.numpy`.
+    - `params`: any pytree of parameters (a pytree leaf of the system: `jax.grad` reaches it).
+    - `state_dim`, `action_dim`: d_x and d_a.
+    - `dt`: the duration of one step in seconds (> 0).
+    - `noise_dim`: d_w, the size of `w`; `None` (default) means d_w = d_a.
+    - `integrator`: a label: "euler", "rk4", "map" (default), ...
+    - `noise_like_action`: True when the noise enters exactly like the action (step(x, a, w)
+      depends on a + w only; h = g), which lets the noise Gramian reuse the action's Jacobians
+      (default False).
+    - `observation`: what is observed: `None` (the whole state), a tuple of state indices,
+      or a matrix C of shape (d_y, d_x); stored as the matrix C.
+    - `action_bound`: $|a_i| \le$ this, for controllers; `None` (default) for unbounded.
+    - `name`: a short name (default "system").
+    - `state_names`: one name per state component (default "x0", "x1", ...).
+    - `state_units`: one unit string per state component, e.g. "rad" (default "").
+    - `action_units`: the unit of the action, e.g. "N m" (default "").
+    - `description`: a one-line description (default "").
+    - `task`: the swing-up `Task` (start, goal, tolerance, controller defaults, drawing), or
+      None; it travels with `replace`.
+
+    Every argument is a keyword.
     """
 
     step: Callable[[jax.Array, jax.Array, jax.Array, PyTree], jax.Array]
@@ -163,32 +233,14 @@ class DiscreteSystem:
     action_dim: int
     dt: float
     noise_dim: int | None = None
-    observation: Any = None
-    action_bound: float | None = None
     integrator: str = "map"
     noise_like_action: bool = False
-    name: str = "system"
-    state_names: tuple[str, ...] | None = None
-    state_units: tuple[str, ...] | None = None
-    action_units: str = ""
-    description: str = ""
 
     def __post_init__(self):
-        _check_dims(self.state_dim, self.action_dim)
         object.__setattr__(self, "dt", positive_float("dt", self.dt))
-        _normalize_common(self)
+        self._normalize()
         if self.noise_dim is None:
             object.__setattr__(self, "noise_dim", self.action_dim)
-
-    @property
-    def observed_dim(self) -> int:
-        return int(np.shape(self.observation)[0])
-
-    def steps(self, seconds: float) -> int:
-        """The number of steps in `seconds` (must be a whole multiple of `dt`)."""
-        from .._checks import steps_from_seconds
-
-        return steps_from_seconds("duration", seconds, self.dt)
 
     def __call__(self, x, a=None, w=None):
         """One step with the system's own parameters; `a` and `w` default to zero."""
@@ -196,22 +248,12 @@ class DiscreteSystem:
         w = jnp.zeros(self.noise_dim) if w is None else w
         return self.step(x, a, w, self.params)
 
-    def replace(self, **changes) -> "DiscreteSystem":
-        return dataclasses.replace(self, **changes)
 
-
-_META_COMMON = ["state_dim", "action_dim", "noise_dim", "action_bound", "name", "state_names",
-                "state_units", "action_units", "description"]
-jax.tree_util.register_dataclass(
-    ControlSystem,
-    data_fields=["params", "observation"],
-    meta_fields=["drift", "gain", "noise_gain", *_META_COMMON],
-)
-jax.tree_util.register_dataclass(
-    DiscreteSystem,
-    data_fields=["params", "observation"],
-    meta_fields=["step", "dt", "integrator", "noise_like_action", *_META_COMMON],
-)
+_DATA_FIELDS = ["params", "observation"]
+for _cls in (ControlSystem, DiscreteSystem):
+    jax.tree_util.register_dataclass(
+        _cls, data_fields=_DATA_FIELDS,
+        meta_fields=[f.name for f in dataclasses.fields(_cls) if f.name not in _DATA_FIELDS])
 
 
 def discrete_map(
@@ -228,8 +270,21 @@ def discrete_map(
 ) -> DiscreteSystem:
     r"""A discrete-time control-affine map $x' = F(x) + G(x)a + H(x)w$ ($H = G$ by default).
 
-    `F(x, params)` → (d_x,), `G(x, params)` → (d_x, d_a), `H(x, params)` → (d_x, d_w).
-    Keyword `info` is passed to `DiscreteSystem` (observation, action_bound, names, ...).
+    **Arguments:**
+
+    - `F`: `F(x, params)` → (d_x,), the action-free map.
+    - `G`: `G(x, params)` → (d_x, d_a), how the action enters.
+    - `params`: any pytree of parameters passed to `F`, `G` and `H` (default None).
+    - `state_dim`, `action_dim`: d_x and d_a.
+    - `H`: `H(x, params)` → (d_x, d_w), how the noise enters; `None` (default) means H = G (and
+      `noise_like_action=True`).
+    - `noise_dim`: d_w; inferred from `H` when omitted (d_a when H = G).
+    - `dt`: the time one iteration stands for, in seconds (default 1): it fixes the power and
+      noise scaling (see `DiscreteSystem`).
+    - `**info`: passed to `DiscreteSystem` (`observation`, `action_bound`, `name`,
+      `state_names`, `state_units`, `action_units`, `description`, `task`).
+
+    **Returns:** a `DiscreteSystem` with `integrator="map"`.
     """
     Hn = G if H is None else H
     if H is not None and noise_dim is None:
@@ -242,8 +297,8 @@ def discrete_map(
                           noise_dim=noise_dim, dt=dt, integrator="map", noise_like_action=H is None, **info)
 
 
-@dataclasses.dataclass(frozen=True)
-class BlackBoxSystem:
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class BlackBoxSystem(DiscreteBase):
     r"""A simulator step `step(x, a) -> x'` that JAX cannot trace (plain NumPy, C, a foreign
     simulator). Process noise enters like the action, $x' = \text{step}(x, a + w)$, so the
     noise Jacobian is the action's ($\tilde W = \tilde B$).
@@ -277,24 +332,34 @@ class BlackBoxSystem:
     Measures on a black box are not differentiable and are evaluated one state at a time
     (`landscape` does so on the host with progress).
 
-    **Arguments:** `step`, `state_dim`, `action_dim`, `dt` (seconds per step), `observation`
-    (None, tangent-space indices, or a (d_y, tangent_dim) matrix), `action_bound`, `fd_step`,
-    `jacobians`, `tangent_dim`, `integrator` (a label), names and documentation as
-    `ControlSystem` (`state_names`, `state_units` name the `state_dim` coordinates of `x`).
+    **Arguments:**
+
+    - `step`: `step(x, a) -> x'` in NumPy (or anything returning an array), shape (state_dim,).
+    - `state_dim`, `action_dim`: the sizes of `x` (the simulator's coordinates) and of `a`.
+    - `dt`: seconds per step (> 0).
+    - `observation`: `None` (everything), tangent-space indices, or a (d_y, tangent_dim)
+      matrix C; stored as the matrix.
+    - `action_bound`: $|a_i| \le$ this, for controllers; `None` (default) for unbounded.
+    - `fd_step`: the relative finite-difference step (default $\epsilon^{1/3}$), see above.
+    - `jacobians`: `jacobians(x, a) -> (x_next, A, B)`, or `None` (default) for finite
+      differences.
+    - `tangent_dim`: the size of the Jacobians' space (default `state_dim`).
+    - `integrator`: a label (default "black-box").
+    - `name`: a short name (default "black-box").
+    - `state_names`, `state_units`: names and units of the `state_dim` coordinates of `x`.
+    - `action_units`: the unit of the action (default "").
+    - `description`: a one-line description (default "").
+    - `task`: the swing-up `Task`, or None; it travels with `replace`.
+
+    Every argument is a keyword.
     """
 
     step: Callable[[np.ndarray, np.ndarray], np.ndarray]
     state_dim: int
     action_dim: int
     dt: float
-    observation: Any = None
-    action_bound: float | None = None
-    fd_step: float = float(np.finfo(float).eps ** (1 / 3))
     name: str = "black-box"
-    state_names: tuple[str, ...] | None = None
-    state_units: tuple[str, ...] | None = None
-    action_units: str = ""
-    description: str = ""
+    fd_step: float = float(np.finfo(float).eps ** (1 / 3))
     jacobians: Callable[[np.ndarray, np.ndarray], tuple] | None = None
     tangent_dim: int | None = None
     integrator: str = "black-box"
@@ -315,42 +380,43 @@ class BlackBoxSystem:
                 "differences of step(x, a) would be taken in the state's own coordinates")
         if self.jacobians is not None and not callable(self.jacobians):
             raise EmpowermentError(f"jacobians must be a callable (x, a) -> (x_next, A, B), got {self.jacobians!r}")
-        d = self.state_dim
         try:
-            obs = observation_matrix(self.observation, t)
+            self._normalize()
         except EmpowermentError as exc:
-            if t == d:
+            if t == self.state_dim:
                 raise
             raise EmpowermentError(f"{exc} (the observation acts on the tangent space of size {t}, "
-                                   f"not on the {d} state coordinates)") from None
-        object.__setattr__(self, "observation", obs)
-        object.__setattr__(self, "state_names", _names(self.state_names, d, "x"))
-        units = ("",) * d if self.state_units is None else _names(self.state_units, d, "")
-        object.__setattr__(self, "state_units", units)
+                                   f"not on the {self.state_dim} state coordinates)") from None
+
+    def _observed_space_dim(self) -> int:
+        return self.tangent_dim
 
     @property
     def noise_dim(self) -> int:
+        """d_w = d_a: the noise enters like the action, step(x, a + w)."""
         return self.action_dim
 
     @property
-    def observed_dim(self) -> int:
-        return int(np.shape(self.observation)[0])
-
-    def steps(self, seconds: float) -> int:
-        from .._checks import steps_from_seconds
-
-        return steps_from_seconds("duration", seconds, self.dt)
-
-    def replace(self, **changes) -> "BlackBoxSystem":
-        """A copy with some fields changed (e.g. `observation=(0,)`)."""
-        return dataclasses.replace(self, **changes)
+    def noise_like_action(self) -> bool:
+        return True
 
 
 def as_black_box(system: DiscreteSystem, fd_step: float | None = None) -> BlackBoxSystem:
     """Wrap a `DiscreteSystem` as a black box (for checking finite differences against autodiff).
 
     Only valid when the system's noise enters like its action (the default h = g): checked
-    at a zero state and a random one, ∂step/∂w must equal ∂step/∂a."""
+    at a zero state and a random one, ∂step/∂w must equal ∂step/∂a.
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`; its step (with w = 0) is jit-compiled and called on
+      NumPy arrays.
+    - `fd_step`: the black box's relative finite-difference step; `None` (default) for the
+      `BlackBoxSystem` default.
+
+    **Returns:** a `BlackBoxSystem` with the same `dt`, `observation`, `action_bound`, `name`,
+    names, units, description and `task` (no `jacobians`: it is linearized by finite
+    differences)."""
     if system.noise_dim != system.action_dim:
         raise EmpowermentError(
             f"as_black_box needs noise entering like the action (noise_dim {system.noise_dim} "
@@ -373,7 +439,8 @@ def as_black_box(system: DiscreteSystem, fd_step: float | None = None) -> BlackB
                           dt=system.dt, observation=np.asarray(system.observation),
                           action_bound=system.action_bound, name=system.name,
                           state_names=system.state_names, state_units=system.state_units,
-                          action_units=system.action_units, **kw)
+                          action_units=system.action_units, description=system.description,
+                          task=system.task, **kw)
 
 
 AnySystem = ControlSystem | DiscreteSystem | BlackBoxSystem

@@ -52,8 +52,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from ._base import ControlSystem
+from .task import CatchCalibration, Task
 
 
 class CartPoleParams(NamedTuple):
@@ -79,9 +81,48 @@ def _gain(x, p):
     return jnp.stack([zero, zero, 1.0 / den, jnp.cos(th) / (p.l * den)])[:, None]
 
 
+def links(x, params=None) -> np.ndarray:
+    """Cart and pole-mass positions (2, 2) [m] at state x (θ from upright, y up)."""
+    l = float(getattr(params, "l", 0.5))
+    c = np.array([x[0], 0.0])
+    return np.array([c, c + [l * np.sin(x[1]), l * np.cos(x[1])]])
+
+
+#: The swing-up task: from the pole hanging at rest to upright within 0.3 rad, the cart free.
+#: Controller defaults measured from hanging at rest, 30 s, deterministic plant: upright
+#: (< 0.3 rad) from 16.54 s and held to the end (13.46 s), cart excursion 1.53 m. With
+#: sim_noise=1e-3, seeds 0-3: reached 15.5-17.8 s, held 12.2-14.5 s, excursion 1.2-7.2 m.
+#: (Observing the full state, or lookahead 0.2 s, stalls at a ~1.2 rad swing; empowerment and
+#: kicked CEF stay at rest.)
+TASK = Task(
+    start=(0.0, np.pi, 0.0, 0.0), goal=(0.0, 0.0, 0.0, 0.0), angles=(1,), free=(0,),
+    link_angles=((0.0, 1.0, 0.0, 0.0),), goal_tolerance=0.3,
+    controller={"measure": "controlled-lyapunov", "horizon": 1.0, "observation": (1, 3), "lookahead": 0.1,
+                "process_noise": 0.1},
+    catch=CatchCalibration(level=36.2039, decision_dt=0.01, action_bound=1.0, params=tuple(CartPoleParams())),
+    links=links, ground=True, excursions={"cart_excursion_m": 0},
+)
+
+
 def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, g: float = 9.81,
               action_bound: float = 1.0, observation=None) -> ControlSystem:
-    """The paper's cart-pole (θ from upright, force on the cart); see the module docstring."""
+    """The paper's cart-pole (θ from upright, force on the cart); see the module docstring.
+
+    **Arguments:**
+
+    - `M`: the cart mass [kg] (default 1).
+    - `m`: the pole mass, a point mass at the end of a massless rod [kg] (default 0.1).
+    - `l`: the pole length, pivot to the pole's mass [m] (default 0.5).
+    - `g`: the gravitational acceleration [m/s²] (default 9.81).
+    - `action_bound`: the largest horizontal force |a| on the cart a controller may apply [N]
+      (default 1).
+    - `observation`: what is observed: `None` (default: the whole state), a tuple of state
+      indices, or a matrix C of shape (d_y, 4).
+
+    **Returns:** a `ControlSystem` with state (x, θ, ẋ, θ̇) [m, rad, m/s, rad/s], one force
+    action [N] and its swing-up `task` (the cart position free; the LQR catch level was
+    calibrated at the default parameters).
+    """
     return ControlSystem(
         drift=_drift, gain=_gain, params=CartPoleParams(M, m, l, g), state_dim=4, action_dim=1,
         observation=observation, action_bound=action_bound, name="cart-pole",
@@ -89,4 +130,5 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, g: float = 9.81,
         action_units="N",
         description="cart-pole, theta from upright, horizontal force on the cart "
                     "(paper eq. cart-pole with the denominator l(M + m sin^2 theta))",
+        task=TASK,
     )

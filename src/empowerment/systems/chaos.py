@@ -36,7 +36,19 @@ def _identity_gain(s, p):
 
 
 def lorenz(sigma: float = 10.0, rho: float = 28.0, beta: float = 8.0 / 3.0) -> ControlSystem:
-    """The Lorenz-63 flow with the action on every coordinate (g = I)."""
+    """The Lorenz-63 flow with the action on every coordinate (g = I).
+
+    Dimensionless, time in arbitrary units (the Lyapunov exponents are per unit time).
+
+    **Arguments:**
+
+    - `sigma`: σ, the Prandtl number (default 10).
+    - `rho`: ρ, the Rayleigh number relative to its critical value (default 28; chaotic).
+    - `beta`: β, the geometric factor (default 8/3).
+
+    **Returns:** a `ControlSystem` with state (x, y, z), three actions (one per coordinate), no
+    action bound and no `task`.
+    """
     return ControlSystem(
         drift=_lorenz_drift, gain=_identity_gain, params=LorenzParams(sigma, rho, beta),
         state_dim=3, action_dim=3, name="lorenz", state_names=("x", "y", "z"),
@@ -54,7 +66,17 @@ def _henon_map(s, p):
 
 
 def henon(a: float = 1.4, b: float = 0.3) -> DiscreteSystem:
-    """The Hénon map with the action on both coordinates (G = I), one step per unit time."""
+    """The Hénon map with the action on both coordinates (G = I), one step per unit time.
+
+    **Arguments:**
+
+    - `a`: the quadratic coefficient in $x' = 1 - a x^2 + y$ (dimensionless; default 1.4).
+    - `b`: the contraction in $y' = b x$ (dimensionless; default 0.3); the map's Jacobian
+      determinant is −b, so the exponents sum to ln |b|.
+
+    **Returns:** a `DiscreteSystem` (`dt` = 1) with state (x, y), two actions, no action bound
+    and no `task`.
+    """
     return discrete_map(
         _henon_map,
         _identity_gain,

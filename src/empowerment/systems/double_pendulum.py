@@ -62,8 +62,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from ._base import ControlSystem
+from .task import CatchCalibration, Task
 
 
 class DoublePendulumParams(NamedTuple):
@@ -78,7 +80,7 @@ class DoublePendulumParams(NamedTuple):
     g: float = 9.8  #: gravitational acceleration [m/s²]
 
 
-def _mass_matrix(th2, p):
+def mass_matrix(th2, p):
     c2 = jnp.cos(th2)
     d1 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I1 + p.I2
     d2 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
@@ -86,9 +88,9 @@ def _mass_matrix(th2, p):
     return d1, d2, d3, d1 * d3 - d2**2
 
 
-def _drift(x, p):
+def drift(x, p):
     th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
-    d1, d2, d3, det = _mass_matrix(th2, p)
+    d1, d2, d3, det = mass_matrix(th2, p)
     s2 = jnp.sin(th2)
     k = p.m2 * p.l1 * p.lc2
     phi2 = -p.m2 * p.lc2 * p.g * jnp.sin(th1 + th2)
@@ -97,21 +99,64 @@ def _drift(x, p):
     return jnp.stack([w1, w2, (-d3 * phi1 + d2 * psi2) / det, (d2 * phi1 - d1 * psi2) / det])
 
 
-def _gain(x, p):
-    d1, d2, _, det = _mass_matrix(x[1], p)
+def gain(x, p):
+    d1, d2, _, det = mass_matrix(x[1], p)
     zero = jnp.zeros_like(d1)
     return jnp.stack([zero, zero, -d2 / det, d1 / det])[:, None]
+
+
+def links(x, params=None) -> np.ndarray:
+    """Shoulder, elbow and tip positions (3, 2) [m] at state x (θ₁ from upright, y up)."""
+    l1 = float(getattr(params, "l1", 1.0))
+    l2 = float(getattr(params, "l2", 1.0))
+    p1 = np.array([l1 * np.sin(x[0]), l1 * np.cos(x[0])])
+    p2 = p1 + [l2 * np.sin(x[0] + x[1]), l2 * np.cos(x[0] + x[1])]
+    return np.array([[0.0, 0.0], p1, p2])
+
+
+#: The swing-up task: from both links hanging at rest to both upright, each link's absolute
+#: angle (θ₁ and θ₁ + θ₂) within 0.3 rad. No controller setting is known to hold it (README,
+#: "Double pendulum"), so the defaults are the library's; the catch level is the LQR region's
+#: at the default parameters, bound 1, decision step 0.01 s.
+TASK = Task(
+    start=(np.pi, 0.0, 0.0, 0.0), goal=(0.0, 0.0, 0.0, 0.0), angles=(0, 1),
+    link_angles=((1.0, 0.0, 0.0, 0.0), (1.0, 1.0, 0.0, 0.0)), goal_tolerance=0.3,
+    catch=CatchCalibration(level=51.2, decision_dt=0.01, action_bound=1.0, params=tuple(DoublePendulumParams())),
+    links=links,
+)
 
 
 def double_pendulum(m1: float = 1.0, m2: float = 1.0, l1: float = 1.0, l2: float = 1.0,
                     lc1: float = 0.5, lc2: float = 0.5, I1: float = 1.0, I2: float = 1.0,
                     g: float = 9.8, action_bound: float = 1.0, observation=None) -> ControlSystem:
-    """The book acrobot (θ₁ from upright, torque at the middle joint); see the module docstring."""
+    """The book acrobot (θ₁ from upright, torque at the middle joint); see the module docstring.
+
+    **Arguments:**
+
+    - `m1`: the mass of link 1 (shoulder to middle joint) [kg] (default 1).
+    - `m2`: the mass of link 2 [kg] (default 1).
+    - `l1`: the length of link 1 [m] (default 1).
+    - `l2`: the length of link 2 [m] (default 1); used only for drawing, not in the dynamics.
+    - `lc1`: the distance from the shoulder to link 1's centre of mass [m] (default 0.5).
+    - `lc2`: the distance from the middle joint to link 2's centre of mass [m] (default 0.5).
+    - `I1`: link 1's moment of inertia about its centre of mass [kg m²] (default 1).
+    - `I2`: link 2's moment of inertia about its centre of mass [kg m²] (default 1).
+    - `g`: the gravitational acceleration [m/s²] (default 9.8, the book's).
+    - `action_bound`: the largest middle-joint torque |a| a controller may apply [N·m]
+      (default 1).
+    - `observation`: what is observed: `None` (default: the whole state), a tuple of state
+      indices, or a matrix C of shape (d_y, 4).
+
+    **Returns:** a `ControlSystem` with state (θ₁, θ₂, θ̇₁, θ̇₂) [rad, rad, rad/s, rad/s], one
+    torque action [N·m] and its swing-up `task` (whose LQR catch level was calibrated at the
+    default parameters).
+    """
     return ControlSystem(
-        drift=_drift, gain=_gain, params=DoublePendulumParams(m1, m2, l1, l2, lc1, lc2, I1, I2, g),
+        drift=drift, gain=gain, params=DoublePendulumParams(m1, m2, l1, l2, lc1, lc2, I1, I2, g),
         state_dim=4, action_dim=1, observation=observation, action_bound=action_bound,
         name="double-pendulum", state_names=("theta1", "theta2", "theta1_dot", "theta2_dot"),
         state_units=("rad", "rad", "rad/s", "rad/s"), action_units="N m",
         description="double pendulum (Sutton & Barto book acrobot), theta1 from upright, theta2 "
                     "relative to link 1, torque at the middle joint (paper eq. double-pend)",
+        task=TASK,
     )

@@ -18,8 +18,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from ._base import ControlSystem
+from .task import CatchCalibration, Task
 
 
 class PendulumParams(NamedTuple):
@@ -36,12 +38,43 @@ def _gain(x, p):
     return jnp.stack([jnp.zeros_like(x[:1]), jnp.ones_like(x[:1]) / (p.m * p.l**2)])
 
 
+def links(x, params=None) -> np.ndarray:
+    """Pivot and bob positions (2, 2) [m] at state x (θ from upright, y up), for drawing."""
+    l = float(getattr(params, "l", 1.0))
+    return np.array([[0.0, 0.0], [l * np.sin(x[0]), l * np.cos(x[0])]])
+
+
+#: The swing-up task: from hanging at rest (θ = π) to upright (θ = 0) within 0.2 rad, with the
+#: authors' controller settings (the library's defaults). The LQR catch level (not the paper's
+#: rule; `python -m empowerment.catch` recomputes it) holds at the default parameters, bound 1
+#: and a decision step of 0.01 s.
+TASK = Task(
+    start=(np.pi, 0.0), goal=(0.0, 0.0), angles=(0,), link_angles=((1.0, 0.0),), goal_tolerance=0.2,
+    catch=CatchCalibration(level=60.8874, decision_dt=0.01, action_bound=1.0, params=tuple(PendulumParams())),
+    links=links,
+)
+
+
 def pendulum(m: float = 1.0, l: float = 1.0, g: float = 9.81, action_bound: float = 1.0,
              observation=None) -> ControlSystem:
-    """The paper's pendulum (θ from upright); see the module docstring for equations and units."""
+    """The paper's pendulum (θ from upright); see the module docstring for equations and units.
+
+    **Arguments:**
+
+    - `m`: the mass of the bob [kg] (default 1).
+    - `l`: the length of the (massless) rod, pivot to bob [m] (default 1).
+    - `g`: the gravitational acceleration [m/s²] (default 9.81).
+    - `action_bound`: the largest pivot torque |a| a controller may apply [N·m] (default 1).
+    - `observation`: what is observed: `None` (default: the whole state), a tuple of state
+      indices, or a matrix C of shape (d_y, 2).
+
+    **Returns:** a `ControlSystem` with state (θ, θ̇) [rad, rad/s], one torque action [N·m] and
+    its swing-up `task` (whose LQR catch level was calibrated at the default parameters).
+    """
     return ControlSystem(
         drift=_drift, gain=_gain, params=PendulumParams(m, l, g), state_dim=2, action_dim=1,
         observation=observation, action_bound=action_bound, name="pendulum",
         state_names=("theta", "theta_dot"), state_units=("rad", "rad/s"), action_units="N m",
         description="single pendulum, theta from upright, torque at the pivot (paper eq. pendulum-equation-ito)",
+        task=TASK,
     )

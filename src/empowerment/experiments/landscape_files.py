@@ -1,5 +1,8 @@
-"""Landscapes as labelled data: a measure over a 2-D grid (or a 2-D slice of a larger state),
-computed in chunks that are saved as they finish so an interrupted run resumes.
+"""Landscape files: a measure over a 2-D grid (or a 2-D slice of a larger state) as labelled
+data, computed in chunks that are saved as they finish so an interrupted run resumes.
+
+(`empowerment.landscape` evaluates any one-state function over states; this module turns
+one `MeasureSpec` into a labelled dataset, its figure and its files.)
 
 `compute_landscape` returns an `xarray.Dataset`; `write_landscape` writes it as netCDF with
 its figure (PNG and PDF). Both are what `empowerment landscape` calls.
@@ -16,10 +19,10 @@ from typing import Callable
 
 import numpy as np
 
-from .. import _checks
-from .._checks import EmpowermentError
 from .. import outputs
-from ..systems._base import BlackBoxSystem
+from .._checks import EmpowermentError
+from ..measure_spec import MeasureSpec
+from ..systems import BlackBoxSystem, require_task
 
 #: Default half-widths of a landscape axis by the unit of its state component.
 DEFAULT_RANGES = {"rad": (-math.pi, math.pi), "rad/s": (-8.0, 8.0), "m": (-2.0, 2.0), "m/s": (-4.0, 4.0)}
@@ -51,71 +54,20 @@ class TextProgress:
         self.stream.flush()
 
 
-_FN_CACHE: dict = {}
-
-
-def measure_function(system, *, measure: str, horizon: float, dt: float | None, integrator: str = "rk4",
-                     power: float = 1.0, obs_noise=1.0, process_noise=0.0, units: str = "nats"):
-    """`(fn, dsys, settings)`: the one-state function of the named measure on `system`
-    discretized at `dt` (a discrete system keeps its own step).
-
-    The same system object and settings give the same `fn` object, so `emp.landscape` reuses
-    its compiled program (e.g. across the slices of one figure)."""
-    key = (id(system), measure, horizon, dt, integrator, power, repr(obs_noise), repr(process_noise), units)
-    hit = _FN_CACHE.get(key)
-    if hit is not None and hit[0] is system:
-        return hit[1]
-    result = _measure_function(system, measure=measure, horizon=horizon, dt=dt, integrator=integrator, power=power,
-                               obs_noise=obs_noise, process_noise=process_noise, units=units)
-    if len(_FN_CACHE) > 32:
-        _FN_CACHE.clear()
-    _FN_CACHE[key] = (system, result)
-    return result
-
-
-def _measure_function(system, *, measure, horizon, dt, integrator, power, obs_noise, process_noise, units):
-    import empowerment as emp
-
-    if isinstance(system, emp.ControlSystem):
-        dsys = emp.discretize(system, dt=1e-3 if dt is None else dt, method=integrator)
-    else:
-        if dt is not None and abs(dt - system.dt) > 1e-12 * system.dt:
-            kind = "black box" if isinstance(system, emp.BlackBoxSystem) else "discrete system"
-            hint = (" (a MuJoCo model's step is frame_skip x timestep: choose the frame skip, not --dt)"
-                    if isinstance(system, emp.BlackBoxSystem) else "")
-            raise EmpowermentError(f"dt {dt} differs from the {kind}'s own step dt = {system.dt}{hint}")
-        dsys = system
-    T_e = _checks.steps_from_seconds("horizon", horizon, dsys.dt)
-    T_a, delta_T = emp.named_window(measure, T_e)
-    on = np.asarray(obs_noise, dtype=float)
-    pn = np.asarray(process_noise, dtype=float)
-
-    def fn(x):
-        return emp.generalized_empowerment(dsys, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=power,
-                                           obs_noise=on, process_noise=pn, units=units)
-
-    settings = {"measure": measure, "units": units, "horizon_s": float(horizon), "dt_s": float(dsys.dt),
-                "integrator": dsys.integrator, "T_e": T_e, "T_a": T_a, "delta_T": delta_T,
-                "power": float(power), "power_units": f"({dsys.action_units or 'action'})^2 s",
-                "obs_noise": on.tolist(), "process_noise": pn.tolist()}
-    return fn, dsys, settings
-
-
-def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, int] = (0, 1),
+def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[int, int] = (0, 1),
                       ranges=None, grid: tuple[int, int] = (201, 201), base_state=None,
-                      horizon: float = 0.5, dt: float | None = None, integrator: str = "rk4",
-                      power: float = 1.0, obs_noise=1.0, process_noise=0.0, units: str = "nats",
                       chunk_size: int = 2048, partial_path=None,
                       progress: Callable[[int, int], None] | None = None):
-    """The measure over a 2-D grid of states, as an `xarray.Dataset`.
+    """The measure `spec` of `system` over a 2-D grid of states, as an `xarray.Dataset`.
 
-    **Arguments:** `axes` the two state indices spanned (the other components are taken from
-    `base_state`, default zeros: a slice as in the paper's Fig. 4); `ranges` ((lo, hi), (lo, hi))
-    in the state's units (default by unit: ±π rad, ±8 rad/s, ±2 m, ±4 m/s); `grid` points per
-    axis; measure settings as `generalized_empowerment` with `horizon` t_e [s] and `dt` (None:
-    1 ms for a continuous system, a discrete system's own step); `chunk_size`
-    states per compiled call; `partial_path` a file where finished chunks are kept (a rerun
-    with the same settings resumes from it); `progress(done, total)` after each chunk.
+    **Arguments:** `spec` the `MeasureSpec` (measure, horizon t_e [s], `dt` — None: 1 ms for
+    a continuous system, a discrete system's own step —, power, noises, observation, units);
+    `axes` the two state indices spanned (the other components are taken from `base_state`,
+    default zeros: a slice as in the paper's Fig. 4); `ranges` ((lo, hi), (lo, hi)) in the
+    state's units (default by unit: ±π rad, ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis;
+    `chunk_size` states per compiled call; `partial_path` a file where finished chunks are
+    kept (a rerun with the same settings resumes from it); `progress(done, total)` after each
+    chunk.
 
     A `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`) keeps its own step (`dt` must
     be None or equal it) and is evaluated on the host one state at a time (`landscape(...,
@@ -124,8 +76,8 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
     import empowerment as emp
 
     xr = outputs.require("xarray")
-    fn, dsys, settings = measure_function(system, measure=measure, horizon=horizon, dt=dt, integrator=integrator,
-                                          power=power, obs_noise=obs_noise, process_noise=process_noise, units=units)
+    fn, dsys, settings = spec.bind(system), spec.model(system), spec.settings(system)
+    measure, units = spec.measure, spec.units
     d = dsys.state_dim
     axes = tuple(int(i) for i in axes)
     if len(axes) != 2 or axes[0] == axes[1] or not all(0 <= i < d for i in axes):
@@ -148,7 +100,7 @@ def compute_landscape(system, *, measure: str = "empowerment", axes: tuple[int, 
     total = flat.shape[0]
     chunk_size = max(1, min(int(chunk_size), total))
 
-    host = isinstance(dsys, emp.BlackBoxSystem)  # stepped on the host: one state at a time
+    host = isinstance(dsys, BlackBoxSystem)  # stepped on the host: one state at a time
     params = repr(dsys.params) if not host else dsys.description
     key = json.dumps({"system": dsys.name, "params": params, "settings": settings, "axes": axes,
                       "ranges": ranges, "grid": grid, "base": base.tolist(), "chunk": chunk_size}, sort_keys=True)
@@ -215,12 +167,14 @@ def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title:
     return files
 
 
-def run_landscape(system, out_dir, *, force: bool = False, progress: bool = True, trajectory_s: float = 0.0,
-                  seed: int = 0, **settings) -> dict:
-    """`compute_landscape` resumable in `out_dir/.partial.npz`, then `write_landscape`.
+def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: bool = False,
+                  progress: bool = True, trajectory_s: float = 0.0, seed: int = 0, **grid) -> dict:
+    """`compute_landscape(system, spec, **grid)` resumable in `out_dir/.partial.npz`, then
+    `write_landscape`; `grid` takes `compute_landscape`'s axes, ranges, grid, base_state and
+    chunk_size.
 
     `trajectory_s` > 0 overlays an episode of that length of the system's default controller
-    (with the same measure) from the hanging state (built-in systems only).
+    (with the same measure) from its task's start (hanging at rest).
 
     `system` may be a `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`): evaluated on
     the host one state at a time at its own step (a `dt` that differs is an error)."""
@@ -229,16 +183,15 @@ def run_landscape(system, out_dir, *, force: bool = False, progress: bool = True
                                "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
     out = outputs.check_targets(out_dir, LANDSCAPE_FILES, force)
     partial = out / PARTIAL
-    bar = TextProgress(f"{settings.get('measure', 'empowerment')} landscape") if progress else None
-    ds = compute_landscape(system, partial_path=partial, progress=bar, **settings)
+    bar = TextProgress(f"{spec.measure} landscape") if progress else None
+    ds = compute_landscape(system, spec, partial_path=partial, progress=bar, **grid)
     trajectories = []
     if trajectory_s > 0:
         from .. import control
 
-        if system.name not in control.HANGING:
-            raise EmpowermentError(f"no built-in hanging state for {system.name!r} to start a trajectory from")
-        ctl = control.default_controller(system.name, measure=ds.attrs["measure"])
-        ep = control.run_episode(system, np.array(control.HANGING[system.name]), ctl, duration=trajectory_s, seed=seed)
+        require_task(system, "--trajectory (an episode from the task's start)")
+        ctl = control.default_controller(system, measure=ds.attrs["measure"])
+        ep, _ = control.run(system, ctl, duration=trajectory_s, seed=seed)
         trajectories.append((f"greedy {ds.attrs['measure']} controller, from hanging", np.asarray(ep.states)))
     files = write_landscape(ds, out, force=force, trajectories=trajectories)
     partial.unlink(missing_ok=True)

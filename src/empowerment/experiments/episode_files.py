@@ -39,20 +39,20 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
     """Write `episode.nc`, `episode.json` (summary and settings), `episode.png/.pdf` and
     `episode.gif` into `out_dir` atomically, refusing existing files unless `force`.
 
-    `animate_as`: `(built-in system, episode in its coordinates)` to draw the GIF with, for a
-    simulator whose own state is stored (e.g. Gymnasium's Acrobot measures θ₁ from hanging)."""
+    `animate_as`: `(system, episode in its coordinates)` to draw the GIF with instead (default:
+    `system` itself, drawn by its task's `links` when it has them)."""
     from .. import plotting
 
     out = outputs.check_targets(out_dir, EPISODE_FILES, force)
     files = [outputs.write_netcdf(out / "episode.nc", episode_dataset(system, episode, summary, settings)),
              outputs.write_json(out / "episode.json", {"summary": summary, "settings": settings})]
-    measure = settings.get("controller", {}).get("measure", "")
+    measure = summary.get("settings", {}).get("measure", {}).get("measure", "")
     fig = plotting.episode_figure(episode, system, reached_at=summary.get("reached_at_s"),
                                   title=f"{system.name}: greedy {measure} controller")
     files += [outputs.save_figure(fig, out / "episode.png", dpi=150), outputs.save_figure(fig, out / "episode.pdf")]
     plotting.close(fig)
     drawn_system, drawn = (system, episode) if animate_as is None else animate_as
-    if gif and plotting.can_animate(drawn_system.name):
+    if gif and plotting.can_animate(drawn_system):
         files.append(outputs.atomic_write(out / "episode.gif",
                                           lambda tmp: plotting.animate(drawn, drawn_system, tmp, max_frames=max_frames)))
     return files

@@ -1,0 +1,170 @@
+r"""`MeasureSpec`: one frozen record of a measure's settings, bound to a system in one place.
+
+Every part of the library that needs "the measure at a state" (the controller's score, a
+landscape, the Gymnasium reward wrapper, the command line) builds it from a `MeasureSpec`:
+
+    spec = MeasureSpec("kicked-cef", horizon=0.5, dt=0.1, power=40.0, process_noise=1.0)
+    fn = spec.bind(emp.systems.pendulum())        # x ↦ C^{T_e,1,0}(x) [nats], jit/vmap/grad-able
+    fn(np.array([np.pi, 0.0]))
+
+The window in steps follows the paper's notation: $T_e = t_e/\Delta t$ the horizon, actions at
+steps $0..T_a-1$, observations at $T_a+\Delta T..T_e$. A named measure fixes $(T_a, \Delta T)$
+(`measures.named_window`); `measure="generalized"` takes them from `T_a` and `delta_T`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable
+
+import numpy as np
+
+from . import _checks
+from ._checks import EmpowermentError
+from .capacity import UNITS
+from .discretize import INTEGRATORS, discretize
+from .measures import MEASURES, check_window, generalized_empowerment, named_window
+from .systems._base import BlackBoxSystem, ControlSystem, DiscreteBase
+
+#: The step Δt of a continuous system's discretization when a spec gives none [s].
+DEFAULT_DT = 1e-3
+GENERALIZED = "generalized"
+
+
+def _frozen(value):
+    """Lists and arrays as nested tuples, so the spec is hashable (a static jit argument)."""
+    if value is None:
+        return None
+    arr = np.asarray(value)
+    if arr.ndim == 0:
+        return arr.item()
+
+    def tuples(v):
+        return tuple(tuples(u) for u in v) if isinstance(v, list) else v
+
+    return tuples(arr.tolist())
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasureSpec:
+    r"""The settings of one measure $\mathcal C^{T_e,T_a,\Delta T}$.
+
+    **Arguments:**
+
+    - `measure`: "empowerment" ($T_a = T_e$, $\Delta T = 0$), "kicked-cef" ($T_a = 1$,
+      $\Delta T = 0$), "controlled-lyapunov" ($T_a = 1$, $\Delta T = T_e - 1$), or
+      "generalized" with an explicit window `T_a`, `delta_T` [steps].
+    - `horizon`: $t_e$ [s]; $T_e = t_e/\Delta t$ must be a whole number.
+    - `dt`: $\Delta t$ of the measure's discretization [s]; None: 1 ms for a continuous system,
+      a discrete system's or black box's own step (which a given `dt` must equal).
+    - `integrator`: "rk4" or "euler" (the paper's) for a continuous system.
+    - `power`: the action-energy budget $P = \int|a|^2dt$ [(action unit)² s].
+    - `obs_noise`: observation-noise variance σ² or a (d_y, d_y) covariance.
+    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)) [(action unit)²/s].
+    - `observation`: None (the system's own), state indices, or a (d_y, d_x) matrix.
+    - `units`: "nats" or "bits".
+    - `T_a`, `delta_T`: the window of a "generalized" measure [steps].
+    """
+
+    measure: str = "empowerment"
+    horizon: float = 0.5
+    dt: float | None = None
+    integrator: str = "rk4"
+    power: float = 1.0
+    obs_noise: Any = 1.0
+    process_noise: Any = 0.0
+    observation: Any = None
+    units: str = "nats"
+    T_a: int | None = None
+    delta_T: int | None = None
+
+    def __post_init__(self):
+        _checks.choice("measure", self.measure, (*MEASURES, GENERALIZED))
+        _checks.choice("integrator", self.integrator, INTEGRATORS)
+        _checks.choice("units", self.units, UNITS)
+        _checks.positive_float("horizon", self.horizon)
+        if self.dt is not None:
+            object.__setattr__(self, "dt", _checks.positive_float("dt", self.dt))
+            _checks.steps_from_seconds("horizon", self.horizon, self.dt)
+        object.__setattr__(self, "power", _checks.nonnegative_float("power", self.power))
+        for name in ("obs_noise", "process_noise", "observation"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        if np.ndim(self.obs_noise) == 0:
+            _checks.positive_float("obs_noise", self.obs_noise)
+        if np.ndim(self.process_noise) == 0:
+            _checks.nonnegative_float("process_noise", self.process_noise)
+        explicit = (self.T_a is not None, self.delta_T is not None)
+        if self.measure == GENERALIZED and not all(explicit):
+            raise EmpowermentError("measure='generalized' needs its window: T_a and delta_T (in steps)")
+        if self.measure != GENERALIZED and any(explicit):
+            raise EmpowermentError(f"T_a and delta_T are for measure='generalized'; {self.measure!r} fixes its "
+                                   "own window")
+
+    def replace(self, **changes) -> "MeasureSpec":
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ binding to a system
+
+    def model(self, system) -> DiscreteBase:
+        """The discrete system the measure is computed on: `system` with this spec's observation,
+        discretized at `dt` with `integrator` if it is continuous."""
+        if self.observation is not None:
+            system = system.replace(observation=self.observation)
+        if isinstance(system, ControlSystem):
+            return discretize(system, dt=DEFAULT_DT if self.dt is None else self.dt, method=self.integrator)
+        if not isinstance(system, DiscreteBase):
+            raise EmpowermentError(f"a measure needs a ControlSystem, DiscreteSystem or BlackBoxSystem, "
+                                   f"got {type(system).__name__}")
+        if self.dt is not None and abs(self.dt - system.dt) > 1e-12 * system.dt:
+            kind = "black box" if isinstance(system, BlackBoxSystem) else "discrete system"
+            hint = (" (a MuJoCo model's step is frame_skip x timestep: choose the frame skip, not dt)"
+                    if isinstance(system, BlackBoxSystem) else "")
+            raise EmpowermentError(f"dt {self.dt} differs from the {kind}'s own step dt = {system.dt}{hint}")
+        return system
+
+    def window(self, dt: float) -> tuple[int, int, int]:
+        """(T_e, T_a, ΔT) in steps of `dt` seconds."""
+        T_e = _checks.steps_from_seconds("horizon", self.horizon, dt)
+        if self.measure == GENERALIZED:
+            return check_window(T_e, self.T_a, self.delta_T)
+        return (T_e, *named_window(self.measure, T_e))
+
+    def bind(self, system) -> Callable:
+        r"""The one-state function $x \mapsto \mathcal C^{T_e,T_a,\Delta T}(x)$ of `system`.
+
+        Pure JAX for a continuous or discrete system (jit, vmap and grad apply); host code for
+        a black box. The same spec bound to the same system object returns the same function
+        object, so `landscape` reuses its compiled program."""
+        key = (self, id(system))
+        hit = _BOUND.get(key)
+        if hit is not None and hit[0] is system:
+            return hit[1]
+        model = self.model(system)
+        T_e, T_a, delta_T = self.window(model.dt)
+        obs_noise, process_noise = np.asarray(self.obs_noise, float), np.asarray(self.process_noise, float)
+        power, units = self.power, self.units
+
+        def measure(x):
+            return generalized_empowerment(model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=power,
+                                           obs_noise=obs_noise, process_noise=process_noise, units=units)
+
+        if len(_BOUND) > 64:
+            _BOUND.clear()
+        _BOUND[key] = (system, measure)
+        return measure
+
+    def settings(self, system) -> dict:
+        """Every setting as bound to `system`, for JSON and netCDF attributes (window in steps,
+        Δt and integrator as used, the power's units)."""
+        model = self.model(system)
+        T_e, T_a, delta_T = self.window(model.dt)
+        return {"measure": self.measure, "units": self.units, "horizon_s": float(self.horizon),
+                "dt_s": float(model.dt), "integrator": model.integrator, "T_e": T_e, "T_a": T_a,
+                "delta_T": delta_T, "power": float(self.power),
+                "power_units": f"({model.action_units or 'action'})^2 s",
+                "obs_noise": np.asarray(self.obs_noise, float).tolist(),
+                "process_noise": np.asarray(self.process_noise, float).tolist(),
+                "observation": np.asarray(model.observation).tolist()}
+
+
+_BOUND: dict = {}

@@ -1,0 +1,167 @@
+r"""What a swing-up task knows about a system, beside its equations: the `Task` record.
+
+The core (measures, landscapes) needs only the equations. A controller experiment needs more:
+where an episode starts (hanging at rest), which equilibrium is the goal (upright), which state
+components are angles (wrapped to $(-\pi, \pi]$), how close to the goal counts as "reached",
+which controller settings work, where an optional LQR catch was calibrated, and how to draw the
+system. A `Task` holds all of it as plain data and travels with the system object
+(`system.task`), so a renamed copy (`pendulum().replace(name="mine")`) or a user's system that
+carries one behaves exactly like the built-in. Nothing outside `systems/` looks a system up by
+its name.
+
+**Distance from the goal.** Each row $r_i$ of `link_angles` maps a state deviation to the
+absolute angle of one link from its goal orientation; the distance is
+$\max_i |\mathrm{wrap}(r_i \cdot (x - x^\star))|$ [rad]. Pendulum: $r = (1, 0)$. Double pendulum:
+$(1, 0, 0, 0)$ and $(1, 1, 0, 0)$ (link 2's absolute angle is $\theta_1 + \theta_2$). Cart-pole:
+$(0, 1, 0, 0)$.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable
+
+import jax.numpy as jnp
+import numpy as np
+
+from .._checks import EmpowermentError
+
+
+def wrap_angle(theta):
+    r"""Angle wrapped to $(-\pi, \pi]$: $\pi - ((\pi - \theta) \bmod 2\pi)$.
+
+    **Arguments:**
+
+    - `theta`: an angle or array of angles [rad] (any shape; elementwise, differentiable).
+
+    **Returns:** the wrapped angles [rad], same shape.
+    """
+    return jnp.pi - jnp.mod(jnp.pi - theta, 2 * jnp.pi)
+
+
+@dataclasses.dataclass(frozen=True)
+class CatchCalibration:
+    r"""Where the level $c$ of an LQR catch region $\delta x^\top S\,\delta x < c$ was calibrated
+    (`empowerment.catch.estimate_level`): $S$ scales like $1/\Delta t$ and depends on the
+    parameters and the bound, so the level is valid only under these conditions.
+
+    - `level`: $c$ (dimensionless: $S$ is the LQR cost-to-go with $Q = I$, $R = I$).
+    - `decision_dt`: the decision step it was computed for [s].
+    - `action_bound`: the bound $b$ of the clipped LQR.
+    - `params`: the parameter values (as a tuple of floats, in the system's parameter order).
+    """
+
+    level: float
+    decision_dt: float
+    action_bound: float
+    params: tuple[float, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    r"""The swing-up task of a system (see the module docstring).
+
+    **Arguments:**
+
+    - `start`: the state an episode starts from by default (hanging at rest), (d_x,).
+    - `goal`: the goal equilibrium $x^\star$ (upright), (d_x,).
+    - `angles`: indices of the state components that are angles [rad] (wrapped when a
+      deviation from the goal is taken).
+    - `free`: indices of coordinates that are free at the goal (every value is an equilibrium,
+      e.g. the cart position); an LQR about the goal drops them.
+    - `link_angles`: rows mapping a deviation $x - x^\star$ to each link's angle from its goal
+      orientation; the distance from the goal is the largest wrapped one [rad].
+    - `goal_tolerance`: the goal region is distance < this [rad].
+    - `controller`: controller settings that work for this system, as flat
+      `Controller.with_settings` keywords (e.g. `{"measure": "controlled-lyapunov"}`); empty:
+      the library's defaults (the authors' pendulum settings).
+    - `catch`: a `CatchCalibration`, or None (a catch needs an explicit level).
+    - `links`: `links(x, params) -> (k, 2)` joint positions [m] for drawing (params may be
+      None: default lengths); None if it cannot be drawn.
+    - `ground`: draw a horizontal rail (the cart-pole).
+    - `excursions`: extra summary numbers `{name: state index}`: the largest |x_i| over an
+      episode (e.g. `{"cart_excursion_m": 0}`).
+    """
+
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    angles: tuple[int, ...]
+    link_angles: tuple[tuple[float, ...], ...]
+    goal_tolerance: float
+    free: tuple[int, ...] = ()
+    controller: tuple[tuple[str, Any], ...] = ()
+    catch: CatchCalibration | None = None
+    links: Callable[[Any, Any], np.ndarray] | None = None
+    ground: bool = False
+    excursions: tuple[tuple[str, int], ...] = ()
+
+    def __post_init__(self):
+        d = len(self.goal)
+        if len(self.start) != d:
+            raise EmpowermentError(f"task start has {len(self.start)} components, goal {d}")
+        if not self.link_angles or any(len(r) != d for r in self.link_angles):
+            raise EmpowermentError(f"task link_angles must be rows of {d} numbers")
+        for name in ("angles", "free"):
+            idx = getattr(self, name)
+            if any(not 0 <= i < d for i in idx):
+                raise EmpowermentError(f"task {name} must be state indices in [0, {d}), got {idx}")
+        if not (np.isfinite(self.goal_tolerance) and self.goal_tolerance > 0):
+            raise EmpowermentError(f"task goal_tolerance must be a positive angle [rad], got {self.goal_tolerance!r}")
+        # Mappings are stored as tuples of pairs so the record is hashable (a static jit argument).
+        for name in ("controller", "excursions"):
+            value = getattr(self, name)
+            if isinstance(value, dict):
+                object.__setattr__(self, name, tuple(value.items()))
+
+    @property
+    def controller_settings(self) -> dict:
+        """The default controller settings as a dict of `Controller.with_settings` keywords."""
+        return dict(self.controller)
+
+    def distance(self, states):
+        r"""Distance from the goal [rad] of `states` (..., d_x): the largest wrapped link angle."""
+        s = jnp.asarray(states)
+        rows = jnp.asarray(self.link_angles, dtype=s.dtype)
+        goal = jnp.asarray(self.goal, dtype=s.dtype)
+        dev = s - jnp.broadcast_to(goal, s.shape)
+        return jnp.max(jnp.abs(wrap_angle(dev @ rows.T)), axis=-1)
+
+    def in_goal(self, states):
+        """Whether each state is in the goal region (distance < `goal_tolerance`)."""
+        return self.distance(states) < self.goal_tolerance
+
+    def deviation(self, x):
+        r"""$\delta x = x - x^\star$ with the angles wrapped and the free coordinates dropped."""
+        x = jnp.asarray(x)
+        d = x - jnp.broadcast_to(jnp.asarray(self.goal, dtype=jnp.result_type(x, float)), x.shape)
+        if self.angles:
+            idx = np.asarray(self.angles)
+            d = d.at[..., idx].set(wrap_angle(d[..., idx]))
+        return d[..., self.kept]
+
+    @property
+    def kept(self) -> np.ndarray:
+        """Indices of the coordinates that are not free."""
+        return np.array([i for i in range(len(self.goal)) if i not in self.free], dtype=int)
+
+    def replace(self, **changes) -> "Task":
+        return dataclasses.replace(self, **changes)
+
+
+def require_task(system, needed_for: str) -> Task:
+    """`system.task`, or an error saying what needs it and how to give one.
+
+    **Arguments:**
+
+    - `system`: any system object; its `task` attribute (a `Task`, or None / absent) is read.
+    - `needed_for`: what needs the task, for the error message (e.g. "a swing-up episode").
+
+    **Returns:** the system's `Task`; raises `EmpowermentError` if it has none.
+    """
+    task = getattr(system, "task", None)
+    if task is None:
+        raise EmpowermentError(
+            f"system {system.name!r} has no task (start state, goal equilibrium, tolerance), which "
+            f"{needed_for} needs; give it one: system.replace(task=empowerment.systems.Task(...)), "
+            "or copy a built-in's (e.g. empowerment.systems.pendulum().task)")
+    return task
