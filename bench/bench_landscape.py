@@ -63,7 +63,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import resource
 import sys
 import time
@@ -94,30 +93,15 @@ def parse_args(argv=None):
 ARGS = parse_args()
 
 # ---------------------------------------------------------------- devices, before JAX starts
-# `import empowerment` imports jax but does not start its backend; XLA_FLAGS is read when the
-# backend starts, so `use_cpu_cores` works here (it refuses once the backend is up).
+# `import empowerment` imports jax but does not start its backend, so `use_cpu_cores` (JAX's
+# `jax_num_cpu_devices` setting) still works here; it says False once the backend is up or
+# when XLA_FLAGS already forces a device count.
 from empowerment.devices import use_cpu_cores  # noqa: E402
 
-_COUNT_FLAG = "--xla_force_host_platform_device_count"
 _flags_before = os.environ.get("XLA_FLAGS", "")
-_device_notes = []
-if ARGS.devices is None:
-    _requested = os.cpu_count() or 1
-    _set = use_cpu_cores()
-    _device_notes.append(f"use_cpu_cores() -> {_set} (XLA_FLAGS {'set by it' if _set else 'already had a device count'})")
-else:
-    _requested = ARGS.devices
-    _set = use_cpu_cores(ARGS.devices)
-    _device_notes.append(f"use_cpu_cores({ARGS.devices}) -> {_set}")
-    flags = os.environ.get("XLA_FLAGS", "")
-    m = re.search(_COUNT_FLAG + r"=(\d+)", flags)
-    if m is None or int(m.group(1)) != ARGS.devices:
-        if m is not None:
-            _device_notes.append(f"NOTE: XLA_FLAGS had count={m.group(1)}"
-                                 + (f" (written by use_cpu_cores({ARGS.devices}))" if _set else "")
-                                 + f"; replaced by {ARGS.devices} for --devices")
-        flags = re.sub(_COUNT_FLAG + r"=\d+\s*", "", flags).strip()
-        os.environ["XLA_FLAGS"] = f"{flags} {_COUNT_FLAG}={ARGS.devices}".strip()
+_requested = (os.cpu_count() or 1) if ARGS.devices is None else ARGS.devices
+_set = use_cpu_cores(_requested)
+_device_notes = [f"use_cpu_cores({_requested}) -> {_set}"]
 
 import jax  # noqa: E402
 
@@ -345,7 +329,7 @@ def main():
     print(f"grid {ARGS.grid}×{ARGS.grid} = {n} states (θ ∈ [−π, π], θ̇ ∈ [−8, 8]), T = {T} steps of "
           f"dt = 1e-3 s (t_e = {T * 1e-3:g} s) -> {n * T:.3e} state-steps per landscape")
     print(f"jax {jax.__version__}, float64 = {jax.config.jax_enable_x64}, os.cpu_count() = {os.cpu_count()}")
-    print(f"XLA_FLAGS before: {_flags_before!r}; after: {os.environ.get('XLA_FLAGS', '')!r}")
+    print(f"XLA_FLAGS: {_flags_before!r}")
     for note in _device_notes:
         print(note)
     print(f"jax.devices() = {jax.devices()}")

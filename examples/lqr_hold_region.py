@@ -28,13 +28,12 @@ import empowerment as emp  # noqa: E402
 DT, SECONDS = 1e-3, 10.0
 ANGLE_TOL, VELOCITY_TOL = 0.05, 0.05
 
-# name, system, index of the offset angle, indices of all angles, gravity scale the bound faces,
-# the issue's reference ("holds from / not from", rad)
+# system, gravity scale the bound faces, the expected scale ("holds from / not from", rad); the
+# offset angle is the system's first angle and every angle is checked (its task's `angles`)
 CASES = [
-    ("pendulum", emp.systems.pendulum(), 0, (0,), "m g l = 9.81 N m", "about 0.1"),
-    ("double-pendulum", emp.systems.double_pendulum(), 0, (0, 1),
-     "m2 lc2 g = 4.9 N m (shoulder: 19.6)", "0.01 / 0.03"),
-    ("cart-pole", emp.systems.cart_pole(), 1, (1,), "(M+m) g = 10.8 N", "0.03 / 0.1"),
+    (emp.systems.pendulum(), "m g l = 9.81 N m", "about 0.1"),
+    (emp.systems.double_pendulum(), "m2 lc2 g = 4.9 N m (shoulder: 19.6)", "0.01 / 0.03"),
+    (emp.systems.cart_pole(), "(M+m) g = 10.8 N", "0.03 / 0.1"),
 ]
 
 
@@ -99,17 +98,18 @@ def main():
     print(f"clipped continuous LQR (Q = I, R = 1), |a| <= bound, RK4 dt = {DT:g} s, {SECONDS:g} s;")
     print(f"held = final |angles| < {ANGLE_TOL} rad and |velocities| < {VELOCITY_TOL}\n")
     header = (f"{'system':16s} {'bound':>6s}  {'gravity scale':36s} {'held up to':>11s} "
-              f"{'fails from':>11s} {'max angle':>9s}  {'issue: holds / not':>18s}")
+              f"{'fails from':>11s} {'max angle':>9s}  {'expected: holds / not':>21s}")
     print(header)
     print("-" * len(header))
-    for name, system, idx, angles, scale, ref in CASES:
+    for system, scale, ref in CASES:
+        name, angles = system.name, system.task.angles
         A, B, K = lqr(system)
-        held_fn = make_held(system, K, idx, angles)
+        held_fn = make_held(system, K, angles[0], angles)
         lo, up, monotone = hold_region(held_fn)
         _, max_angle = held_fn(jnp.asarray([lo]))
         note = "" if monotone else "  (not monotone in δ: some larger δ held again)"
         print(f"{name:16s} {system.action_bound:6.1f}  {scale:36s} {lo:11.5f} {up:11.5f} "
-              f"{float(max_angle[0]):9.4f}  {ref:>18s}{note}")
+              f"{float(max_angle[0]):9.4f}  {ref:>21s}{note}")
         closed = np.linalg.eigvals(A - B @ K)
         print(f"{'':16s} K = {np.array2string(K[0], precision=3)}; closed-loop eigenvalues "
               f"{np.array2string(np.sort_complex(closed), precision=3)}")

@@ -197,8 +197,8 @@ def latch(caught, value, level: float, release: float):
 def catch_mask(system: ControlSystem, controller, states):
     """Replays the latch of `controller.catch` over an episode's `states` (n+1, d_x): True where
     the decision at that state was the catch's (the last state's entry is where the next
-    decision would be)."""
-    bound = controller.catch.bind(system, controller.decision_dt)
+    decision would be); a controller without a catch replays the default `LQRCatch()`."""
+    bound = (controller.catch or LQRCatch()).bind(system, controller.decision_dt)
 
     def body(caught, x):
         c = bound.update(caught, x)
@@ -285,7 +285,7 @@ if __name__ == "__main__":  # recompute the built-ins' calibrated levels (their 
     jax.config.update("jax_enable_x64", True)
     from . import systems
 
-    for name in ("pendulum", "double-pendulum", "cart-pole"):
+    for name in (n for n in systems.names() if getattr(systems.get(n).task, "catch", None) is not None):
         c, info = estimate_level(systems.get(name))
         print(f"{name}: c = {c:.6g} (first failing level over rays: min {np.min(info['first_fail']):.4g}, "
               f"median {np.median(info['first_fail']):.4g}); max V(t)/V(0) among held runs below it "

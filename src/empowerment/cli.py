@@ -221,7 +221,9 @@ def cmd_control(args) -> dict:
     if args.out is not None:
         from .experiments import episode_files
 
-        files = episode_files.write_episode(drawn, episode, result, result["settings"], args.out, force=args.force)
+        settings = {"controller": result["settings"], "x0": result["x0"], "duration_s": result["duration_s"],
+                    "seed": result["seed"]}
+        files = episode_files.write_episode(drawn, episode, result, settings, args.out, force=args.force)
         result["files"] = [str(f) for f in files]
     return result
 
@@ -556,8 +558,8 @@ def _file_defaults(argv: list[str]) -> dict[str, dict]:
     known, _ = pre.parse_known_args(argv)
     if known.config is None:
         return {}
-    command = next((t for t in argv if t in COMMANDS), None)
-    if command is None:
+    command = next((t for t in argv if not t.startswith("-")), None)  # the first word is the command
+    if command not in COMMANDS:
         raise UsageError(f"--config needs a command ({', '.join(COMMANDS)})")
     return config_defaults(known.config, command)
 

@@ -135,6 +135,7 @@ def run_episode(system: ControlSystem, x0=None, controller: Controller | None = 
     controller = default_controller(system) if controller is None else controller
     x0 = _start(system, x0)
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
+    _check_catch(system, controller)
     return _episode_jit(system, x0, _key(seed), controller=controller, n=n)
 
 
@@ -151,7 +152,8 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller | Non
     if keys.shape[0] != x0s.shape[0]:
         raise EmpowermentError(f"need one seed per initial state: {keys.shape[0]} seeds for {x0s.shape[0]} states")
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
-    devices = devices_for(_episodes_jit, system, x0s[:1], keys[:1], controller=controller, n=n)
+    _check_catch(system, controller)
+    devices = _episode_devices(system, controller, n)
     parts = np.array_split(np.arange(x0s.shape[0]), min(len(devices), x0s.shape[0]))
     # Slice on the host: indexing a device array would queue behind the first device's work.
     x0s_host, keys_host = np.asarray(x0s), np.asarray(keys)
@@ -160,6 +162,27 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller | Non
     if len(outs) == 1:
         return outs[0]
     return jax.tree_util.tree_map(lambda *leaves: jnp.concatenate([np.asarray(v) for v in leaves]), *outs)
+
+
+def _episode_devices(system, controller, n) -> list:
+    """`devices_for` the batched episode, decided once per program (system functions, sizes,
+    controller, length): lowering an episode costs a trace."""
+    key = (jax.tree_util.tree_structure(system), controller, n)
+    if key not in _DEVICES:
+        one = jnp.zeros((1, system.state_dim))
+        _DEVICES[key] = devices_for(_episodes_jit, system, one, jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int)),
+                                    controller=controller, n=n)
+    return _DEVICES[key]
+
+
+_DEVICES: dict = {}
+
+
+def _check_catch(system, controller):
+    """Bind the catch eagerly, so a calibration that does not apply (other parameters, bound or
+    decision step) is refused before compiling (inside the episode the parameters are traced)."""
+    if controller.catch is not None:
+        controller.catch.bind(system, controller.decision_dt)
 
 
 def _episode(system, x0, key, *, controller, n):
@@ -219,6 +242,10 @@ class HostPlant:
     - `metrics(episode) -> dict`: the plant's own summary numbers (optional).
     - `info`: a description of the plant for the summary (JSON-able).
     - `close()`: releases the simulator after the episode (optional).
+    - `controller`: the `Controller` the policy was built for, if any: `run` uses it by
+      default and refuses another.
+    - `start`: the default start for a system without a task (e.g. a MuJoCo model's
+      `qpos0` at rest), or None.
 
     (The callables: `step`, `reset`, `metrics`, `close`.)
     """
@@ -231,38 +258,51 @@ class HostPlant:
     metrics: Callable | None = None
     info: dict = dataclasses.field(default_factory=dict)
     close: Callable | None = None
+    controller: Controller | None = None
+    start: tuple | None = None
 
 
-def _start(system, x0):
+def _start(system, x0, default=None):
     if x0 is None:
         task = getattr(system, "task", None)
-        if task is None:
+        if task is None and default is None:
             raise EmpowermentError(f"give x0 for {system.name!r}: it has no task, so no start state")
-        x0 = task.start
+        x0 = task.start if task is not None else default
     return _checks.state_vector(x0, system.state_dim, "x0")
+
+
+def _host_controller(plant: HostPlant, controller: Controller | None) -> Controller:
+    """The controller of a host episode: the plant's own unless another is given (refused if
+    the plant's policy was built for a different one), at the plant's decision step."""
+    if controller is None:
+        controller = plant.controller if plant.controller is not None else default_controller(plant.system)
+    elif plant.controller is not None and controller != plant.controller:
+        raise EmpowermentError("this host plant's policy was built for another controller; build the plant with "
+                               "the controller you run (e.g. adapters.gym.host_plant(env_id, controller))")
+    if not np.isclose(controller.decision_dt, plant.decision_dt, rtol=1e-12, atol=0):
+        raise EmpowermentError(f"decision_dt is the plant's step ({plant.decision_dt} s for {plant.system.name}); "
+                               f"got {controller.decision_dt}")
+    return controller
 
 
 def run(plant, controller: Controller | None = None, *, x0=None, duration: float = 30.0, seed: int = 0):
     """Run one episode of `controller` (default: `default_controller` of the plant's system)
     on `plant`, a `ControlSystem` (compiled) or a `HostPlant`, for `duration` seconds from
-    `x0` (default: the task's start), with `seed` for the noise samples and a noisy plant. Returns `(episode, summary)`: `summarize`'s metrics plus `system`, `x0`,
-    `duration_s`, `seed`, `wall_s` (the whole call, compilation included), `settings`, and a
+    `x0` (default: the task's start), with `seed` for the noise samples and a noisy plant.
+    Returns `(episode, summary)`: `summarize`'s metrics plus `system`, `x0`, `duration_s`, `seed`, `wall_s` (the whole call, compilation included), `settings`, and a
     host plant's `compile_s` (its policy's first call), `info` and own metrics."""
     import empowerment
 
     host = isinstance(plant, HostPlant)
-    system = plant.system if host else plant
     if not host and not isinstance(plant, ControlSystem):
         raise EmpowermentError(f"run needs a ControlSystem or a HostPlant, got {type(plant).__name__}")
-    controller = default_controller(system) if controller is None else controller
-    if host and not np.isclose(controller.decision_dt, plant.decision_dt, rtol=1e-12, atol=0):
-        raise EmpowermentError(f"decision_dt is the plant's step ({plant.decision_dt} s for {system.name}); "
-                               f"got {controller.decision_dt}")
-    duration = _checks.positive_float("duration", duration)
+    system = plant.system if host else plant
     start = time.perf_counter()
     if host:
-        x = np.asarray(_start(system, x0), dtype=float)
-        try:
+        try:  # the simulator is released whatever goes wrong, bad arguments included
+            controller = _host_controller(plant, controller)
+            duration = _checks.positive_float("duration", duration)
+            x = np.asarray(_start(system, x0, plant.start), dtype=float)
             if plant.reset is not None:
                 plant.reset(x, seed)
             t0 = time.perf_counter()
@@ -274,6 +314,8 @@ def run(plant, controller: Controller | None = None, *, x0=None, duration: float
             if plant.close is not None:
                 plant.close()
     else:
+        controller = default_controller(system) if controller is None else controller
+        duration = _checks.positive_float("duration", duration)
         x = _start(system, x0)
         episode = run_episode(system, x, controller, duration=duration, seed=seed)
         jax.block_until_ready(episode)

@@ -168,8 +168,9 @@ class Controller:
     def settings(self) -> dict:
         """Every setting as a plain nested dict (for JSON output)."""
         out = {name: dataclasses.asdict(getattr(self, name)) for name in _PARTS}
-        out["catch"] = None if self.catch is None else {"kind": type(self.catch).__name__,
-                                                          **dataclasses.asdict(self.catch)}
+        catch = self.catch
+        out["catch"] = None if catch is None else {
+            "kind": type(catch).__name__, **(dataclasses.asdict(catch) if dataclasses.is_dataclass(catch) else {})}
         return out
 
 
@@ -192,23 +193,25 @@ def candidate_grid(bound: float, n: int, action_dim: int):
     return jnp.stack([m.ravel() for m in mesh], axis=-1)
 
 
-def select(rule: str, candidates, scores, bound: float):
+def select(rule: str, candidates, scores, bound: float, xp=jnp):
     r"""The action and its score from the candidates' scores (pure; compiled and host episodes).
 
     **Arguments:** `rule` ("grid", "parabola", "gradient"); `candidates` (k, d_a) from
-    `candidate_grid`; `scores` (k,) their expected measures [nats]; `bound` $b$.
+    `candidate_grid`; `scores` (k,) their expected measures [nats]; `bound` $b$; `xp` the
+    array namespace (`jax.numpy` in compiled episodes, `numpy` on the host, where the
+    arithmetic then stays in the scores' own precision).
 
     "grid" and "gradient" (its starting point) take the best candidate; "parabola" the vertex
     $a = b\,(s_- - s_+)/(2(s_- - 2s_0 + s_+))$ of the parabola through the scores of $-b, 0, b$,
     clipped to $[-b, b]$, or the best of the three when the parabola is not concave."""
-    best = jnp.argmax(scores)
+    best = xp.argmax(scores)
     if rule != "parabola":
         return candidates[best], scores[best]
     s_lo, s_mid, s_hi = scores[0], scores[1], scores[2]
     curvature = s_lo - 2.0 * s_mid + s_hi
-    vertex = bound * 0.5 * (s_lo - s_hi) / jnp.where(curvature < 0, curvature, -1.0)
-    a = jnp.where(curvature < 0, jnp.clip(vertex, -bound, bound), candidates[best, 0])
-    return a[None], scores[best]
+    vertex = bound * 0.5 * (s_lo - s_hi) / xp.where(curvature < 0, curvature, -1.0)
+    a = xp.where(curvature < 0, xp.clip(vertex, -bound, bound), candidates[best, 0])
+    return xp.reshape(a, (1,)), scores[best]
 
 
 def require_bound(system) -> float:

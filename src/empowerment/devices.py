@@ -3,10 +3,10 @@
 On CPU, JAX sees one device unless asked for more before its backend starts; `use_cpu_cores`
 asks for one per core (the CLI and the benchmarks do), through JAX's public
 `jax_num_cpu_devices` setting. `devices_for(jitted, *args)` is the rule that landscapes and
-batched episodes share: every local device, except for functions that call LAPACK (symmetric
-eigenvalues of more than two observed components), which run on one. With jaxlib 0.10.2,
-batched LAPACK calls on two XLA host devices at once were seen to deadlock (a 101×101
-double-pendulum landscape hung with every thread waiting on a futex).
+batched episodes share: every local device, except for programs that call LAPACK (symmetric
+eigenvalues of more than two observed components, the LQR catch's Riccati design), which run on
+one. With jaxlib 0.10.2, batched LAPACK calls on two XLA host devices at once were seen to
+deadlock (a 101×101 double-pendulum landscape hung with every thread waiting on a futex).
 """
 
 from __future__ import annotations

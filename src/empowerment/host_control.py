@@ -62,13 +62,11 @@ def run_host_episode(step: Callable, policy: Callable, x0, *, decision_dt: float
                    scores=np.asarray(scores))
 
 
-_select_jit = jax.jit(select, static_argnames=("rule",))
-
-
 def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBoxSystem | None = None) -> Callable:
     r"""The controller's decision rule scored on a black box: `policy(x, key) -> (a, score)`.
 
-    The same selection as `control.make_policy` (`controller.select`): each candidate of the
+    The same selection as `control.make_policy` (`empowerment.controller.select`, here on
+    NumPy arrays): each candidate of the
     grid over $[-b, b]^{d_a}$ ($b$ = `system.action_bound`) is held for the lookahead with
     `rollout.step` (default: `system.step`) and scored by `controller.measure` bound to the
     same black box. "gradient" is refused: a black box is not differentiable.
@@ -102,7 +100,7 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
             or roll.action_dim != system.action_dim:
         raise EmpowermentError("rollout must be a BlackBoxSystem with the system's state and action sizes")
     n_look = d.lookahead_steps(roll.dt)
-    grid = np.asarray(candidate_grid(bound, d.n_candidates, da))
+    grid = np.asarray(candidate_grid(bound, d.n_candidates, da), dtype=float)
     noise_scale = np.sqrt(d.lookahead_noise / roll.dt)
     noisy = d.lookahead_noise > 0 and n_look > 0
 
@@ -118,7 +116,7 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
             scores = np.array([np.mean([float(measure(reached(x, a, w))) for w in draws]) for a in grid])
         else:
             scores = np.array([float(measure(reached(x, a, None))) for a in grid])
-        a, s = _select_jit(d.rule, grid, scores, bound)
+        a, s = select(d.rule, grid, scores, bound, xp=np)
         return np.asarray(a, dtype=float), float(s)
 
     return policy

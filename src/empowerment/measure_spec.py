@@ -134,11 +134,12 @@ class MeasureSpec:
 
         Pure JAX for a continuous or discrete system (jit, vmap and grad apply); host code for
         a black box. The same spec bound to the same system object returns the same function
-        object, so `landscape` reuses its compiled program."""
-        key = (self, id(system))
-        hit = _BOUND.get(key)
-        if hit is not None and hit[0] is system:
-            return hit[1]
+        object, so `landscape` reuses its compiled program (the memo lives on the system object
+        and goes with it: a `replace`d copy starts without one)."""
+        memo = vars(system).setdefault("_bound_measures", {}) if hasattr(system, "__dict__") else {}
+        hit = memo.get(self)
+        if hit is not None:
+            return hit
         model = self.model(system)
         T_e, T_a, delta_T = self.window(model.dt)
         obs_noise, process_noise = np.asarray(self.obs_noise, float), np.asarray(self.process_noise, float)
@@ -148,9 +149,7 @@ class MeasureSpec:
             return generalized_empowerment(model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=power,
                                            obs_noise=obs_noise, process_noise=process_noise, units=units)
 
-        if len(_BOUND) > 64:
-            _BOUND.clear()
-        _BOUND[key] = (system, measure)
+        memo[self] = measure
         return measure
 
     def settings(self, system) -> dict:
@@ -166,5 +165,3 @@ class MeasureSpec:
                 "process_noise": np.asarray(self.process_noise, float).tolist(),
                 "observation": np.asarray(model.observation).tolist()}
 
-
-_BOUND: dict = {}

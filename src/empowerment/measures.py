@@ -43,7 +43,7 @@ from .response import (
     observed_noise_covariance,
     sensitivity_matrix,
 )
-from .systems._base import BlackBoxSystem, ControlSystem, DiscreteSystem
+from .systems._base import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem
 
 METHODS = ("auto", "gramian", "response", "information", "dense")
 MEASURES = ("empowerment", "kicked-cef", "controlled-lyapunov")
@@ -93,7 +93,7 @@ def _check_system(system):
             "a continuous-time ControlSystem must be discretized first: "
             "empowerment.discretize(system, dt=..., method='rk4')"
         )
-    if not isinstance(system, (DiscreteSystem, BlackBoxSystem)):
+    if not isinstance(system, DiscreteBase):
         raise EmpowermentError(f"system must be a DiscreteSystem or BlackBoxSystem, got {type(system).__name__}")
 
 

@@ -13,6 +13,7 @@ import functools
 import numpy as np
 
 from .outputs import require
+from .systems import wrap_angle
 
 #: The figures' style, applied to each figure made here (not to matplotlib's global settings).
 STYLE = {"figure.constrained_layout.use": True, "font.size": 9, "axes.titlesize": 9}
@@ -81,17 +82,13 @@ def close(fig):
     fig.clear()
 
 
-def _wrap(v):
-    return np.pi - np.mod(np.pi - v, 2 * np.pi)
-
-
 def wrapped_path(x, y, wrap_x: bool, wrap_y: bool):
     """Coordinates with angles wrapped to (−π, π] and NaN breaks where the wrap jumps."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if wrap_x:
-        x = _wrap(x)
+        x = np.asarray(wrap_angle(x))
     if wrap_y:
-        y = _wrap(y)
+        y = np.asarray(wrap_angle(y))
     jump = np.zeros(len(x), bool)
     jump[1:] = (wrap_x & (np.abs(np.diff(x)) > np.pi)) | (wrap_y & (np.abs(np.diff(y)) > np.pi))
     idx = np.flatnonzero(jump)

@@ -53,17 +53,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _checks
 from .._checks import EmpowermentError
 from ..control import Controller, HostPlant, default_controller, make_policy, run
 from ..measure_spec import MeasureSpec
-from ..systems import ControlSystem, DoublePendulumParams, Task, double_pendulum, pendulum
+from ..systems import ControlSystem, DoublePendulumParams, double_pendulum, pendulum
+from ..systems.double_pendulum import drift as book_drift
+from ..systems.double_pendulum import gain as book_gain
+from ..systems.double_pendulum import links as book_links
 from . import require
 
 SUPPORTED_ENVS = ("Pendulum-v1", "Acrobot-v1")
 
-#: The built-in system each env's model is, and the shift from the env's state to its coordinates.
-BUILTIN = {"Pendulum-v1": "pendulum", "Acrobot-v1": "double-pendulum"}
+#: The shift from each env's state to the coordinates of the built-in its model is.
 _SHIFT = {"Pendulum-v1": np.zeros(2), "Acrobot-v1": np.array([np.pi, 0.0, 0.0, 0.0])}
 
 #: Pendulum-v1, from hanging at rest, 30 s: upright (< 0.2 rad) for good from 3.30 s with
@@ -106,15 +107,15 @@ def env_id_of(env) -> str:
 
 def _acrobot_drift(x, p):
     # The env's θ₁ is from hanging; the built-in double pendulum's from upright.
-    return double_pendulum().drift(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+    return book_drift(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
 
 
 def _acrobot_gain(x, p):
-    return double_pendulum().gain(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+    return book_gain(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
 
 
 def _acrobot_links(x, params=None):
-    return double_pendulum().task.links(np.asarray(x) - _SHIFT["Acrobot-v1"], params)
+    return book_links(np.asarray(x) - _SHIFT["Acrobot-v1"], params)
 
 
 def matching_model(env) -> ControlSystem:
@@ -160,7 +161,7 @@ def matching_model(env) -> ControlSystem:
 
 def to_builtin(env_id: str, states) -> np.ndarray:
     """States in the env's coordinates → the coordinates of the matching built-in system
-    (`BUILTIN[env_id]`): θ₁ − π for Acrobot-v1, unchanged for Pendulum-v1."""
+    (the pendulum, the double pendulum): θ₁ − π for Acrobot-v1, unchanged for Pendulum-v1."""
     return np.asarray(states, dtype=float) - _SHIFT[env_id_of(env_id)]
 
 
@@ -174,7 +175,8 @@ def _acrobot_metrics(episode) -> dict:
     states = np.asarray(episode.states)
     tip = -np.cos(states[:, 0]) - np.cos(states[:, 0] + states[:, 1])
     hit = np.flatnonzero(tip > 1.0)
-    return {"env_terminated_at_s": None if hit.size == 0 else round(float(np.asarray(episode.times)[hit[0]]), 9),
+    return {"goal": "upright within 0.3 rad (both links)",
+            "env_terminated_at_s": None if hit.size == 0 else round(float(np.asarray(episode.times)[hit[0]]), 9),
             "max_tip_height_m": float(np.max(tip))}
 
 
@@ -222,7 +224,7 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
 
     return HostPlant(system=model, policy=policy, step=step, decision_dt=float(base.dt), reset=reset,
                      metrics=_acrobot_metrics if env_id == "Acrobot-v1" else None,
-                     info={"env_id": env_id}, close=env.close)
+                     info={"env_id": env_id}, close=env.close, controller=controller)
 
 
 def run_controller(env_id: str, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0,
@@ -232,7 +234,7 @@ def run_controller(env_id: str, *, changes: dict | None = None, duration: float 
     default controller and `changes` (flat `Controller.with_settings` names). Returns
     `(episode, summary)`; the episode holds the env's states."""
     controller = default_controller(matching_model(env_id), **(changes or {}))
-    return run(host_plant(env_id, controller), controller, x0=x0, duration=duration, seed=seed)
+    return run(host_plant(env_id, controller), x0=x0, duration=duration, seed=seed)
 
 
 def measure_function(env, spec: MeasureSpec | None = None, **changes):

@@ -65,12 +65,13 @@ import numpy as np
 from .. import _checks
 from .._checks import EmpowermentError, NonFiniteDynamicsError
 from ..control import HostPlant
-from ..systems import BlackBoxSystem
+from ..systems import BlackBoxSystem, cart_pole, double_pendulum, pendulum
 from . import require
 
-#: Shipped models: name -> (file in empowerment/models, the built-in system it matches).
-SHIPPED = {"pendulum": ("pendulum.xml", "pendulum"), "acrobot": ("acrobot.xml", "double-pendulum"),
-           "cart-pole": ("cart-pole.xml", "cart-pole")}
+#: Shipped models: name -> (file in empowerment/models, the built-in system it matches, as the
+#: function that makes it).
+SHIPPED = {"pendulum": ("pendulum.xml", pendulum), "acrobot": ("acrobot.xml", double_pendulum),
+           "cart-pole": ("cart-pole.xml", cart_pole)}
 ALIASES = {"double-pendulum": "acrobot", "cartpole": "cart-pole"}
 DERIVATIVES = ("auto", "transitionFD", "fd")
 
@@ -103,21 +104,27 @@ def model_path(spec) -> Path:
     return path
 
 
-def builtin_name(spec) -> str | None:
+def builtin(spec):
     """The built-in system a shipped model matches (by name or by its packaged file), else None."""
     if isinstance(spec, (str, Path)):
         text = str(spec)
         key = ALIASES.get(text, text)
         if key in SHIPPED:
-            return SHIPPED[key][1]
+            return SHIPPED[key][1]()
         try:
             resolved = Path(text).expanduser().resolve()
         except OSError:  # pragma: no cover
             return None
-        for name, (file, builtin) in SHIPPED.items():
+        for name, (_, make) in SHIPPED.items():
             if shipped_model_path(name).resolve() == resolved:
-                return builtin
+                return make()
     return None
+
+
+def builtin_name(spec) -> str | None:
+    """The name of the built-in system a shipped model matches, else None."""
+    system = builtin(spec)
+    return None if system is None else system.name
 
 
 def load_model(spec):
@@ -156,10 +163,8 @@ def _name(spec, path) -> str:
 def builtin_task(spec):
     """The task of the built-in system a shipped model matches, without the LQR catch (which
     runs in compiled episodes only); None for other models."""
-    from .. import systems
-
-    name = builtin_name(spec)
-    return None if name is None else systems.get(name).task.replace(catch=None)
+    system = builtin(spec)
+    return None if system is None else system.task.replace(catch=None)
 
 
 # ------------------------------------------------------------------------------ naming
@@ -438,7 +443,7 @@ def host_plant(spec, controller, *, measure_substeps: int | None = None) -> Host
       episode's seed (MuJoCo then clamps it to `ctrlrange`).
 
     The plant's system is `load(spec)`: a shipped model's task is its built-in's (start hanging
-    at rest); another model has none (`control.run` then needs `x0`)."""
+    at rest); another model has none, and its episodes start from `qpos0` at rest."""
     import copy
 
     from ..host_control import host_policy
@@ -447,11 +452,11 @@ def host_plant(spec, controller, *, measure_substeps: int | None = None) -> Host
         raise EmpowermentError("the LQR catch runs in compiled episodes of built-in systems only, not on a "
                                "MuJoCo plant; leave catch unset")
     model, path = load_model(spec)
-    builtin = builtin_name(spec)
+    matched = builtin_name(spec)
     ts = float(model.opt.timestep)
     name = _name(spec, path) if isinstance(spec, (str, Path)) else "mujoco"
     dt = controller.measure.dt
-    if measure_substeps is None and builtin is None:
+    if measure_substeps is None and matched is None:
         measure_substeps = _frame_skip("dt", dt, ts)
         measure_model = model
     else:
@@ -479,12 +484,14 @@ def host_plant(spec, controller, *, measure_substeps: int | None = None) -> Host
             a = a + noise_scale * rng[0].standard_normal(a.shape)
         return plant.step(x, a)
 
-    info = {"model": str(path) if path is not None else None, "matches_builtin": builtin, "timestep_s": ts,
+    info = {"model": str(path) if path is not None else None, "matches_builtin": matched, "timestep_s": ts,
             "integrator": plant.integrator, "plant_frame_skip": round(decision_dt / ts),
             "rollout_frame_skip": round(lookahead_dt / ts), "measure_timestep_s": float(measure_model.opt.timestep),
             "measure_frame_skip": int(measure_substeps), "derivatives": resolve_derivatives(model)}
+    at_rest = tuple(np.concatenate([model.qpos0, np.zeros(model.nv + model.na)]).tolist())
     return HostPlant(system=plant, policy=host_policy(measure_sys, controller, rollout=rollout), step=step,
-                     decision_dt=decision_dt, reset=reset, info=info)
+                     decision_dt=decision_dt, reset=reset, info=info, controller=controller,
+                     start=None if task is not None else at_rest)
 
 
 def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0, x0=None,
@@ -500,8 +507,4 @@ def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0,
     from ..control import default_controller, run
 
     controller = default_controller(load(spec), **(changes or {}))
-    plant = host_plant(spec, controller, measure_substeps=measure_substeps)
-    if x0 is None and plant.system.task is None:
-        model, _ = load_model(spec)
-        x0 = np.concatenate([model.qpos0, np.zeros(model.nv + model.na)])
-    return run(plant, controller, x0=x0, duration=duration, seed=seed)
+    return run(host_plant(spec, controller, measure_substeps=measure_substeps), x0=x0, duration=duration, seed=seed)

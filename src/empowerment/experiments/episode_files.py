@@ -46,7 +46,7 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
     out = outputs.check_targets(out_dir, EPISODE_FILES, force)
     files = [outputs.write_netcdf(out / "episode.nc", episode_dataset(system, episode, summary, settings)),
              outputs.write_json(out / "episode.json", {"summary": summary, "settings": settings})]
-    measure = summary.get("settings", {}).get("measure", {}).get("measure", "")
+    measure = settings.get("controller", {}).get("measure", {}).get("measure", "")
     fig = plotting.episode_figure(episode, system, reached_at=summary.get("reached_at_s"),
                                   title=f"{system.name}: greedy {measure} controller")
     files += [outputs.save_figure(fig, out / "episode.png", dpi=150), outputs.save_figure(fig, out / "episode.pdf")]

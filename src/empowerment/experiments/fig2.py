@@ -29,7 +29,7 @@ def compute(quick: bool = False, seed: int = 0) -> dict:
 
 
 def plot(data):
-    rows, pend = data["rows"], data["system"]
+    rows = data["rows"]
     fig, axes = plotting.subplots(3, 3, figsize=(12, 8.5), height_ratios=[2.2, 1, 1])
     for k, r in enumerate(rows):
         label = plotting.MEASURE_LABELS[r["measure"]]

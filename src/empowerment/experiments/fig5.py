@@ -6,7 +6,6 @@ Paper's claim: the greedy controller swings the pole up and balances it."""
 
 from __future__ import annotations
 
-import numpy as np
 
 from .. import control, plotting, systems
 from ._shared import controller_landscape, episode, fmt_time, save

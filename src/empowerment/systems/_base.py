@@ -142,7 +142,7 @@ class DiscreteBase(_System, abc.ABC):
         return steps_from_seconds("duration", seconds, self.dt)
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
+@dataclasses.dataclass(frozen=True)
 class ControlSystem(_System):
     r"""A continuous-time control-affine system $dx = f(x)dt + g(x)da + h(x)dW$.
 
@@ -161,7 +161,8 @@ class ControlSystem(_System):
     - `task`: the swing-up `Task` (start, goal, tolerance, controller defaults, drawing), or
       None; it travels with `replace` and `discretize`.
 
-    Every argument is a keyword.
+    `drift`, `gain`, `params`, `state_dim`, `action_dim`, `noise_gain`, `noise_dim` may be
+    given in that order; the rest are keywords.
     """
 
     drift: Callable[[jax.Array, PyTree], jax.Array]
@@ -190,7 +191,7 @@ class ControlSystem(_System):
                 + jnp.sum(self.noise_gain(x, p) * w[None, :], axis=-1))
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
+@dataclasses.dataclass(frozen=True)
 class DiscreteSystem(DiscreteBase):
     r"""A discrete-time system, one step of duration `dt`: $x_{k+1} = \text{step}(x_k, a_k, w_k)$.
 
@@ -224,7 +225,8 @@ class DiscreteSystem(DiscreteBase):
     - `task`: the swing-up `Task` (start, goal, tolerance, controller defaults, drawing), or
       None; it travels with `replace`.
 
-    Every argument is a keyword.
+    `step`, `params`, `state_dim`, `action_dim`, `dt` may be given in that order; the rest
+    are keywords.
     """
 
     step: Callable[[jax.Array, jax.Array, jax.Array, PyTree], jax.Array]
@@ -297,7 +299,7 @@ def discrete_map(
                           noise_dim=noise_dim, dt=dt, integrator="map", noise_like_action=H is None, **info)
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
+@dataclasses.dataclass(frozen=True)
 class BlackBoxSystem(DiscreteBase):
     r"""A simulator step `step(x, a) -> x'` that JAX cannot trace (plain NumPy, C, a foreign
     simulator). Process noise enters like the action, $x' = \text{step}(x, a + w)$, so the
@@ -351,14 +353,14 @@ class BlackBoxSystem(DiscreteBase):
     - `description`: a one-line description (default "").
     - `task`: the swing-up `Task`, or None; it travels with `replace`.
 
-    Every argument is a keyword.
+    `step`, `state_dim`, `action_dim`, `dt` may be given in that order; the rest are keywords.
     """
 
     step: Callable[[np.ndarray, np.ndarray], np.ndarray]
     state_dim: int
     action_dim: int
     dt: float
-    name: str = "black-box"
+    name: str = dataclasses.field(default="black-box", kw_only=True)
     fd_step: float = float(np.finfo(float).eps ** (1 / 3))
     jacobians: Callable[[np.ndarray, np.ndarray], tuple] | None = None
     tangent_dim: int | None = None

@@ -96,6 +96,18 @@ class Task:
     excursions: tuple[tuple[str, int], ...] = ()
 
     def __post_init__(self):
+        # Everything is stored as (nested) tuples of plain numbers, so the record is hashable:
+        # it rides in a system's static pytree metadata (a jit cache key).
+        def numbers(name, value, kind, ndim):
+            arr = np.asarray(value, dtype=float)
+            if arr.ndim != ndim or not np.all(np.isfinite(arr)) or (kind is int and np.any(arr != np.round(arr))):
+                raise EmpowermentError(f"task {name} must be a {'matrix' if ndim == 2 else 'list'} of finite "
+                                       f"{'integers' if kind is int else 'numbers'}, got {value!r}")
+            return tuple(tuple(kind(v) for v in row) for row in arr) if ndim == 2 else tuple(kind(v) for v in arr)
+
+        for name, kind, ndim in (("start", float, 1), ("goal", float, 1), ("angles", int, 1), ("free", int, 1),
+                                 ("link_angles", float, 2)):
+            object.__setattr__(self, name, numbers(name, getattr(self, name), kind, ndim))
         d = len(self.goal)
         if len(self.start) != d:
             raise EmpowermentError(f"task start has {len(self.start)} components, goal {d}")
@@ -107,11 +119,14 @@ class Task:
                 raise EmpowermentError(f"task {name} must be state indices in [0, {d}), got {idx}")
         if not (np.isfinite(self.goal_tolerance) and self.goal_tolerance > 0):
             raise EmpowermentError(f"task goal_tolerance must be a positive angle [rad], got {self.goal_tolerance!r}")
-        # Mappings are stored as tuples of pairs so the record is hashable (a static jit argument).
-        for name in ("controller", "excursions"):
-            value = getattr(self, name)
-            if isinstance(value, dict):
-                object.__setattr__(self, name, tuple(value.items()))
+        object.__setattr__(self, "goal_tolerance", float(self.goal_tolerance))
+        pairs = {name: dict(getattr(self, name)) for name in ("controller", "excursions")}
+        object.__setattr__(self, "controller", tuple((str(k), _frozen(v)) for k, v in pairs["controller"].items()))
+        object.__setattr__(self, "excursions", tuple((str(k), int(i)) for k, i in pairs["excursions"].items()))
+        try:
+            hash(self)
+        except TypeError as exc:
+            raise EmpowermentError(f"task fields must be plain numbers, strings and tuples ({exc})") from None
 
     @property
     def controller_settings(self) -> dict:
@@ -146,6 +161,15 @@ class Task:
 
     def replace(self, **changes) -> "Task":
         return dataclasses.replace(self, **changes)
+
+
+def _frozen(value):
+    """Lists (and arrays) as tuples, recursively, so a setting is hashable."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return tuple(_frozen(v) for v in value)
+    return value
 
 
 def require_task(system, needed_for: str) -> Task:
