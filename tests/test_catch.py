@@ -76,7 +76,6 @@ REFERENCE = {
 }
 
 
-@pytest.mark.slow  # the cart-pole's controller takes minutes to compile on two loaded cores
 def test_cart_pole_default_episode_is_unchanged():
     ep = control.run_episode(emp.systems.cart_pole(), duration=0.5, seed=0)
     np.testing.assert_allclose(np.asarray(ep.states[-1]), REFERENCE["cart-pole"], rtol=1e-12, atol=1e-13)

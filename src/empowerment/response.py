@@ -34,7 +34,12 @@ import numpy as np
 from .linearize import Linearization, step_jacobians
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
-UNROLL_STEPS = 10  # time steps per loop iteration of the fused scan (amortizes loop overhead)
+#: Time steps per loop iteration of the fused scan. Unrolling 10 steps bought no speed with
+#: jaxlib 0.10.2 on this project's 2-core CPU (101×101 pendulum landscape, T = 500: 0.049 s
+#: Euler / 0.21 s RK4 with 1 and with 10; the 30 s swing-up episode 0.29-0.32 s with 1, 2, 4
+#: and 10, best of 3 each) but multiplied compile times by about 5 (a controlled-Lyapunov value
+#: at T = 40: 0.7 s against 3.8 s; its gradient 2.3 s against 13 s).
+UNROLL_STEPS = 1
 
 
 def _sizes(system, lin: Linearization | None) -> tuple[int, int]:
