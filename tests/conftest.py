@@ -16,6 +16,13 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import empowerment as emp  # noqa: E402
+from empowerment import response  # noqa: E402
+
+# One time step per scan iteration: the suite compiles hundreds of measures and gradients of a
+# few states each, where unrolling only costs compile time (2-3× here); the shipped unroll gives
+# the same numbers (test_response.py::test_unrolling_does_not_change_results).
+SHIPPED_UNROLL = response.UNROLL_STEPS
+response.UNROLL_STEPS = 1
 
 
 def _nl_drift(x, p):

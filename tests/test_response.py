@@ -274,3 +274,30 @@ def test_substeps_are_repeated_steps():
     v = np.asarray(sys.vector_field(x, a, w))
     ref = np.asarray(sys.drift(x, sys.params) + sys.gain(x, sys.params) @ a + sys.noise_gain(x, sys.params) @ w)
     np.testing.assert_allclose(v, ref, rtol=1e-15)
+
+
+@pytest.mark.parametrize("measure, with_grad", [(emp.empowerment, True), (emp.kicked_cef, False),
+                                              (emp.controlled_lyapunov, False)])
+def test_unrolling_does_not_change_results(measure, with_grad, monkeypatch):
+    # The suite runs with one step per scan iteration (conftest); the shipped unroll must give
+    # the same values (the three fast paths: Gramian, information, response) and gradients, to
+    # rounding, on a grid of states with process noise; T_e = 23 leaves a partial iteration.
+    from conftest import SHIPPED_UNROLL
+
+    from empowerment import response
+
+    pend = emp.discretize(emp.systems.pendulum(), dt=0.01)
+    states = emp.state_grid({0: np.linspace(-3, 3, 4), 1: np.linspace(-2, 2, 3)}, [0.0, 0.0]).reshape(-1, 2)
+
+    def values():
+        f = lambda x: measure(pend, x, T_e=23, power=2.0, process_noise=0.3)  # noqa: E731
+        grads = np.asarray(jax.vmap(jax.grad(f))(states)) if with_grad else np.zeros(0)
+        return np.asarray(jax.vmap(f)(states)), grads
+
+    one = values()
+    monkeypatch.setattr(response, "UNROLL_STEPS", SHIPPED_UNROLL)
+    jax.clear_caches()
+    shipped = values()
+    assert SHIPPED_UNROLL > 1
+    for a, b in zip(one, shipped):
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14)

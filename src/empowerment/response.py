@@ -34,12 +34,13 @@ import numpy as np
 from .linearize import Linearization, step_jacobians
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
-#: Time steps per loop iteration of the fused scan. Unrolling 10 steps bought no speed with
-#: jaxlib 0.10.2 on this project's 2-core CPU (101×101 pendulum landscape, T = 500: 0.049 s
-#: Euler / 0.21 s RK4 with 1 and with 10; the 30 s swing-up episode 0.29-0.32 s with 1, 2, 4
-#: and 10, best of 3 each) but multiplied compile times by about 5 (a controlled-Lyapunov value
-#: at T = 40: 0.7 s against 3.8 s; its gradient 2.3 s against 13 s).
-UNROLL_STEPS = 1
+#: Time steps per loop iteration of the fused scan: a trade of compile time for speed where few
+#: states run at once. Measured with jaxlib 0.10.2 on this project's 2-core CPU: the 30 s
+#: swing-up episode at Δt = 1 ms (3 candidates, T = 500) runs in 0.25 s with 5 or 10 and 0.32 s
+#: with 1; a 101×101 landscape is as fast with 1 as with 10 (0.049 s Euler); compiling a
+#: controlled-Lyapunov value at T = 40 takes 0.7 s with 1, 1.8 s with 5 and 3.9 s with 10 (its
+#: gradient 2.3, 6.5 and 13.5 s). Results do not depend on it (tests/test_response.py).
+UNROLL_STEPS = 5
 
 
 def _sizes(system, lin: Linearization | None) -> tuple[int, int]:
