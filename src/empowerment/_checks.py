@@ -33,6 +33,16 @@ def require_concrete(what: str, hint: str, *values) -> None:
         raise EmpowermentError(f"{what}: it cannot run under jit/vmap/grad ({hint})")
 
 
+def hashable(value):
+    """Arrays and lists as nested tuples of plain Python numbers (NumPy scalars as numbers), so
+    a setting can be part of a hashable record (a static jit argument)."""
+    if isinstance(value, (np.ndarray, np.generic)):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return tuple(hashable(v) for v in value)
+    return value
+
+
 def positive_float(name: str, value) -> float:
     try:
         v = float(value)

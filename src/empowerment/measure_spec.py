@@ -31,20 +31,6 @@ DEFAULT_DT = 1e-3
 GENERALIZED = "generalized"
 
 
-def _frozen(value):
-    """Lists and arrays as nested tuples, so the spec is hashable (a static jit argument)."""
-    if value is None:
-        return None
-    arr = np.asarray(value)
-    if arr.ndim == 0:
-        return arr.item()
-
-    def tuples(v):
-        return tuple(tuples(u) for u in v) if isinstance(v, list) else v
-
-    return tuples(arr.tolist())
-
-
 @dataclasses.dataclass(frozen=True)
 class MeasureSpec:
     r"""The settings of one measure $\mathcal C^{T_e,T_a,\Delta T}$.
@@ -88,7 +74,7 @@ class MeasureSpec:
             _checks.steps_from_seconds("horizon", self.horizon, self.dt)
         object.__setattr__(self, "power", _checks.nonnegative_float("power", self.power))
         for name in ("obs_noise", "process_noise", "observation"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, _checks.hashable(getattr(self, name)))
         if np.ndim(self.obs_noise) == 0:
             _checks.positive_float("obs_noise", self.obs_noise)
         if np.ndim(self.process_noise) == 0:

@@ -24,7 +24,7 @@ from typing import Any, Callable
 import jax.numpy as jnp
 import numpy as np
 
-from .._checks import EmpowermentError
+from .._checks import EmpowermentError, hashable
 
 
 def wrap_angle(theta):
@@ -121,7 +121,7 @@ class Task:
             raise EmpowermentError(f"task goal_tolerance must be a positive angle [rad], got {self.goal_tolerance!r}")
         object.__setattr__(self, "goal_tolerance", float(self.goal_tolerance))
         pairs = {name: dict(getattr(self, name)) for name in ("controller", "excursions")}
-        object.__setattr__(self, "controller", tuple((str(k), _frozen(v)) for k, v in pairs["controller"].items()))
+        object.__setattr__(self, "controller", tuple((str(k), hashable(v)) for k, v in pairs["controller"].items()))
         object.__setattr__(self, "excursions", tuple((str(k), int(i)) for k, i in pairs["excursions"].items()))
         try:
             hash(self)
@@ -161,15 +161,6 @@ class Task:
 
     def replace(self, **changes) -> "Task":
         return dataclasses.replace(self, **changes)
-
-
-def _frozen(value):
-    """Lists (and arrays) as tuples, recursively, so a setting is hashable."""
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if isinstance(value, (list, tuple)):
-        return tuple(_frozen(v) for v in value)
-    return value
 
 
 def require_task(system, needed_for: str) -> Task:
