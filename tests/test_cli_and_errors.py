@@ -87,6 +87,8 @@ def test_bad_input_exits_2_with_message(args, needle, capsys):
     ["value", "pendulum", "--state", "0,0", "--power", "x"],
     ["value", "pendulum", "--state", "0,0", "--measure", "nope"],
     ["value", "pendulum"],
+    ["control", "pendulum", "--out", ""],
+    ["landscape", "pendulum", "--out", " "],
 ])
 def test_malformed_cli_values_exit_2(args, capsys):
     # One line naming what was wrong and pointing to --help; no usage block, no traceback.

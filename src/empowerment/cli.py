@@ -116,6 +116,13 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _folder(text: str) -> Path:
+    """An output folder: any path but the empty one (which would mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder, got an empty path")
+    return Path(text)
+
+
 def _spec(args, **overrides):
     """The `MeasureSpec` of the measure flags."""
     from .measure_spec import MeasureSpec
@@ -373,7 +380,7 @@ def _options() -> dict[str, list[Option]]:
             Option("catch", "optional extension, not the paper's rule: a clipped LQR takes over inside its "
                             "estimated region of attraction around upright (systems whose task has a "
                             "calibrated level; see empowerment.catch)", choices=("lqr",)),
-            Option("out", "write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR", Path,
+            Option("out", "write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR", _folder,
                    metavar="DIR"),
             Option("force", "overwrite existing files in --out", kind="flag", default=False),
             out_json,
@@ -391,14 +398,14 @@ def _options() -> dict[str, list[Option]]:
             Option("seed", "seed of the overlaid episode (default 0)", int, 0),
             Option("chunk", "states per compiled call and per saved chunk", _positive_int, 2048),
             Option("no-progress", "no progress bar on stderr", kind="flag", default=False),
-            Option("out", "output folder", Path, required=True, metavar="DIR"),
+            Option("out", "output folder", _folder, required=True, metavar="DIR"),
             Option("force", "overwrite existing files in DIR", kind="flag", default=False),
             Option("json", "print JSON", kind="flag", default=False),
         ],
         "reproduce": [
             Option("quick", "coarse grids and short episodes (under 2 minutes)", kind="flag", default=False),
             Option("seed", "random seed (default 0)", int, 0),
-            Option("out", "output folder", Path, required=True, metavar="DIR"),
+            Option("out", "output folder", _folder, required=True, metavar="DIR"),
             Option("force", "overwrite existing files in DIR", kind="flag", default=False),
             Option("json", "print JSON", kind="flag", default=False),
         ],
