@@ -162,3 +162,16 @@ def test_fig3_convergence_orders():
     euler, rk4 = rows["euler"][:-1] / rows["euler"][1:], rows["rk4"][:-1] / rows["rk4"][1:]
     assert np.all((euler > 3.0) & (euler < 5.0)), euler
     assert np.all((rk4 > 12.0) & (rk4 < 20.0)), rk4
+
+
+@pytest.mark.parametrize("name, expected", [("theta_dot", r"$\dot{\theta}$"), ("theta1_dot", r"$\dot{\theta}_1$"),
+                                            ("q_dot", r"$\dot{q}$"), ("my_var_dot", r"$\dot{my\_var}$"),
+                                            ("x0", "$x0$")])
+def test_axis_symbols_of_any_state_name_are_valid_mathtext(name, expected):
+    # A user's state names (examples/own_system.py has q, q_dot) must render, not crash savefig.
+    from matplotlib.mathtext import MathTextParser
+
+    from empowerment import plotting
+
+    assert plotting.symbol(name) == expected
+    MathTextParser("agg").parse(plotting.symbol(name))

@@ -26,7 +26,11 @@ MEASURE_LABELS = {"empowerment": "empowerment", "kicked-cef": "kicked CEF",
 def symbol(name: str) -> str:
     """Mathtext for a state name: theta_dot → $\\dot\\theta$, theta1 → $\\theta_1$."""
     dot = name.endswith("_dot")
-    base = _SYMBOLS.get(name[:-4] if dot else name, name.replace("_", r"\_"))
+    stem = name[:-4] if dot else name
+    if stem not in _SYMBOLS:  # a user's name, shown as written (underscores escaped)
+        text = stem.replace("_", r"\_")
+        return f"$\\dot{{{text}}}$" if dot else f"${text}$"
+    base = _SYMBOLS[stem]
     if not dot:
         return f"${base}$"
     head, _, sub = base.partition("_")
