@@ -182,3 +182,37 @@ def test_control_cli_reports_what_the_library_computes(capsys):
     for key in ("reached_at_s", "held_s", "mean_abs_action_last_5s", "action_energy"):
         assert out[key] == ref[key]
     assert out["settings"] == control.Controller().settings()
+
+
+def test_specs_and_systems_stay_hashable_and_picklable():
+    # A spec built from JAX arrays equals (and hashes like) the one built from floats, so it can be
+    # a static jit argument; a system that has been bound still pickles, and round-trips.
+    import pickle
+
+    spec = emp.MeasureSpec(dt=0.1, obs_noise=jnp.array(2.0), process_noise=jnp.eye(1))
+    same = emp.MeasureSpec(dt=0.1, obs_noise=2.0, process_noise=[[1.0]])
+    assert spec == same and hash(spec) == hash(same)
+    pend = emp.systems.pendulum()
+    x = jnp.array([0.3, 0.0])
+    value = float(spec.bind(pend)(x))
+    copy = pickle.loads(pickle.dumps(pend))
+    assert copy.name == pend.name and copy.task == pend.task and float(spec.bind(copy)(x)) == value
+
+
+def test_batched_episode_devices_follow_the_observation():
+    # Same functions and controller, different observation: 4 observed components take LAPACK's
+    # eigenvalues (one device: see empowerment.devices), 2 the closed form. The cached choice is
+    # keyed by the leaves' shapes too, so the two programs get their own entries.
+    from empowerment import devices
+    from empowerment.control import _DEVICES, _episode_devices, _episodes_jit
+
+    dp = emp.systems.double_pendulum()
+    ctl = control.default_controller(dp)
+    x0s, keys = jnp.zeros((1, 4)), jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int))
+    lapack = {obs: devices.calls_lapack(_episodes_jit, dp.replace(observation=obs), x0s, keys, controller=ctl, n=1)
+              for obs in ((0, 1), None)}
+    assert lapack == {(0, 1): False, None: True}
+    before = len(_DEVICES)
+    _episode_devices(dp.replace(observation=(0, 1)), ctl, 1)
+    _episode_devices(dp, ctl, 1)
+    assert len(_DEVICES) == before + 2

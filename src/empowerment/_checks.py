@@ -36,8 +36,8 @@ def require_concrete(what: str, hint: str, *values) -> None:
 def hashable(value):
     """Arrays and lists as nested tuples of plain Python numbers (NumPy scalars as numbers), so
     a setting can be part of a hashable record (a static jit argument)."""
-    if isinstance(value, (np.ndarray, np.generic)):
-        value = value.tolist()
+    if isinstance(value, (np.ndarray, np.generic, jax.Array)):
+        value = np.asarray(value).tolist()
     if isinstance(value, (list, tuple)):
         return tuple(hashable(v) for v in value)
     return value

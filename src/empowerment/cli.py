@@ -203,6 +203,14 @@ def cmd_control(args) -> dict:
 
         changes["catch"] = LQRCatch()
     ctl = control.default_controller(system, **changes)
+    # Check what can be checked before a simulator is made (it would stay open otherwise).
+    if args.out is not None:  # refuse an existing or unusable target before the episode runs
+        from .experiments.episode_files import EPISODE_FILES
+
+        outputs.check_targets(args.out, EPISODE_FILES, args.force)
+    x0 = None if args.x0 is None else np.array(args.x0)
+    if x0 is not None and x0.shape != (system.state_dim,):
+        raise UsageError(f"--x0 needs {system.state_dim} values ({', '.join(system.state_names)}), got {x0.size}")
     prefix, _, name = args.system.partition(":")
     if prefix == "gym":
         from .adapters import gym
@@ -216,14 +224,7 @@ def cmd_control(args) -> dict:
         plant = system
     else:
         raise UsageError("control needs a continuous-time system (a ControlSystem), gym:ENV or mujoco:MODEL")
-    if args.out is not None:  # refuse an existing or unusable target before the episode runs
-        from .experiments.episode_files import EPISODE_FILES
-
-        outputs.check_targets(args.out, EPISODE_FILES, args.force)
-    x0 = None if args.x0 is None else np.array(args.x0)
     drawn = getattr(plant, "system", plant)
-    if x0 is not None and x0.shape != (drawn.state_dim,):
-        raise UsageError(f"--x0 needs {drawn.state_dim} values ({', '.join(drawn.state_names)}), got {x0.size}")
     episode, result = control.run(plant, ctl, x0=x0, duration=args.duration, seed=args.seed)
     if args.out is not None:
         from .experiments import episode_files

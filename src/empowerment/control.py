@@ -167,7 +167,8 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller | Non
 def _episode_devices(system, controller, n) -> list:
     """`devices_for` the batched episode, decided once per program (system functions, sizes,
     controller, length): lowering an episode costs a trace."""
-    key = (jax.tree_util.tree_structure(system), controller, n)
+    leaves = tuple((np.shape(leaf), str(jnp.result_type(leaf))) for leaf in jax.tree_util.tree_leaves(system))
+    key = (jax.tree_util.tree_structure(system), leaves, controller, n)
     if key not in _DEVICES:
         one = jnp.zeros((1, system.state_dim))
         _DEVICES[key] = devices_for(_episodes_jit, system, one, jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int)),

@@ -198,9 +198,13 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
         raise EmpowermentError(f"sim_noise must be 0 for {env_id}: the environment itself is the plant and "
                                "adds no noise of ours (Acrobot-v1's own torque_noise_max is its setting)")
     env = gym.make(env_id)
-    base = env.unwrapped
-    model = matching_model(env)
-    raw = jax.jit(make_policy(model, controller))
+    try:
+        base = env.unwrapped
+        model = matching_model(env)
+        raw = jax.jit(make_policy(model, controller))
+    except BaseException:
+        env.close()
+        raise
     if env_id == "Acrobot-v1":
         torques = np.asarray(base.AVAIL_TORQUE, dtype=float)
 

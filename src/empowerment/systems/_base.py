@@ -107,6 +107,10 @@ class _System:
         """d_y, the number of observed components."""
         return int(np.shape(self.observation)[0])
 
+    def __getstate__(self):
+        # The measures memoized by `MeasureSpec.bind` are local functions: not part of the state.
+        return {k: v for k, v in vars(self).items() if k != "_bound_measures"}
+
     def replace(self, **changes):
         """A copy with some fields changed (e.g. `params=...`, `observation=(0,)`, `name=...`);
         the task travels with it unless `task=` is given."""
@@ -225,8 +229,8 @@ class DiscreteSystem(DiscreteBase):
     - `task`: the swing-up `Task` (start, goal, tolerance, controller defaults, drawing), or
       None; it travels with `replace`.
 
-    `step`, `params`, `state_dim`, `action_dim`, `dt` may be given in that order; the rest
-    are keywords.
+    `step`, `params`, `state_dim`, `action_dim`, `dt`, `noise_dim` may be given in that order;
+    the rest are keywords.
     """
 
     step: Callable[[jax.Array, jax.Array, jax.Array, PyTree], jax.Array]
@@ -235,8 +239,8 @@ class DiscreteSystem(DiscreteBase):
     action_dim: int
     dt: float
     noise_dim: int | None = None
-    integrator: str = "map"
-    noise_like_action: bool = False
+    integrator: str = dataclasses.field(default="map", kw_only=True)
+    noise_like_action: bool = dataclasses.field(default=False, kw_only=True)
 
     def __post_init__(self):
         object.__setattr__(self, "dt", positive_float("dt", self.dt))
@@ -361,10 +365,10 @@ class BlackBoxSystem(DiscreteBase):
     action_dim: int
     dt: float
     name: str = dataclasses.field(default="black-box", kw_only=True)
-    fd_step: float = float(np.finfo(float).eps ** (1 / 3))
-    jacobians: Callable[[np.ndarray, np.ndarray], tuple] | None = None
-    tangent_dim: int | None = None
-    integrator: str = "black-box"
+    fd_step: float = dataclasses.field(default=float(np.finfo(float).eps ** (1 / 3)), kw_only=True)
+    jacobians: Callable[[np.ndarray, np.ndarray], tuple] | None = dataclasses.field(default=None, kw_only=True)
+    tangent_dim: int | None = dataclasses.field(default=None, kw_only=True)
+    integrator: str = dataclasses.field(default="black-box", kw_only=True)
 
     def __post_init__(self):
         _check_dims(self.state_dim, self.action_dim)
