@@ -330,3 +330,12 @@ def test_frame_skip_sets_a_mujoco_models_step(capsys):
     assert out["settings"]["dt_s"] == pytest.approx(0.1) and out["value"] == pytest.approx(float(ref), rel=1e-12)
     assert main(["value", "pendulum", "--frame-skip", "10", "--state", "0,0"]) == 2
     assert "--frame-skip is for mujoco" in capsys.readouterr().err
+
+
+def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for argv in (["control", "pendulum", "--duration", "30"], ["landscape", "pendulum", "--grid", "3x3"]):
+        assert main([*argv, "--out", str(blocker / "sub")]) == 2
+        err = capsys.readouterr().err
+        assert "cannot be created" in err and str(blocker / "sub") in err and err.count("\n") == 1

@@ -244,18 +244,15 @@ def _raise_nonfinite(system, x0, T_e):
     )
 
 
-def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
-                units: str = "nats", method: str = "auto"):
-    r"""Empowerment $\mathcal C^{T_e,T_e,0}$: actions at every step, the final state observed.
-
-    **Arguments:**
+#: The arguments the three named measures share, written once (`power` differs: the budget of
+#: a window of actions, or of a single kick).
+_NAMED_ARGUMENTS = """**Arguments:**
 
     - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
       `discretize`d first).
     - `x0`: the state, shape (d_x,) (a black box's own coordinates).
     - `T_e`: the horizon in steps (time T_e·Δt).
-    - `power`: the budget P ≥ 0 (default 1): the total action energy
-      $\int|a|^2dt = \sum_k|a_k|^2\Delta t$ over the action window (units of action² · s).
+    - `power`: POWER
     - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
       (d_y, d_y) covariance R, at every observed step; must be positive definite.
     - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
@@ -264,63 +261,53 @@ def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise
     - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
       `channel_gains`).
 
-    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`.
+    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`."""
+
+
+def _named_measure_arguments(power: str):
+    """Put the shared argument list, with this measure's `power` text, into its docstring."""
+    def decorate(fn):
+        fn.__doc__ = fn.__doc__.replace("ARGUMENTS", _NAMED_ARGUMENTS.replace("POWER", power))
+        return fn
+    return decorate
+
+
+@_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
+                                "      $\\int|a|^2dt = \\sum_k|a_k|^2\\Delta t$ over the action window (units of "
+                                "action² · s).")
+def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
+                units: str = "nats", method: str = "auto"):
+    r"""Empowerment $\mathcal C^{T_e,T_e,0}$: actions at every step, the final state observed.
+
+    ARGUMENTS
     """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=T_e, delta_T=0, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
                                    units=units, method=method)
 
 
+@_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
+                                "      $|a_0|^2\\Delta t$ of the single kick at step 0 (units of action² · s).")
 def kicked_cef(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
                units: str = "nats", method: str = "auto"):
     r"""Kicked causal entropic forcing $\mathcal C^{T_e,1,0}$: one action at step 0, the whole
     trajectory $x_1..x_{T_e}$ observed.
 
-    **Arguments:**
-
-    - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
-      `discretize`d first).
-    - `x0`: the state, shape (d_x,) (a black box's own coordinates).
-    - `T_e`: the horizon in steps (time T_e·Δt).
-    - `power`: the budget P ≥ 0 (default 1): the total action energy
-      $|a_0|^2\Delta t$ of the single kick at step 0 (units of action² · s).
-    - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
-      (d_y, d_y) covariance R, at every observed step; must be positive definite.
-    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
-      0 (default) for none.
-    - `units`: "nats" (default) or "bits".
-    - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
-      `channel_gains`).
-
-    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`.
+    ARGUMENTS
     """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=0, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
                                    units=units, method=method)
 
 
+@_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
+                                "      $|a_0|^2\\Delta t$ of the single kick at step 0 (units of action² · s).")
 def controlled_lyapunov(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
                         units: str = "nats", method: str = "auto"):
     r"""Controlled Lyapunov measure $\mathcal C^{T_e,1,T_e-1}$: one action at step 0, the state at
     $T_e$ observed (the finite-horizon form of eq. LyapExp).
 
-    **Arguments:**
-
-    - `system`: a `DiscreteSystem` or `BlackBoxSystem` (a continuous `ControlSystem` must be
-      `discretize`d first).
-    - `x0`: the state, shape (d_x,) (a black box's own coordinates).
-    - `T_e`: the horizon in steps (time T_e·Δt).
-    - `power`: the budget P ≥ 0 (default 1): the total action energy
-      $|a_0|^2\Delta t$ of the single kick at step 0 (units of action² · s).
-    - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
-      (d_y, d_y) covariance R, at every observed step; must be positive definite.
-    - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
-      0 (default) for none.
-    - `units`: "nats" (default) or "bits".
-    - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
-      `channel_gains`).
-
-    **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`.
+    ARGUMENTS
     """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=T_e - 1, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
