@@ -41,10 +41,11 @@ from .controller import (
 from .devices import devices_for
 from .discretize import discretize
 from .host_control import run_host_episode
+from .planner import make_planner
 from .systems import ControlSystem, wrap_angle
 
 __all__ = ["RULES", "Controller", "Decision", "Episode", "HostPlant", "SimulatedPlant", "candidate_grid",
-           "default_controller", "episode_metrics", "make_policy", "run", "run_episode", "run_episodes",
+           "default_controller", "episode_metrics", "make_candidate_score", "make_decider", "make_policy", "run", "run_episode", "run_episodes",
            "select", "summarize", "wrap_angle"]
 
 EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode, for d_x <= 2
@@ -59,20 +60,19 @@ def episode_unroll(state_dim: int) -> int:
     return EPISODE_UNROLL if state_dim <= 2 else 1
 
 
-def make_policy(system: ControlSystem, controller: Controller):
-    r"""The decision rule of `controller` on the JAX model `system` as a pure function
-    `policy(x, key) -> (action, score)`.
+def make_candidate_score(system: ControlSystem, controller: Controller, score=None):
+    r"""The expected score of holding a candidate action, `value(x, a, key)` [nats] (pure JAX).
 
-    Each candidate is held for the lookahead with RK4 steps of `lookahead_dt` (with sampled
-    noise η when `lookahead_noise` > 0, the same draws for every candidate), the state reached
-    is scored by `controller.measure` bound to `system`, and `select` picks the action;
-    "gradient" then ascends the score by autodiff."""
+    The candidate $a$ (d_a,) is held for the lookahead $\Delta t'$ with RK4 steps of
+    `lookahead_dt` (with sampled noise η when `lookahead_noise` > 0: `noise_samples` draws from
+    `key`, the same for every candidate), and the state reached is scored by `score` (default:
+    `controller.measure` bound to `system`; any smooth $x \mapsto$ scalar, e.g. a closed form in
+    a test)."""
     if not isinstance(system, ControlSystem):
         raise EmpowermentError("the controller needs a continuous-time ControlSystem (it discretizes it twice: "
                                "for the measure and for the lookahead)")
     d = controller.decision
-    bound = require_bound(system)
-    measure = controller.measure.bind(system)
+    measure = controller.measure.bind(system) if score is None else score
     rollout = discretize(system, dt=d.lookahead_dt, method="rk4")
     n_look = d.lookahead_steps()
     dw = system.noise_dim
@@ -93,12 +93,30 @@ def make_policy(system: ControlSystem, controller: Controller):
         y, _ = jax.lax.scan(body, x, w, unroll=min(n_look, 10))
         return y
 
-    def score(x, a, key):
+    def value(x, a, key):
         if d.lookahead_noise == 0:  # deterministic rollout: one sample, no random numbers
             return measure(reached(x, a, key))
         keys = jax.random.split(key, d.noise_samples)
         return jnp.mean(jax.vmap(lambda k: measure(reached(x, a, k)))(keys))
 
+    return value
+
+
+def make_policy(system: ControlSystem, controller: Controller, score=None):
+    r"""The decision rule of `controller` on the JAX model `system` as a pure function
+    `policy(x, key) -> (action, score)`.
+
+    Each candidate is scored by `make_candidate_score` (held for the lookahead, the state
+    reached scored by `controller.measure`, or by `score` if given) and `select` picks the
+    action; "gradient" then ascends the score by autodiff. Rule "plan" keeps a plan from one
+    decision to the next, so it is not a function of the state alone: see `make_decider`."""
+    d = controller.decision
+    if d.rule == "plan":
+        raise EmpowermentError("rule='plan' keeps its plan between decisions and runs in compiled episodes on a "
+                               "JAX model (a ControlSystem); use empowerment.control.run on the model, or "
+                               "make_decider")
+    value = make_candidate_score(system, controller, score=score)
+    bound = require_bound(system)
     grid = candidate_grid(bound, d.n_candidates, system.action_dim)
     if d.rule == "parabola" and system.action_dim != 1:
         raise EmpowermentError(f"rule='parabola' needs a one-dimensional action (action_dim = "
@@ -106,18 +124,38 @@ def make_policy(system: ControlSystem, controller: Controller):
 
     def policy(x, key):
         # Common random numbers: every candidate sees the same noise samples.
-        scores = jax.vmap(lambda a: score(x, a, key))(grid)
+        scores = jax.vmap(lambda a: value(x, a, key))(grid)
         a, s = select(d.rule, grid, scores, bound)
         if d.rule != "gradient":
             return a, s
-        grad_fn = jax.grad(lambda a: score(x, a, key))
+        grad_fn = jax.grad(lambda a: value(x, a, key))
         step = bound / (d.n_candidates - 1)
         for i in range(d.gradient_steps):  # normalized ascent from the best grid point, step halving
             g = grad_fn(a)
             a = jnp.clip(a + step * 0.5**i * g / (jnp.linalg.norm(g) + 1e-30), -bound, bound)
-        return a, score(x, a, key)
+        return a, value(x, a, key)
 
     return policy
+
+
+def make_decider(system: ControlSystem, controller: Controller):
+    r"""The decision rule of `controller` on `system` with its memory, as two pure functions
+    `(init(x0) -> memory, decide(x, key, memory) -> (action, score, memory))`.
+
+    For "plan" the memory is the plan (K, d_a) (`init` solves the first one with restarts,
+    `decide` refines and shifts it; the score is the plan's objective $J$ [nats], see
+    `empowerment.planner`); for the paper's rules it is empty and `decide` is `make_policy`."""
+    if controller.decision.rule == "plan":
+        if not isinstance(system, ControlSystem):
+            raise EmpowermentError("rule='plan' needs a continuous-time ControlSystem to roll its plans out")
+        planner = make_planner(system, controller)
+
+        def decide(x, key, plan):
+            return planner.decide(x, plan)
+
+        return planner.initial, decide
+    policy = make_policy(system, controller)
+    return (lambda x0: ()), (lambda x, key, memory: (*policy(x, key), memory))
 
 
 # ------------------------------------------------------------------------------- compiled episodes
@@ -190,17 +228,17 @@ def _episode(system, x0, key, *, controller, n):
     # `system` is a traced pytree argument: one compiled program serves every system with the
     # same functions and shapes, whatever its parameter values.
     c, p = controller, controller.plant
-    policy = make_policy(system, c)
+    init, decide = make_decider(system, c)
     plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
     plant_noise = np.sqrt(p.sim_noise / p.decision_dt)
     noisy_plant = p.sim_noise > 0
-    unroll = episode_unroll(system.state_dim)
+    unroll = 1 if c.decision.rule == "plan" else episode_unroll(system.state_dim)
     catch = None if c.catch is None else c.catch.bind(system, p.decision_dt)
 
     def body(carry, k):
-        x, caught = carry
+        x, caught, memory = carry
         k_policy, k_plant = jax.random.split(k) if noisy_plant else (k, None)
-        a, s = policy(x, k_policy)
+        a, s, memory = decide(x, k_policy, memory)
         if catch is not None:  # the optional catch (not the paper's rule): the latch rides in the carry
             caught = catch.update(caught, x)
             a = jnp.where(caught, catch.action(x), a)
@@ -209,10 +247,11 @@ def _episode(system, x0, key, *, controller, n):
         else:
             w = jnp.zeros(system.noise_dim, dtype=x.dtype)
         xn = plant.step(x, a, w, plant.params)
-        return (xn, caught), (xn, a, s)
+        return (xn, caught, memory), (xn, a, s)
 
     keys = jax.random.split(key, n)
-    _, (xs, actions, scores) = jax.lax.scan(body, (x0, jnp.asarray(False)), keys, unroll=unroll)
+    carry = (x0, jnp.asarray(False), init(x0))
+    _, (xs, actions, scores) = jax.lax.scan(body, carry, keys, unroll=unroll)
     times = jnp.arange(n + 1) * p.decision_dt
     return Episode(times, jnp.concatenate([x0[None], xs]), actions, scores)
 

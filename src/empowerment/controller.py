@@ -33,15 +33,19 @@ from . import _checks
 from ._checks import EmpowermentError
 from .discretize import INTEGRATORS
 from .measure_spec import MeasureSpec
+from .planner import check_plan_decision
 
-RULES = ("grid", "parabola", "gradient")
+RULES = ("grid", "parabola", "gradient", "plan")
+PLAN_OBJECTIVES = ("sum", "end")
 
 
 @dataclasses.dataclass(frozen=True)
 class Decision:
     r"""How candidate actions are proposed, scored and chosen.
 
-    - `rule`: "grid", "parabola" (exactly 3 candidates, $d_a = 1$) or "gradient".
+    - `rule`: "grid", "parabola" (exactly 3 candidates, $d_a = 1$), "gradient" (the paper's
+      rule and its variants) or "plan" (the receding-horizon planner of `empowerment.planner`,
+      an extension: it maximizes the measure summed along a plan, with no reward).
     - `n_candidates`: candidates per action axis, evenly over $[-b, b]$ (grid and gradient start).
     - `gradient_steps`: projected, normalized ascent steps of "gradient" (step halving).
     - `lookahead`: $\Delta t'$ [s], how long a candidate is held before its state is scored
@@ -51,6 +55,11 @@ class Decision:
       for every candidate: common random numbers).
     - `lookahead_noise`: Wiener intensity of the noise η in the lookahead rollouts
       [(action unit)²/s]; 0: deterministic rollouts (M is moot).
+    - `plan_horizon`: the planner's horizon $K\tau$ [s]; the segment $\tau$ is the decision step.
+    - `plan_segments`: K, the plan's piecewise-constant action segments.
+    - `plan_objective`: "sum" (the measure summed over the segment ends) or "end" (the last only).
+    - `plan_iterations`: projected Newton iterations per decision (from the shifted plan).
+    - `plan_start_iterations`: iterations of each of the first decision's starts (−b, 0, +b).
     """
 
     rule: str = "parabola"
@@ -60,6 +69,11 @@ class Decision:
     lookahead_dt: float = 0.01
     noise_samples: int = 1
     lookahead_noise: float = 0.0
+    plan_horizon: float = 2.0
+    plan_segments: int = 20
+    plan_objective: str = "sum"
+    plan_iterations: int = 4
+    plan_start_iterations: int = 20
 
     def __post_init__(self):
         _checks.choice("rule", self.rule, RULES)
@@ -73,6 +87,20 @@ class Decision:
             raise EmpowermentError("rule='parabola' uses exactly 3 candidates; set n_candidates=3")
         if self.lookahead > 0:
             _checks.steps_from_seconds("lookahead", self.lookahead, self.lookahead_dt)
+        _checks.positive_float("plan_horizon", self.plan_horizon)
+        _checks.step_count("plan_segments", self.plan_segments, 1)
+        _checks.choice("plan_objective", self.plan_objective, PLAN_OBJECTIVES)
+        _checks.step_count("plan_iterations", self.plan_iterations, 1)
+        _checks.step_count("plan_start_iterations", self.plan_start_iterations, 1)
+        if self.rule == "plan":
+            self.segment_steps()
+            if self.lookahead_noise > 0:
+                raise EmpowermentError("rule='plan' rolls its plans out without noise; set lookahead_noise=0")
+
+    def segment_steps(self) -> int:
+        """Rollout steps of `lookahead_dt` per plan segment of `plan_horizon/plan_segments` s."""
+        return _checks.steps_from_seconds("plan segment (plan_horizon/plan_segments)",
+                                          self.plan_horizon / self.plan_segments, self.lookahead_dt)
 
     def lookahead_steps(self, dt: float | None = None) -> int:
         """Steps of the lookahead rollout, of `dt` seconds (default `lookahead_dt`)."""
@@ -132,6 +160,8 @@ class Controller:
                                    f"got {self.catch!r}")
         if self.measure.dt is None:
             raise EmpowermentError("the controller's measure needs its step: MeasureSpec(dt=...)")
+        if self.decision.rule == "plan":
+            check_plan_decision(self.decision, self.plant.decision_dt)
 
     @classmethod
     def from_settings(cls, **settings) -> "Controller":
@@ -142,7 +172,11 @@ class Controller:
         """A copy with fields changed by their flat names: any field of `MeasureSpec`
         (`measure="kicked-cef"`, `horizon`, `dt`, `power`, ...), of `Decision` (`lookahead`,
         `rule`, ...) or of `SimulatedPlant` (`decision_dt`, `sim_noise`, ...), or a whole part
-        (`measure=MeasureSpec(...)`, `decision=...`, `plant=...`, `catch=...`)."""
+        (`measure=MeasureSpec(...)`, `decision=...`, `plant=...`, `catch=...`).
+
+        With rule "plan" and no `decision_dt` given, the decision step becomes the plan's
+        segment τ = `plan_horizon/plan_segments` and `sim_substeps` keeps the plant's
+        integration step (τ must be a whole number of it)."""
         parts = {name: {} for name in _PARTS}
         whole = {}
         for key, value in settings.items():
@@ -156,8 +190,17 @@ class Controller:
             parts[owner][key] = value
         changed = {name: (whole[name] if name in whole else getattr(self, name)) for name in (*_PARTS, "catch")}
         for name, fields in parts.items():
-            if fields:
+            if fields and name != "plant":
                 changed[name] = dataclasses.replace(changed[name], **fields)
+        plant = parts["plant"]
+        if changed["decision"].rule == "plan" and "decision_dt" not in plant and "plant" not in whole:
+            old = changed["plant"]
+            tau = changed["decision"].plan_horizon / changed["decision"].plan_segments
+            h = old.decision_dt / old.sim_substeps
+            plant = {"decision_dt": tau, "sim_substeps": _checks.steps_from_seconds(
+                "plan segment (the plant's integration step must divide it)", tau, h), **plant}
+        if plant:
+            changed["plant"] = dataclasses.replace(changed["plant"], **plant)
         return Controller(**changed)
 
     @property

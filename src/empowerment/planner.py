@@ -1,0 +1,191 @@
+r"""The reward-free receding-horizon planner: maximize the measure along a plan of actions.
+
+At each decision the planner chooses a plan $u = (u_0, \dots, u_{K-1})$ of $K$
+piecewise-constant action segments of $\tau$ seconds each (a horizon of $K\tau$), inside the
+action box $|u_{k,i}| \le b$, that maximizes
+
+$$J(x, u) = \sum_{k=1}^{K} w_k\,\mathcal C\big(x_k(x, u)\big), \qquad
+w_k = 1 \text{ ("sum") or } w_k = [k = K] \text{ ("end")},$$
+
+where $x_k$ is the state reached from $x$ after $k$ segments (RK4 steps of `lookahead_dt`
+seconds on the JAX model) and $\mathcal C$ the controller's measure. The first segment's
+action is applied for one decision step ($\tau$ seconds: the planner decides once per
+segment), and the next plan starts from this one shifted by one segment.
+
+**No reward.** The objective is the measure alone: no distance to upright, no energy term, no
+knowledge of the goal. The task's goal is used only to report an episode.
+
+**Solver.** Projected modified Newton on the box (Bertsekas' two-metric projection), compiled:
+
+- the gradient is exact, $\nabla_u J = \sum_k w_k S_k^\top \nabla\mathcal C(x_k)$ with the
+  rollout sensitivities $S_k = \partial x_k/\partial u$ (forward mode);
+- the curvature is the measure's, $H = \sum_k w_k S_k^\top \nabla^2\mathcal C(x_k)\,S_k$ (the
+  rollout's own curvature is left out: it vanishes at an equilibrium, where the dynamics are
+  linear to first order, and the line search keeps every step an ascent elsewhere);
+- components at (or within a small margin of) the bound whose gradient points outward are
+  held; on the others the Newton step uses $H$ with its eigenvalues replaced by
+  $-\max(|\lambda|, \epsilon)$ (an ascent direction even where $J$ is not concave);
+- the next plan is the best of fixed fractions of the projected Newton step and of the
+  projected Cauchy step along the gradient, all tried at once (0 included, so no iteration
+  lowers $J$).
+
+The first decision starts from the warm start and from the constant plans $-b$, $0$ and $+b$
+and keeps the best; later decisions refine the shifted plan only. Sampling methods are not
+offered: near upright the objective is flat to the fifth digit and sampling cannot resolve it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import EmpowermentError
+from .discretize import discretize
+
+#: Fractions of the projected Newton step tried in parallel at each iteration.
+STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.1, 0.03, 0.0)
+#: Fractions of the projected Cauchy (gradient) step tried beside them: they make progress where
+#: the clipped Newton step does not (a bound about to be hit).
+GRADIENT_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
+#: Components within this fraction of the bound (or of the gradient step) are held if pushed out.
+ACTIVE_MARGIN = 1e-2
+#: Eigenvalues of the curvature are kept at least this fraction of the largest in magnitude.
+EIGEN_FLOOR = 1e-6
+
+
+class Planner(NamedTuple):
+    """The planner of one system and controller, as pure functions (see the module docstring).
+
+    - `initial(x)`: the first plan (K, d_a), solved from the warm start 0 and the constant
+      plans $-b, 0, +b$.
+    - `decide(x, plan) -> (action, objective, next_plan)`: refines `plan` at `x`, returns its
+      first action (d_a,), the objective $J$ [nats, summed over the segment ends] and the plan
+      shifted by one segment for the next decision.
+    - `objective(x, plan)`: $J(x, u)$.
+    - `solve(x, plan, iterations)`: `iterations` projected Newton steps from `plan`.
+    - `segments`, `segment_s`: K and τ [s].
+    """
+
+    initial: object
+    decide: object
+    objective: object
+    solve: object
+    segments: int
+    segment_s: float
+
+
+def segment_ends(rollout, x, plan, steps_per_segment: int):
+    r"""The states $x_1..x_K$ (K, d_x) reached from `x` by holding each row of `plan` (K, d_a)
+    for `steps_per_segment` steps of the discrete `rollout` (no noise)."""
+    noise = jnp.zeros(rollout.noise_dim, dtype=jnp.result_type(x, float))
+
+    def segment(y, a):
+        y = jax.lax.scan(lambda z, _: (rollout.step(z, a, noise, rollout.params), None), y, None,
+                         length=steps_per_segment)[0]
+        return y, y
+
+    return jax.lax.scan(segment, x, plan)[1]
+
+
+def gradient_and_hessian(score):
+    r"""$x \mapsto (\nabla s(x), \nabla^2 s(x))$ of a scalar function, both by forward mode
+    (forward over forward compiles several times faster than `jax.hessian` here, and a state
+    has only d_x tangents)."""
+    inner = jax.jacfwd(score)
+
+    def both(x):
+        H, g = jax.jacfwd(lambda y: (inner(y), inner(y)), has_aux=True)(x)
+        return g, H
+
+    return both
+
+
+def make_planner(system, controller, score=None) -> Planner:
+    r"""The planner of `controller` (its `decision.rule` must be "plan") on the JAX model
+    `system` (a `ControlSystem`).
+
+    **Arguments:** `system` the model the plans are rolled out on; `controller` a `Controller`
+    whose decision gives K (`plan_segments`), the horizon (`plan_horizon` [s]), the objective
+    (`plan_objective`), the iterations (`plan_iterations` per decision, `plan_start_iterations`
+    at the first) and the rollout step (`lookahead_dt` [s]); `score` the state function
+    maximized (default: `controller.measure` bound to `system`; any smooth $x \mapsto$ scalar
+    for tests).
+
+    **Returns:** a `Planner`."""
+    from .controller import require_bound
+
+    d = controller.decision
+    if d.rule != "plan":
+        raise EmpowermentError(f"make_planner needs decision rule 'plan', got {d.rule!r}")
+    bound = require_bound(system)
+    score = controller.measure.bind(system) if score is None else score
+    rollout = discretize(system, dt=d.lookahead_dt, method="rk4")
+    K, d_a = d.plan_segments, system.action_dim
+    tau = d.plan_horizon / K
+    m = d.segment_steps()
+    weights = jnp.ones(K) if d.plan_objective == "sum" else jnp.zeros(K).at[-1].set(1.0)
+    score_derivatives = jax.vmap(gradient_and_hessian(score))
+
+    def ends(x, u):
+        return segment_ends(rollout, x, u, m)
+
+    def objective(x, u):
+        return jnp.sum(weights * jax.vmap(score)(ends(x, u)))
+
+    def newton_step(x, u):
+        n = K * d_a
+        S = jax.jacfwd(ends, argnums=1)(x, u).reshape(K, system.state_dim, n)
+        g_c, H_c = score_derivatives(ends(x, u))
+        g = jnp.einsum("k,kin,ki->n", weights, S, g_c)
+        H = jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S)
+        flat = u.reshape(n)
+        # The Cauchy step along the gradient (exact on the local quadratic model when H < 0).
+        curvature = g @ H @ g
+        cauchy = jnp.where(curvature < 0, (g @ g) / jnp.where(curvature < 0, -curvature, 1.0),
+                           bound / (jnp.max(jnp.abs(g)) + 1e-300))
+        # ε-active set (Bertsekas): near a bound, with the gradient pointing out, a component is held.
+        eps = jnp.minimum(ACTIVE_MARGIN * bound, jnp.max(jnp.abs(flat - jnp.clip(flat + cauchy * g, -bound, bound))))
+        held = ((flat >= bound - eps) & (g > 0)) | ((flat <= -bound + eps) & (g < 0))
+        free = ~held
+        M = jnp.where(free[:, None] & free[None, :], H, 0.0)
+        lam, V = jnp.linalg.eigh(0.5 * (M + M.T))
+        floor = EIGEN_FLOOR * jnp.max(jnp.abs(lam)) + 1e-300
+        lam = -jnp.maximum(jnp.abs(lam), floor)
+        g_free = jnp.where(free, g, 0.0)
+        newton = jnp.where(free, -(V @ ((V.T @ g_free) / lam)), 0.0)
+        steps = jnp.concatenate([jnp.asarray(STEP_FRACTIONS)[:, None] * newton[None, :],
+                                 jnp.asarray(GRADIENT_FRACTIONS)[:, None] * (cauchy * g)[None, :]])
+        trials = jnp.clip(flat[None, :] + steps, -bound, bound).reshape(steps.shape[0], K, d_a)
+        values = jax.vmap(lambda v: objective(x, v))(trials)
+        values = jnp.where(jnp.isfinite(values), values, -jnp.inf)
+        best = jnp.argmax(values)
+        return trials[best], values[best]
+
+    def solve(x, u, iterations: int):
+        u = jnp.clip(jnp.asarray(u, dtype=jnp.result_type(x, float)), -bound, bound)
+        # A loop, not unrolled: one copy of the Newton step in the compiled program.
+        return jax.lax.fori_loop(0, iterations, lambda i, uv: newton_step(x, uv[0]), (u, objective(x, u)))
+
+    def initial(x):
+        starts = jnp.stack([jnp.full((K, d_a), c, dtype=jnp.result_type(x, float)) for c in (-bound, 0.0, bound)])
+        plans, values = jax.vmap(lambda u: solve(x, u, d.plan_start_iterations))(starts)
+        return plans[jnp.argmax(values)]
+
+    def decide(x, u):
+        u, value = solve(x, u, d.plan_iterations)
+        shifted = jnp.concatenate([u[1:], u[-1:]], axis=0)
+        return u[0], value, shifted
+
+    return Planner(initial, decide, objective, solve, K, tau)
+
+
+def check_plan_decision(decision, decision_dt: float) -> None:
+    """Refuse a planner whose segment τ differs from the decision step `decision_dt` [s]."""
+    tau = decision.plan_horizon / decision.plan_segments
+    if not np.isclose(tau, decision_dt, rtol=1e-9, atol=0):
+        raise EmpowermentError(
+            f"rule='plan' decides once per segment: decision_dt must equal plan_horizon/plan_segments = "
+            f"{decision.plan_horizon:g}/{decision.plan_segments} = {tau:g} s, got decision_dt = {decision_dt:g} s")

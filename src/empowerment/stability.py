@@ -1,0 +1,255 @@
+r"""Can a measure-driven controller hold an equilibrium? Its closed loop, linearized.
+
+Near an equilibrium $x^\star$ where the decision rule is smooth, the controller is a feedback
+$a(x)$ with $a(x^\star) = a^\star$, and one decision step of the closed loop is
+$x \mapsto \Phi(x, a(x))$, with $\Phi$ the true plant's step over the decision step. Its
+Jacobian
+
+$$J_{\mathrm{cl}} = \frac{\partial\Phi}{\partial x} + \frac{\partial\Phi}{\partial a}\,K,
+\qquad K = \frac{\partial a}{\partial x}\Big|_{x^\star},$$
+
+decides it: the spectral radius $\rho(J_{\mathrm{cl}}) < 1$ and the controller holds $x^\star$
+from small offsets; $\rho > 1$ and it cannot hold it from any offset, however small (the offset
+grows by $\rho$ per decision step, an e-folding time of $\Delta t_{\mathrm{dec}}/\ln\rho$). The
+open loop ($a \equiv a^\star$) is $\partial\Phi/\partial x$ alone.
+
+How $K$ is found, by rule (all by automatic differentiation, in float64):
+
+- "parabola" (the paper's rule): differentiate the rule itself, through the lookahead rollout,
+  the measure and the parabola's vertex;
+- "gradient": the rule ascends the score to its local maximum $a(x)$, so
+  $K = -S_{aa}^{-1}S_{ax}$ (implicit function theorem on $\partial_a S = 0$), at the maximum
+  found from the rule's own answer by Newton steps;
+- "plan": likewise at the converged optimal plan, $\partial u^\star/\partial x =
+  -H_{uu}^{-1}H_{ux}$ over the plan components not held at the bound (the exact Hessian of
+  the planner's objective), and $K$ its first segment's rows;
+- "grid" is piecewise constant ($K = 0$ almost everywhere): refused.
+
+Coordinates the task marks free at the goal (the cart position) are left out of the
+eigenvalues: nothing depends on them, so they add an eigenvalue 1 that says nothing about
+holding the pole.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _checks
+from ._checks import EmpowermentError
+from .controller import Controller, default_controller
+from .discretize import discretize
+from .systems import ControlSystem
+from .systems.task import require_task
+
+#: Newton steps that polish the "gradient" rule's answer into the score's local maximum.
+MAXIMIZER_STEPS = 20
+#: Extra projected Newton iterations that converge the plan before it is differentiated.
+PLAN_POLISH_ITERATIONS = 40
+
+
+class Stability(NamedTuple):
+    r"""The linearized closed loop at an equilibrium (see the module docstring).
+
+    - `spectral_radius`: $\rho(J_{\mathrm{cl}})$ per decision step (< 1: it holds).
+    - `eigenvalues`: of $J_{\mathrm{cl}}$ (complex, over the coordinates that are not free).
+    - `gain`: $K = \partial a/\partial x$, (d_a, d_x) [action unit per state unit].
+    - `open_loop_spectral_radius`, `open_loop_eigenvalues`: the same with $a \equiv a^\star$.
+    - `at`: $x^\star$ (d_x,); `action`: $a^\star$ (d_a,);
+    - `residual`: $|\Phi(x^\star, a^\star) - x^\star|$ (0 at an equilibrium of the closed loop);
+    - `decision_dt`: the decision step [s]; `rule`: the decision rule.
+    """
+
+    spectral_radius: float
+    eigenvalues: np.ndarray
+    gain: np.ndarray
+    open_loop_spectral_radius: float
+    open_loop_eigenvalues: np.ndarray
+    at: np.ndarray
+    action: np.ndarray
+    residual: float
+    decision_dt: float
+    rule: str
+
+    @property
+    def holds(self) -> bool:
+        """Whether the controller holds `at` from small offsets ($\\rho < 1$)."""
+        return bool(self.spectral_radius < 1.0)
+
+    @property
+    def growth_per_s(self) -> float:
+        r"""$\ln\rho/\Delta t_{\mathrm{dec}}$ [1/s]: the rate small offsets grow (> 0) or decay (< 0)."""
+        return float(np.log(self.spectral_radius) / self.decision_dt)
+
+    def to_dict(self) -> dict:
+        """The report as plain JSON-able numbers (complex eigenvalues as [re, im] pairs)."""
+        def pairs(z):
+            return [[float(v.real), float(v.imag)] for v in np.asarray(z)]
+
+        return {"spectral_radius": float(self.spectral_radius), "eigenvalues": pairs(self.eigenvalues),
+                "gain": np.asarray(self.gain).tolist(),
+                "open_loop_spectral_radius": float(self.open_loop_spectral_radius),
+                "open_loop_eigenvalues": pairs(self.open_loop_eigenvalues),
+                "at": np.asarray(self.at).tolist(), "action": np.asarray(self.action).tolist(),
+                "residual": float(self.residual), "decision_dt_s": float(self.decision_dt), "rule": self.rule,
+                "holds": self.holds, "growth_per_s": self.growth_per_s}
+
+
+def feedback(system: ControlSystem, controller: Controller, score=None):
+    r"""The controller's smooth feedback $x \mapsto a(x)$ and its gain function $x \mapsto K(x)$.
+
+    **Arguments:** `system` the JAX model; `controller` its `Controller` (rule "parabola",
+    "gradient" or "plan"); `score` the state function the rule maximizes (default: the
+    controller's measure bound to `system`).
+
+    **Returns:** `(action, gain)`: `action(x)` (d_a,) and `gain(x)` (d_a, d_x), pure JAX."""
+    from . import control
+    from .planner import make_planner
+
+    rule = controller.decision.rule
+    key = jax.random.PRNGKey(0)  # common random numbers: a noisy lookahead is a fixed function of x
+    if rule == "grid":
+        raise EmpowermentError("rule 'grid' is piecewise constant (its gain is zero almost everywhere); "
+                               "the stability analysis needs rule 'parabola', 'gradient' or 'plan'")
+    if rule == "parabola":
+        policy = control.make_policy(system, controller, score=score)
+
+        def action(x):
+            return policy(x, key)[0]
+
+        return action, jax.jacfwd(action)
+    bound = float(system.action_bound)
+    if rule == "gradient":
+        policy = control.make_policy(system, controller, score=score)
+        value = control.make_candidate_score(system, controller, score=score)
+
+        def s(x, a):
+            return value(x, a, key)
+
+        def action(x):
+            a = policy(x, key)[0]
+            for _ in range(MAXIMIZER_STEPS):
+                g, H = jax.grad(s, 1)(x, a), jax.hessian(s, 1)(x, a)
+                a = jnp.clip(a - jnp.linalg.solve(H, g), -bound, bound)
+            return a
+
+        def gain(x):
+            a = action(x)
+            return _implicit_gain(jax.grad(s, 1), x, a, bound)
+
+        return action, gain
+    planner = make_planner(system, controller, score=score)
+
+    def plan(x):
+        u0 = planner.initial(x)
+        return planner.solve(x, u0, PLAN_POLISH_ITERATIONS)[0]
+
+    def action(x):
+        return plan(x)[0]
+
+    def gain(x):
+        u = plan(x)
+        shape = u.shape
+
+        def grad_flat(x, flat):
+            return jax.grad(planner.objective, 1)(x, flat.reshape(shape)).reshape(-1)
+
+        return _implicit_gain(grad_flat, x, u.reshape(-1), bound)[: shape[1]]
+
+    return action, gain
+
+
+def _implicit_gain(grad_u, x, u, bound):
+    r"""$\partial u^\star/\partial x = -H_{uu}^{-1}H_{ux}$ over the components of the maximizer
+    `u` not held at the bound (those held have zero gain), from the gradient `grad_u(x, u)`."""
+    g = grad_u(x, u)
+    H_uu = jax.jacfwd(grad_u, 1)(x, u)
+    H_ux = jax.jacfwd(grad_u, 0)(x, u)
+    held = ((u >= bound) & (g > 0)) | ((u <= -bound) & (g < 0))
+    free = ~held
+    M = jnp.where(free[:, None] & free[None, :], H_uu, 0.0) - jnp.diag(jnp.where(free, 0.0, 1.0))
+    return jnp.where(free[:, None], -jnp.linalg.solve(M, jnp.where(free[:, None], H_ux, 0.0)), 0.0)
+
+
+def plant_step(system: ControlSystem, controller: Controller):
+    """The true plant's noise-free step over one decision step, `step(x, a) -> x'`."""
+    p = controller.plant
+    plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
+    noise = jnp.zeros(system.noise_dim)
+    return lambda x, a: plant.step(x, a, noise, plant.params)
+
+
+def closed_loop_stability(system: ControlSystem, controller: Controller | None = None, at=None,
+                          score=None) -> Stability:
+    r"""The linearized closed loop of `controller` on `system` at the equilibrium `at`.
+
+    **Arguments:**
+
+    - `system`: a `ControlSystem` (the JAX model, which is also the plant).
+    - `controller`: the `Controller` (default: `default_controller(system)`); rule
+      "parabola", "gradient" or "plan".
+    - `at`: the equilibrium $x^\star$ (d_x,) (default: the task's goal, upright).
+    - `score`: the state function the rule maximizes (default: the controller's measure; a
+      test may give a closed-form one).
+
+    **Returns:** a `Stability` report (`.to_dict()` for JSON).
+
+    **Example:**
+
+        >>> r = closed_loop_stability(empowerment.systems.pendulum())
+        >>> r.spectral_radius < 1 < r.open_loop_spectral_radius   # holds upright; open loop falls
+        True
+    """
+    if not isinstance(system, ControlSystem):
+        raise EmpowermentError("the stability analysis needs a continuous-time ControlSystem (a JAX model)")
+    controller = default_controller(system) if controller is None else controller
+    task = getattr(system, "task", None)
+    if at is None:
+        at = require_task(system, "the default equilibrium (--at)").goal
+    x_star = _checks.state_vector(at, system.state_dim, "at")
+    kept = np.arange(system.state_dim) if task is None else task.kept
+    action, gain_fn = feedback(system, controller, score=score)
+    step = plant_step(system, controller)
+    run = jax.jit(lambda x: _linearized(step, action, gain_fn, x))
+    a_star, K, A, B, residual = (np.asarray(v) for v in run(jnp.asarray(x_star, dtype=float)))
+    closed, open_ = (A + B @ K)[np.ix_(kept, kept)], A[np.ix_(kept, kept)]
+    eig_cl, eig_ol = np.linalg.eigvals(closed), np.linalg.eigvals(open_)
+    return Stability(float(np.max(np.abs(eig_cl))), eig_cl, K, float(np.max(np.abs(eig_ol))), eig_ol,
+                     np.asarray(x_star, float), a_star, float(residual), controller.decision_dt,
+                     controller.decision.rule)
+
+
+def _linearized(step, action, gain_fn, x):
+    a = action(x)
+    K = gain_fn(x)
+    A = jax.jacfwd(step, 0)(x, a)
+    B = jax.jacfwd(step, 1)(x, a)
+    residual = jnp.linalg.norm(step(x, a) - x)
+    return a, K, A, B, residual
+
+
+def stability_sweep(system: ControlSystem, controller: Controller | None = None, at=None, **grid) -> list[dict]:
+    """`closed_loop_stability` over every combination of controller settings in `grid`
+    (flat `Controller.with_settings` names mapped to lists of values, e.g.
+    `horizon=[0.5, 1.0], power=[1, 40]`), from `controller` (default: the system's).
+
+    Each structural setting is its own compiled program, so the combinations run one after the
+    other. **Returns:** one dict per combination: the settings, `spectral_radius`,
+    `open_loop_spectral_radius`, `holds` and `growth_per_s`."""
+    controller = default_controller(system) if controller is None else controller
+    if not grid:
+        raise EmpowermentError("stability_sweep needs at least one setting to sweep, e.g. horizon=[0.5, 1.0]")
+    names = list(grid)
+    rows = []
+    for values in itertools.product(*(list(np.atleast_1d(grid[n]).tolist()) if not isinstance(grid[n], (list, tuple))
+                                      else list(grid[n]) for n in names)):
+        setting = dict(zip(names, values))
+        r = closed_loop_stability(system, controller.with_settings(**setting), at=at)
+        rows.append({**setting, "spectral_radius": r.spectral_radius,
+                     "open_loop_spectral_radius": r.open_loop_spectral_radius, "holds": r.holds,
+                     "growth_per_s": r.growth_per_s})
+    return rows
