@@ -8,6 +8,7 @@ double pendulum: held >= 5 s within 60 s; cart-pole: held >= 5 s within 30 s).
 `--map` adds the pendulum's success map over horizon t_e × lookahead Δt'.
 
     python bench/robustness.py [--systems pendulum] [--episodes 64] [--map]
+    python bench/robustness.py --systems cart-pole --measures empowerment --rules plan
 """
 
 from __future__ import annotations
@@ -60,20 +61,26 @@ def main():
     p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--sim-noise", type=float, default=1e-4,
                    help="Wiener intensity of the plant noise [(N m)^2 s^-1 or N^2 s^-1]; 1e-4 is an rms torque of 0.1 per 10 ms step")
+    p.add_argument("--measures", default=",".join(emp.MEASURES), help="comma-separated measures")
+    p.add_argument("--rules", default="default",
+                   help="comma-separated decision rules (default: the system's own; e.g. parabola,plan)")
     p.add_argument("--map", action="store_true")
     args = p.parse_args()
     rng = np.random.default_rng(2026)
-    print(f"| system | measure | success ({args.episodes} episodes) | median reach time [s] | wall [s] |")
-    print("|---|---|---|---|---|")
+    print(f"| system | measure | rule | success ({args.episodes} episodes) | median reach time [s] | wall [s] |")
+    print("|---|---|---|---|---|---|")
     for name in args.systems.split(","):
         system = emp.systems.get(name)
         x0s = random_starts(system, args.episodes, rng)
         seeds = np.arange(args.episodes)
-        for measure in emp.MEASURES:
-            ctl = control.default_controller(system, measure=measure, sim_noise=args.sim_noise)
-            t = time.perf_counter()
-            r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
-            print(f"| {name} | {measure} | {100 * r:.0f}% | {med if med is None else f'{med:.1f}'} | {time.perf_counter() - t:.1f} |", flush=True)
+        for measure in args.measures.split(","):
+            for rule in args.rules.split(","):
+                rule_setting = {} if rule == "default" else {"rule": rule}
+                ctl = control.default_controller(system, measure=measure, sim_noise=args.sim_noise, **rule_setting)
+                t = time.perf_counter()
+                r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
+                print(f"| {name} | {measure} | {ctl.decision.rule} | {100 * r:.0f}% | "
+                      f"{med if med is None else f'{med:.1f}'} | {time.perf_counter() - t:.1f} |", flush=True)
     if args.map:
         system = emp.systems.pendulum()
         k = 16

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import empowerment as emp
-from empowerment import catch, control, controller, measure_spec, systems
+from empowerment import catch, control, controller, measure_spec, planner, stability, systems
 
 SRC = Path(emp.__file__).resolve().parent
 #: The package-private modules (`_checks.py`, `systems/_base.py`, ...): importable by name.
@@ -18,7 +18,7 @@ PRIVATE_MODULES = {p.stem for p in SRC.rglob("_*.py") if not p.stem.startswith("
 
 def _public_callables():
     seen = {}
-    for module in (emp, systems, control, controller, measure_spec, catch):
+    for module in (emp, systems, control, controller, measure_spec, catch, planner, stability):
         for name in getattr(module, "__all__", ()):
             obj = getattr(module, name)
             if (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__.startswith("empowerment"):

@@ -207,7 +207,7 @@ def test_batched_episode_devices_follow_the_observation():
     from empowerment.control import _DEVICES, _episode_devices, _episodes_jit
 
     dp = emp.systems.double_pendulum()
-    ctl = control.default_controller(dp)
+    ctl = control.default_controller(dp, rule="parabola")
     x0s, keys = jnp.zeros((1, 4)), jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int))
     lapack = {obs: devices.calls_lapack(_episodes_jit, dp.replace(observation=obs), x0s, keys, controller=ctl, n=1)
               for obs in ((0, 1), None)}

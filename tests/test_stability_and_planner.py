@@ -137,3 +137,21 @@ def test_plan_decision_settings_are_checked():
         control.Decision(rule="plan", plan_objective="mean")
     with pytest.raises(EmpowermentError, match="keeps its plan"):
         control.make_policy(emp.systems.pendulum(), control.Controller().with_settings(rule="plan"))
+
+
+def test_stability_command_json_and_bad_input(capsys):
+    import json
+
+    from empowerment import cli
+
+    assert cli.main(["stability", "pendulum", "--lookahead", "0.1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("spectral_radius", "eigenvalues", "gain", "open_loop_spectral_radius"):
+        assert key in out
+    assert out["holds"] and out["spectral_radius"] < 1 < out["open_loop_spectral_radius"]
+    assert np.shape(out["gain"]) == (1, 2) and np.shape(out["eigenvalues"]) == (2, 2)
+    assert cli.main(["stability", "pendulum", "--at", "0,0,0"]) == 2
+    assert "--at needs 2 values" in capsys.readouterr().err
+    assert cli.main(["stability", "pendulum", "--sweep", "horizon"]) == 2
+    assert cli.main(["stability", "pendulum", "--sweep", "nonsense=1,2"]) == 2
+    assert "unknown controller setting 'nonsense'" in capsys.readouterr().err

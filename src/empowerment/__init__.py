@@ -50,6 +50,7 @@ from .response import (
     sensitivity_matrix,
 )
 from .systems import BlackBoxSystem, ControlSystem, DiscreteSystem, as_black_box, discrete_map
+from .stability import Stability, closed_loop_stability, stability_sweep
 
 try:
     __version__ = _metadata.version("empowerment")
@@ -59,11 +60,11 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - running from a sour
 __all__ = [
     "BlackBoxSystem", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",
     "MEASURES", "MeasureSpec", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
-    "channel_gains", "check_window", "controlled_lyapunov", "controlled_lyapunov_spectrum",
+    "channel_gains", "check_window", "closed_loop_stability", "controlled_lyapunov", "controlled_lyapunov_spectrum",
     "discrete_map", "discretize", "empowerment", "euler_step", "final_state_gramians",
     "final_state_response", "finite_difference_jacobian", "gaussian_channel_capacity",
     "generalized_empowerment", "information_matrix", "kicked_cef", "landscape", "linearize",
     "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory",
-    "observed_noise_covariance", "rk4_step", "sensitivity_matrix", "state_grid",
+    "observed_noise_covariance", "rk4_step", "sensitivity_matrix", "Stability", "stability_sweep", "state_grid",
     "step_jacobians", "systems", "to_units", "use_cpu_cores", "water_filling", "whitened_gains",
 ]

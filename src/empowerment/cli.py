@@ -187,8 +187,20 @@ def cmd_systems(args) -> dict:
     return out
 
 
-CONTROLLER_FLAGS = ("measure", "horizon", "dt", "power", "obs_noise", "process_noise", "lookahead", "rule",
-                    "sim_noise")
+CONTROLLER_FLAGS = ("measure", "horizon", "dt", "power", "obs_noise", "process_noise", "observation",
+                    "lookahead", "rule", "plan_horizon", "plan_segments", "plan_objective", "sim_noise")
+
+
+def _controller(args, system):
+    """The system's default controller with the controller flags given on the line."""
+    from . import control
+
+    changes = {k: getattr(args, k) for k in CONTROLLER_FLAGS if getattr(args, k, None) is not None}
+    if getattr(args, "catch", None) is not None:
+        from .catch import LQRCatch
+
+        changes["catch"] = LQRCatch()
+    return control.default_controller(system, **changes)
 
 
 def cmd_control(args) -> dict:
@@ -197,12 +209,7 @@ def cmd_control(args) -> dict:
     from . import control, outputs, systems
 
     system = load_system(args.system)
-    changes = {k: getattr(args, k) for k in CONTROLLER_FLAGS if getattr(args, k) is not None}
-    if args.catch is not None:
-        from .catch import LQRCatch
-
-        changes["catch"] = LQRCatch()
-    ctl = control.default_controller(system, **changes)
+    ctl = _controller(args, system)
     # Check what can be checked before a simulator is made (it would stay open otherwise).
     if args.out is not None:  # refuse an existing or unusable target before the episode runs
         from .experiments.episode_files import EPISODE_FILES
@@ -234,6 +241,75 @@ def cmd_control(args) -> dict:
         files = episode_files.write_episode(drawn, episode, result, settings, args.out, force=args.force)
         result["files"] = [str(f) for f in files]
     return result
+
+
+def _sweep(text: str) -> tuple[str, list]:
+    """One swept controller setting, `name=v1,v2,...` (numbers, or words such as measure names)."""
+    name, sep, values = text.partition("=")
+    name = name.strip().replace("-", "_")
+    items = [v.strip() for v in values.split(",")]
+    if not sep or not name or not values.strip() or any(v == "" for v in items):
+        raise argparse.ArgumentTypeError(f"expected NAME=V1,V2 (e.g. horizon=0.5,1,2), got {text!r}")
+    out = []
+    for v in items:
+        try:
+            number = float(v)
+        except ValueError:
+            out.append(v)
+            continue
+        if not math.isfinite(number):
+            raise argparse.ArgumentTypeError(f"expected finite values in {text!r}")
+        out.append(int(number) if number.is_integer() and name in ("plan_segments", "n_candidates") else number)
+    return name, out
+
+
+def cmd_stability(args) -> dict:
+    import numpy as np
+
+    import empowerment as emp
+    from . import stability, systems
+
+    system = load_system(args.system)
+    if not isinstance(system, systems.ControlSystem):
+        raise UsageError("stability needs a continuous-time JAX model (a built-in, a path/to/file.py:object "
+                         "ControlSystem or gym:ENV's matching model)")
+    ctl = _controller(args, system)
+    at = None if args.at is None else np.array(args.at)
+    if at is not None and at.shape != (system.state_dim,):
+        raise UsageError(f"--at needs {system.state_dim} values ({', '.join(system.state_names)}), got {at.size}")
+    start = time.perf_counter()
+    if args.sweep:
+        grid = dict(args.sweep)
+        rows = stability.stability_sweep(system, ctl, at=at, **grid)
+        return {"system": system.name, "sweep": rows, "settings": ctl.settings(), "wall_s": time.perf_counter() - start,
+                "version": emp.__version__}
+    report = stability.closed_loop_stability(system, ctl, at=at)
+    return {"system": system.name, **report.to_dict(), "state_names": list(system.state_names),
+            "settings": ctl.settings(), "wall_s": time.perf_counter() - start, "version": emp.__version__}
+
+
+def _format_stability(r: dict) -> str:
+    if "sweep" in r:
+        names = [k for k in r["sweep"][0] if k not in ("spectral_radius", "coupled_spectral_radius",
+                                                        "open_loop_spectral_radius", "holds", "growth_per_s")]
+        lines = [f"{r['system']}: closed-loop spectral radius per decision step across settings",
+                 "  ".join(f"{n:>14}" for n in (*names, "rho", "open-loop rho", "holds"))]
+        for row in r["sweep"]:
+            lines.append("  ".join(f"{str(row[n]):>14}" for n in names)
+                         + f"  {row['spectral_radius']:>14.6f}  {row['open_loop_spectral_radius']:>14.6f}"
+                         + f"  {'yes' if row['holds'] else 'no':>14}")
+        return "\n".join(lines)
+    at = ", ".join(f"{n}={v:g}" for n, v in zip(r["state_names"], r["at"]))
+    verdict = ("holds it" if r["holds"] else "cannot hold it")
+    grow = r["growth_per_s"]
+    rate = (f"offsets decay by e every {-1 / grow:.3g} s" if grow < 0 else
+            f"offsets grow by e every {1 / grow:.3g} s" if grow > 0 else "offsets neither grow nor decay")
+    gain = ", ".join(f"{v:.4g}" for v in r["gain"][0])
+    marginal = (f", {r['marginal']} marginal mode(s) at 1 (coordinates nothing depends on), the others "
+                f"{r['coupled_spectral_radius']:.6f}" if r["marginal"] else "")
+    return (f"{r['system']} at ({at}), rule {r['rule']}: closed-loop rho = {r['spectral_radius']:.6f} per "
+            f"{r['decision_dt_s']:g} s decision step{marginal} ({verdict}; {rate}); open loop rho = "
+            f"{r['open_loop_spectral_radius']:.6f}; gain da/dx = [{gain}]")
 
 
 def _grid(text: str) -> tuple[int, int]:
@@ -295,7 +371,8 @@ def _format_reproduce(r: dict) -> str:
 def _format_control(r: dict) -> str:
     reached = "never" if r["reached_at_s"] is None else f"at {r['reached_at_s']:.2f} s"
     return (f"{r['system']}: upright {reached}, held {r['held_s']:.2f} s, mean |a| over the last 5 s "
-            f"{r['mean_abs_action_last_5s']:.3g}  [{r['settings']['measure']['measure']}, {r['duration_s']:g} s episode, "
+            f"{r['mean_abs_action_last_5s']:.3g}  [{r['settings']['measure']['measure']}, rule "
+            f"{r['settings']['decision']['rule']}, {r['duration_s']:g} s episode, "
             f"seed {r['seed']}, {r['wall_s']:.2f} s wall]")
 
 
@@ -318,7 +395,8 @@ def _format_systems(r: dict) -> str:
 class Option:
     """One command-line option (or the positional SYSTEM): how argparse and the TOML file read it.
 
-    `kind`: "value" (parsed by `type`), "flag" (true/false) or "positional"."""
+    `kind`: "value" (parsed by `type`), "flag" (true/false), "append" (repeatable) or
+    "positional"."""
 
     name: str
     help: str
@@ -351,6 +429,33 @@ def _measure_options(default_dt_help: str):
     ]
 
 
+def _indices(text: str) -> tuple[int, ...]:
+    try:
+        vals = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected state indices like 0,1, got {text!r}") from None
+    if any(v < 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"expected non-negative state indices, got {text!r}")
+    return vals
+
+
+def _controller_options() -> list[Option]:
+    """The controller flags shared by `control` and `stability` (besides the measure's)."""
+    from .controller import PLAN_OBJECTIVES, RULES
+
+    return [
+        Option("observation", "state indices the measure observes, e.g. 0,1 (default: the whole state)", _indices),
+        Option("lookahead", "Δt', how long a candidate is held before scoring [s] (greedy rules)", _number),
+        Option("rule", "decision rule: the paper's greedy rules (grid, parabola, gradient) or the receding-"
+                       "horizon planner (plan, an extension)", choices=RULES),
+        Option("plan-horizon", "the planner's horizon K·τ [s] (rule plan; default 2)", _number),
+        Option("plan-segments", "K, the planner's action segments (rule plan; default 20; τ is the decision "
+                                "step)", _positive_int),
+        Option("plan-objective", "sum: the measure summed over the segment ends (default); end: the last only",
+               choices=PLAN_OBJECTIVES),
+    ]
+
+
 def _options() -> dict[str, list[Option]]:
     from .measures import MEASURES
 
@@ -375,8 +480,7 @@ def _options() -> dict[str, list[Option]]:
             Option("power", "action energy budget P of the measure", _number),
             Option("obs-noise", "observation-noise variance of the measure", _number),
             Option("process-noise", "process-noise intensity Q of the measure", _number),
-            Option("lookahead", "Δt', how long a candidate is held before scoring [s]", _number),
-            Option("rule", "candidate rule", choices=("grid", "parabola", "gradient")),
+            *_controller_options(),
             Option("sim-noise", "process-noise intensity of the true plant", _number),
             Option("catch", "optional extension, not the paper's rule: a clipped LQR takes over inside its "
                             "estimated region of attraction around upright (systems whose task has a "
@@ -384,6 +488,22 @@ def _options() -> dict[str, list[Option]]:
             Option("out", "write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR", _folder,
                    metavar="DIR"),
             Option("force", "overwrite existing files in --out", kind="flag", default=False),
+            out_json,
+        ],
+        "stability": [
+            Option("system", "a built-in name, path/to/file.py:object or gym:ENV (a JAX model)", kind="positional",
+                   metavar="SYSTEM"),
+            Option("at", "the equilibrium, comma-separated (default: the task's goal, upright)", _floats),
+            Option("measure", "the measure the controller climbs (default: the system's)", choices=MEASURES),
+            Option("horizon", "t_e of the measure [s]", _number),
+            Option("dt", "Δt of the measure's discretization [s]", _number),
+            Option("power", "action energy budget P of the measure", _number),
+            Option("obs-noise", "observation-noise variance of the measure", _number),
+            Option("process-noise", "process-noise intensity Q of the measure", _number),
+            *_controller_options(),
+            Option("sweep", "sweep a controller setting, NAME=V1,V2,... (repeat for a grid), e.g. "
+                            "--sweep horizon=0.5,1,2 --sweep power=1,40", _sweep, metavar="NAME=VALUES",
+                   kind="append"),
             out_json,
         ],
         "landscape": [
@@ -423,14 +543,31 @@ COMMANDS = {
                             "empowerment value mujoco:pendulum --frame-skip 10 --state 0,0 --power 40"]),
     "control": dict(run=cmd_control, fmt=_format_control,
                     help="swing up a system with the empowerment-maximizing controller",
-                    description="Run one episode of the greedy empowerment-maximizing controller (eq. EmpOptAction) "
-                                "from the task's start (hanging at rest) and report when the system reaches upright.",
+                    description="Run one episode of the empowerment-maximizing controller from the task's start "
+                                "(hanging at rest) and report when the system reaches upright. The rule is the "
+                                "paper's greedy one (eq. EmpOptAction; --rule parabola) or, where the system's "
+                                "default says so (the double pendulum), the receding-horizon planner (--rule plan, "
+                                "an extension: the measure summed along a plan, no reward).",
                     examples=["empowerment control pendulum --json",
                               "empowerment control pendulum --measure kicked-cef --duration 30 --seed 3",
                               "empowerment control gym:Pendulum-v1 --json            (Gymnasium steps the pendulum)",
                               "empowerment control mujoco:pendulum --out runs/mj     (MuJoCo's physics; or "
                               "mujoco:path/to/model.xml)",
+                              "empowerment control double-pendulum --x0 0.005,0,0,0 --duration 20   (the planner)",
+                              "empowerment control double-pendulum --rule parabola   (the paper's greedy rule)",
+                              "empowerment control cart-pole --measure empowerment --rule plan --plan-horizon 2 "
+                              "--plan-segments 20",
                               "empowerment control --config examples/settings.toml --seed 1   (flags override the file)"]),
+    "stability": dict(run=cmd_stability, fmt=_format_stability,
+                      help="can the controller hold an equilibrium? its linearized closed loop",
+                      description="Linearize the closed loop of the controller (the same flags as control) at an "
+                                  "equilibrium (default: upright) and report the spectral radius rho per decision "
+                                  "step (rho < 1: it holds small offsets; rho > 1: it cannot hold them), the "
+                                  "eigenvalues, the feedback gain da/dx and the open loop's rho.",
+                      examples=["empowerment stability pendulum",
+                                "empowerment stability double-pendulum --rule parabola --json",
+                                "empowerment stability double-pendulum --sweep horizon=0.5,1,2 --sweep lookahead=0.1,0.4",
+                                "empowerment stability cart-pole --measure empowerment --rule plan"]),
     "landscape": dict(run=cmd_landscape, fmt=_format_landscape, help="a measure over a 2-D grid of states (netCDF + figure)",
                       description="Compute a measure over a 2-D grid of states, or a 2-D slice through a larger state "
                                   "with the other components at --base (default 0), as in the paper's Fig. 4. Writes "
@@ -481,6 +618,9 @@ def build_parser(defaults: dict[str, dict] | None = None) -> argparse.ArgumentPa
                                default=default)
             elif o.kind == "flag":
                 c.add_argument(f"--{o.name}", dest=o.dest, action="store_true", default=default, help=o.help)
+            elif o.kind == "append":
+                c.add_argument(f"--{o.name}", dest=o.dest, type=o.type, action="append", default=default,
+                               metavar=o.metavar, help=o.help)
             else:
                 c.add_argument(f"--{o.name}", dest=o.dest, type=o.type, choices=o.choices, default=default,
                                required=o.required and o.dest not in given, metavar=o.metavar, help=o.help)
@@ -528,6 +668,13 @@ def _convert(option: Option, key: str, value, path: Path):
         if not isinstance(value, bool):
             raise UsageError(f"--config {path}: {key} must be true or false, got {value!r}")
         return value
+    if option.kind == "append":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise UsageError(f"--config {path}: {key} must be a list of strings like [\"horizon=0.5,1\"]")
+        try:
+            return [option.type(v) for v in value]
+        except argparse.ArgumentTypeError as exc:
+            raise UsageError(f"--config {path}: {key}: {exc}") from None
     text = _config_text(value)
     try:
         converted = option.type(text) if option.type is not None else text

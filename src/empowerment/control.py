@@ -67,7 +67,10 @@ def make_candidate_score(system: ControlSystem, controller: Controller, score=No
     `lookahead_dt` (with sampled noise η when `lookahead_noise` > 0: `noise_samples` draws from
     `key`, the same for every candidate), and the state reached is scored by `score` (default:
     `controller.measure` bound to `system`; any smooth $x \mapsto$ scalar, e.g. a closed form in
-    a test)."""
+    a test).
+
+    **Arguments:** `system` the JAX model (a `ControlSystem`); `controller` the `Controller`
+    (its `decision` gives the lookahead and noise); `score` as above."""
     if not isinstance(system, ControlSystem):
         raise EmpowermentError("the controller needs a continuous-time ControlSystem (it discretizes it twice: "
                                "for the measure and for the lookahead)")
@@ -109,7 +112,10 @@ def make_policy(system: ControlSystem, controller: Controller, score=None):
     Each candidate is scored by `make_candidate_score` (held for the lookahead, the state
     reached scored by `controller.measure`, or by `score` if given) and `select` picks the
     action; "gradient" then ascends the score by autodiff. Rule "plan" keeps a plan from one
-    decision to the next, so it is not a function of the state alone: see `make_decider`."""
+    decision to the next, so it is not a function of the state alone: see `make_decider`.
+
+    **Arguments:** `system` the JAX model; `controller` the `Controller`; `score` the state
+    function the candidates are scored by (default: the controller's measure)."""
     d = controller.decision
     if d.rule == "plan":
         raise EmpowermentError("rule='plan' keeps its plan between decisions and runs in compiled episodes on a "
@@ -144,7 +150,9 @@ def make_decider(system: ControlSystem, controller: Controller):
 
     For "plan" the memory is the plan (K, d_a) (`init` solves the first one with restarts,
     `decide` refines and shifts it; the score is the plan's objective $J$ [nats], see
-    `empowerment.planner`); for the paper's rules it is empty and `decide` is `make_policy`."""
+    `empowerment.planner`); for the paper's rules it is empty and `decide` is `make_policy`.
+
+    **Arguments:** `system` the JAX model (a `ControlSystem`); `controller` the `Controller`."""
     if controller.decision.rule == "plan":
         if not isinstance(system, ControlSystem):
             raise EmpowermentError("rule='plan' needs a continuous-time ControlSystem to roll its plans out")

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Callable
 
+import jax
+
 from ._checks import EmpowermentError, choice, positive_float
 from .systems._base import ControlSystem, DiscreteSystem
 
@@ -52,6 +54,11 @@ def rk4_step(vf: Callable, x, h: float):
 _SCHEMES = {"euler": euler_step, "rk4": rk4_step}
 
 
+#: Up to this many substeps are unrolled (fast for the usual 1-10); more run as a loop, whose
+#: compile time does not grow with the count (a 0.1 s decision step at 1 ms is 100 substeps).
+UNROLLED_SUBSTEPS = 10
+
+
 def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: int = 1) -> DiscreteSystem:
     """Turn a `ControlSystem` into a `DiscreteSystem` with steps of `dt` seconds.
 
@@ -75,6 +82,8 @@ def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: 
 
     def step(x, a, w, params):
         vf = lambda y: vector_field(y, a, w, params)  # noqa: E731
+        if substeps > UNROLLED_SUBSTEPS:  # a loop: its body compiles once
+            return jax.lax.fori_loop(0, substeps, lambda i, y: scheme(vf, y, h), x)
         for _ in range(substeps):
             x = scheme(vf, x, h)
         return x

@@ -19,7 +19,8 @@ knowledge of the goal. The task's goal is used only to report an episode.
 
 - the gradient is exact, $\nabla_u J = \sum_k w_k S_k^\top \nabla\mathcal C(x_k)$ with the
   rollout sensitivities $S_k = \partial x_k/\partial u$ (forward mode);
-- the curvature is the measure's, $H = \sum_k w_k S_k^\top \nabla^2\mathcal C(x_k)\,S_k$ (the
+- the curvature is the measure's, $H = \sum_k w_k S_k^\top \nabla^2\mathcal C(x_k)\,S_k$, with
+  $\nabla^2\mathcal C$ by central differences of the exact gradient (the
   rollout's own curvature is left out: it vanishes at an equilibrium, where the dynamics are
   linear to first order, and the line search keeps every step an ascent elsewhere);
 - components at (or within a small margin of) the bound whose gradient points outward are
@@ -45,6 +46,8 @@ import numpy as np
 from ._checks import EmpowermentError
 from .discretize import discretize
 
+__all__ = ["Planner", "check_plan_decision", "gradient_and_curvature", "make_planner", "segment_ends"]
+
 #: Fractions of the projected Newton step tried in parallel at each iteration.
 STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.1, 0.03, 0.0)
 #: Fractions of the projected Cauchy (gradient) step tried beside them: they make progress where
@@ -52,6 +55,9 @@ STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.1, 0.03, 0.0)
 GRADIENT_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
 #: Components within this fraction of the bound (or of the gradient step) are held if pushed out.
 ACTIVE_MARGIN = 1e-2
+#: The central-difference step of the measure's curvature (states of order 1: truncation ~1e-8,
+#: rounding ~1e-12 relative).
+CURVATURE_STEP = 1e-4
 #: Eigenvalues of the curvature are kept at least this fraction of the largest in magnitude.
 EIGEN_FLOOR = 1e-6
 
@@ -90,15 +96,23 @@ def segment_ends(rollout, x, plan, steps_per_segment: int):
     return jax.lax.scan(segment, x, plan)[1]
 
 
-def gradient_and_hessian(score):
-    r"""$x \mapsto (\nabla s(x), \nabla^2 s(x))$ of a scalar function, both by forward mode
-    (forward over forward compiles several times faster than `jax.hessian` here, and a state
-    has only d_x tangents)."""
-    inner = jax.jacfwd(score)
+def gradient_and_curvature(score, step: float = CURVATURE_STEP):
+    r"""$x \mapsto (\nabla s(x), \widehat{\nabla^2 s}(x))$: the exact gradient (forward mode) and
+    the Hessian by central differences of it, $(\nabla s(x + h e_j) - \nabla s(x - h e_j))/2h$,
+    symmetrized. The curvature is only the Newton metric (the optimum is where the exact
+    gradient vanishes), and differencing compiles in a fraction of the time of second-order
+    autodiff through the measure's eigenvalues (7 s against 30 s for the double pendulum).
+
+    **Arguments:** `score` a scalar function of a state (d_x,); `step` $h$, the difference
+    step in state units."""
+    grad = jax.jacfwd(score)
 
     def both(x):
-        H, g = jax.jacfwd(lambda y: (inner(y), inner(y)), has_aux=True)(x)
-        return g, H
+        E = step * jnp.eye(x.shape[0], dtype=x.dtype)
+        G = jax.vmap(grad)(jnp.concatenate([x[None] + E, x[None] - E, x[None]]))
+        n = x.shape[0]
+        H = (G[:n] - G[n:2 * n]) / (2 * step)
+        return G[-1], 0.5 * (H + H.T)
 
     return both
 
@@ -127,7 +141,7 @@ def make_planner(system, controller, score=None) -> Planner:
     tau = d.plan_horizon / K
     m = d.segment_steps()
     weights = jnp.ones(K) if d.plan_objective == "sum" else jnp.zeros(K).at[-1].set(1.0)
-    score_derivatives = jax.vmap(gradient_and_hessian(score))
+    score_derivatives = jax.vmap(gradient_and_curvature(score))
 
     def ends(x, u):
         return segment_ends(rollout, x, u, m)
@@ -183,7 +197,10 @@ def make_planner(system, controller, score=None) -> Planner:
 
 
 def check_plan_decision(decision, decision_dt: float) -> None:
-    """Refuse a planner whose segment τ differs from the decision step `decision_dt` [s]."""
+    """Refuse a planner whose segment τ differs from the decision step.
+
+    **Arguments:** `decision` a `Decision` with rule "plan"; `decision_dt` the controller's
+    decision step [s], which must equal τ = `plan_horizon/plan_segments`."""
     tau = decision.plan_horizon / decision.plan_segments
     if not np.isclose(tau, decision_dt, rtol=1e-9, atol=0):
         raise EmpowermentError(

@@ -27,7 +27,10 @@ How $K$ is found, by rule (all by automatic differentiation, in float64):
 
 Coordinates the task marks free at the goal (the cart position) are left out of the
 eigenvalues: nothing depends on them, so they add an eigenvalue 1 that says nothing about
-holding the pole.
+holding the pole. A coordinate that nothing depends on and that the feedback ignores (the
+cart's velocity under a measure that observes only the pole) keeps an eigenvalue exactly 1:
+such *marginal* modes (within `MARGINAL` of 1) are counted, and `holds` asks whether the others
+decay, $\rho_{\mathrm{coupled}} < 1$.
 """
 
 from __future__ import annotations
@@ -46,6 +49,10 @@ from .discretize import discretize
 from .systems import ControlSystem
 from .systems.task import require_task
 
+__all__ = ["Stability", "closed_loop_stability", "feedback", "plant_step", "stability_sweep"]
+
+#: Eigenvalues this close to 1 are marginal, decoupled modes (see the module docstring).
+MARGINAL = 1e-9
 #: Newton steps that polish the "gradient" rule's answer into the score's local maximum.
 MAXIMIZER_STEPS = 20
 #: Extra projected Newton iterations that converge the plan before it is differentiated.
@@ -62,6 +69,8 @@ class Stability(NamedTuple):
     - `at`: $x^\star$ (d_x,); `action`: $a^\star$ (d_a,);
     - `residual`: $|\Phi(x^\star, a^\star) - x^\star|$ (0 at an equilibrium of the closed loop);
     - `decision_dt`: the decision step [s]; `rule`: the decision rule.
+    - `marginal`: how many eigenvalues are 1 to within `MARGINAL` (decoupled modes);
+      `coupled_spectral_radius`: $\rho$ of the others (what `holds` tests).
     """
 
     spectral_radius: float
@@ -76,14 +85,24 @@ class Stability(NamedTuple):
     rule: str
 
     @property
+    def marginal(self) -> int:
+        return int(np.sum(np.abs(np.asarray(self.eigenvalues) - 1.0) < MARGINAL))
+
+    @property
+    def coupled_spectral_radius(self) -> float:
+        rest = np.asarray(self.eigenvalues)[np.abs(np.asarray(self.eigenvalues) - 1.0) >= MARGINAL]
+        return float(np.max(np.abs(rest))) if rest.size else 0.0
+
+    @property
     def holds(self) -> bool:
-        """Whether the controller holds `at` from small offsets ($\\rho < 1$)."""
-        return bool(self.spectral_radius < 1.0)
+        """Whether the controller holds `at` from small offsets (the coupled modes decay)."""
+        return bool(self.coupled_spectral_radius < 1.0)
 
     @property
     def growth_per_s(self) -> float:
-        r"""$\ln\rho/\Delta t_{\mathrm{dec}}$ [1/s]: the rate small offsets grow (> 0) or decay (< 0)."""
-        return float(np.log(self.spectral_radius) / self.decision_dt)
+        r"""$\ln\rho_{\mathrm{coupled}}/\Delta t_{\mathrm{dec}}$ [1/s]: the rate small offsets grow (> 0)
+        or decay (< 0)."""
+        return float(np.log(self.coupled_spectral_radius) / self.decision_dt)
 
     def to_dict(self) -> dict:
         """The report as plain JSON-able numbers (complex eigenvalues as [re, im] pairs)."""
@@ -96,6 +115,7 @@ class Stability(NamedTuple):
                 "open_loop_eigenvalues": pairs(self.open_loop_eigenvalues),
                 "at": np.asarray(self.at).tolist(), "action": np.asarray(self.action).tolist(),
                 "residual": float(self.residual), "decision_dt_s": float(self.decision_dt), "rule": self.rule,
+                "marginal": self.marginal, "coupled_spectral_radius": self.coupled_spectral_radius,
                 "holds": self.holds, "growth_per_s": self.growth_per_s}
 
 
@@ -176,7 +196,10 @@ def _implicit_gain(grad_u, x, u, bound):
 
 
 def plant_step(system: ControlSystem, controller: Controller):
-    """The true plant's noise-free step over one decision step, `step(x, a) -> x'`."""
+    """The true plant's noise-free step over one decision step, `step(x, a) -> x'`.
+
+    **Arguments:** `system` the `ControlSystem`; `controller` the `Controller` whose `plant`
+    (decision step, integrator, substeps) it integrates."""
     p = controller.plant
     plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
     noise = jnp.zeros(system.noise_dim)
@@ -235,7 +258,8 @@ def _linearized(step, action, gain_fn, x):
 def stability_sweep(system: ControlSystem, controller: Controller | None = None, at=None, **grid) -> list[dict]:
     """`closed_loop_stability` over every combination of controller settings in `grid`
     (flat `Controller.with_settings` names mapped to lists of values, e.g.
-    `horizon=[0.5, 1.0], power=[1, 40]`), from `controller` (default: the system's).
+    `horizon=[0.5, 1.0], power=[1, 40]`), from `controller` (default: the system's), for the
+    `ControlSystem` `system` at the equilibrium `at` (default: its task's goal).
 
     Each structural setting is its own compiled program, so the combinations run one after the
     other. **Returns:** one dict per combination: the settings, `spectral_radius`,
@@ -250,6 +274,7 @@ def stability_sweep(system: ControlSystem, controller: Controller | None = None,
         setting = dict(zip(names, values))
         r = closed_loop_stability(system, controller.with_settings(**setting), at=at)
         rows.append({**setting, "spectral_radius": r.spectral_radius,
+                     "coupled_spectral_radius": r.coupled_spectral_radius,
                      "open_loop_spectral_radius": r.open_loop_spectral_radius, "holds": r.holds,
                      "growth_per_s": r.growth_per_s})
     return rows

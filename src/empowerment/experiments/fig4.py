@@ -1,9 +1,12 @@
 """Fig. 4: the double pendulum's landscape in 2-D slices through its 4-D state (the other
-components at 0), and the greedy controller's traversal from hanging drawn over the (θ₁, θ₂) slice.
+components at 0), the paper's greedy rule traversing it from hanging, and the library's
+receding-horizon planner holding upright.
 
 Paper's claim: the measure is maximal at the upright state in every slice, and climbing it
-drives the double pendulum upright. This library's greedy controller does not balance the
-double pendulum (README, "Double pendulum"): the episode is drawn as it is."""
+drives the double pendulum upright. The paper's greedy rule does not balance the double
+pendulum (its closed loop at upright is unstable: `empowerment stability double-pendulum
+--rule parabola`); the planner (rule "plan", the system's default, an extension) holds it
+from 0.005 rad. Both episodes are drawn as they are (README, "Double pendulum")."""
 
 from __future__ import annotations
 
@@ -20,6 +23,10 @@ TRAVERSAL = control.Controller.from_settings(measure="controlled-lyapunov", hori
                                              lookahead=0.1, process_noise=0.1)
 
 
+#: Where the planner's hold starts: 0.005 rad off upright at rest.
+HOLD_START = (0.005, 0.0, 0.0, 0.0)
+
+
 def compute(quick: bool = False, seed: int = 0) -> dict:
     dp = systems.double_pendulum()
     ctl = control.default_controller(dp)
@@ -27,8 +34,11 @@ def compute(quick: bool = False, seed: int = 0) -> dict:
     slices = [controller_landscape(dp, ctl, axes=ax, grid=grid) for ax in SLICES]
     duration = 30.0 if quick else 60.0
     ep, summary, wall = episode(dp, TRAVERSAL, duration, seed)
+    hold_s = 5.0 if quick else 20.0
+    hold, hold_summary = control.run(dp, ctl, x0=HOLD_START, duration=hold_s, seed=seed)
     return {"system": dp, "controller": ctl, "slices": slices, "episode": ep, "summary": summary,
-            "duration": duration, "traversal": TRAVERSAL}
+            "duration": duration, "traversal": TRAVERSAL, "hold": hold, "hold_summary": hold_summary,
+            "hold_s": hold_s}
 
 
 def plot(data):
@@ -41,7 +51,10 @@ def plot(data):
                                       " others 0")
     task = data["system"].task
     err = np.asarray(task.distance(ep.states))
-    axes[1, 0].plot(ep.times, err, lw=1)
+    hold = data["hold"]
+    axes[1, 0].semilogy(ep.times, err, lw=1, label="greedy rule (paper) from hanging")
+    axes[1, 0].semilogy(np.asarray(hold.times), np.asarray(task.distance(hold.states)), lw=1.2, color="tab:green",
+                        label=f"planner from {HOLD_START[0]:g} rad")
     axes[1, 0].axhline(task.goal_tolerance, color="k", ls="--", lw=0.8, label="goal tolerance")
     axes[1, 0].set_ylabel("distance from upright [rad]")
     axes[1, 0].legend(fontsize=7)
@@ -49,8 +62,11 @@ def plot(data):
         axes[1, 1].plot(ep.times, ep.states[:, 2 + i], lw=1, label=plotting.axis_label(n, "rad/s"))
     axes[1, 1].set_ylabel("angular velocity [rad/s]")
     axes[1, 1].legend(fontsize=7)
-    axes[1, 2].step(ep.times[:-1], ep.actions[:, 0], where="post", lw=0.8, color="tab:red")
+    axes[1, 2].step(ep.times[:-1], ep.actions[:, 0], where="post", lw=0.8, color="tab:red", label="greedy rule")
+    axes[1, 2].step(np.asarray(hold.times)[:-1], np.asarray(hold.actions)[:, 0], where="post", lw=1.2,
+                    color="tab:green", label="planner")
     axes[1, 2].set_ylabel("action (torque at the middle joint) [N m]")
+    axes[1, 2].legend(fontsize=7)
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
@@ -59,7 +75,9 @@ def plot(data):
                  f"$\\Delta t$ = {c.dt:g} s, P = {c.power:g})\nTraversal: greedy "
                  f"{plotting.MEASURE_LABELS[tr.measure.measure]} ($t_e$ = {tr.measure.horizon:g} s, observing the "
                  f"angles, lookahead {tr.decision.lookahead:g} s): pumps up, does not balance (upright: "
-                 f"{fmt_time(data['summary']['reached_at_s'])}, closest {float(err.min()):.2f} rad)", fontsize=10)
+                 f"{fmt_time(data['summary']['reached_at_s'])}, closest {float(err.min()):.2f} rad). Planner "
+                 f"(2 s, 20 segments, not the paper's rule): held {data['hold_summary']['held_s']:g} s of "
+                 f"{data['hold_s']:g} s", fontsize=10)
     return fig
 
 
@@ -83,7 +101,13 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
               f"closest approach to upright {float(err.min()):.3f} rad, with the greedy setting that came closest of "
               "those tried (controlled Lyapunov, t_e = 1 s, observing the angles, lookahead 0.1 s, Q = 0.1; with the "
               "empowerment settings of the slices the three candidates score symmetrically at rest and it stays "
-              "hanging). **Not reproduced:** this library's greedy controller does not balance the double pendulum "
-              "in any setting tried; the episode is drawn as it is.\n\n"
+              "hanging). **Not reproduced:** the paper's greedy rule does not balance the double pendulum "
+              "in any setting tried; the episode is drawn as it is (its closed loop at upright is unstable: "
+              "`empowerment stability double-pendulum --rule parabola`).\n\n"
+              f"Planner (the library's default for this system, an extension, not the paper's rule: 20 segments "
+              f"of 0.1 s, the measure summed, no reward) from {HOLD_START[0]:g} rad at rest: held "
+              f"{data['hold_summary']['held_s']:g} s of {data['hold_s']:g} s, final distance from upright "
+              f"{float(np.asarray(data['system'].task.distance(data['hold'].states))[-1]):.2e} rad.\n\n"
               "![Fig. 4](fig4.png)\n")
-    return {"files": files, "report": report, "numbers": {"summary": s, "min_upright_error_rad": float(err.min())}}
+    return {"files": files, "report": report, "numbers": {"summary": s, "min_upright_error_rad": float(err.min()),
+                                                          "planner_hold": data["hold_summary"]}}

@@ -115,12 +115,16 @@ def links(x, params=None) -> np.ndarray:
 
 
 #: The swing-up task: from both links hanging at rest to both upright, each link's absolute
-#: angle (θ₁ and θ₁ + θ₂) within 0.3 rad. No controller setting is known to hold it (README,
-#: "Double pendulum"), so the defaults are the library's; the catch level is the LQR region's
-#: at the default parameters, bound 1, decision step 0.01 s.
+#: angle (θ₁ and θ₁ + θ₂) within 0.3 rad. The paper's greedy rule cannot hold upright in any
+#: setting analysed (its closed loop is unstable there: `empowerment stability double-pendulum
+#: --rule parabola`), so the default controller is the receding-horizon planner (rule "plan",
+#: an extension: 20 segments of 0.1 s, the measure summed, no reward), which holds it (README,
+#: "Double pendulum"). The catch level is the LQR region's at the default parameters, bound 1,
+#: decision step 0.01 s.
 TASK = Task(
     start=(np.pi, 0.0, 0.0, 0.0), goal=(0.0, 0.0, 0.0, 0.0), angles=(0, 1),
     link_angles=((1.0, 0.0, 0.0, 0.0), (1.0, 1.0, 0.0, 0.0)), goal_tolerance=0.3,
+    controller={"rule": "plan"},
     catch=CatchCalibration(level=51.2, decision_dt=0.01, action_bound=1.0, params=tuple(DoublePendulumParams())),
     links=links,
 )
