@@ -52,12 +52,12 @@ def row(system, label, settings):
     r = stability.closed_loop_stability(system, ctl)
     wall = time.perf_counter() - t
     e_fold = 1.0 / abs(r.growth_per_s) if r.growth_per_s != 0 else float("inf")
-    trend = "decays" if r.spectral_radius < 1 else "grows"
+    trend = "decays" if r.coupled_spectral_radius < 1 else "grows"
     marginal = f" ({r.marginal} at 1, others {r.coupled_spectral_radius:.5f})" if r.marginal else ""
     print(f"| {system.name} | {label} | {ctl.decision_dt:g} s | {r.spectral_radius:.5f}{marginal} | "
           f"{r.open_loop_spectral_radius:.5f} | {'yes' if r.holds else '**no**'} | {trend} ×e in {e_fold:.2g} s | "
           f"{wall:.0f} s |", flush=True)
-    return f"{system.name}: {label}", r.coupled_spectral_radius
+    return f"{system.name}: {label} (per {ctl.decision_dt:g} s)", r.coupled_spectral_radius
 
 
 def main(argv=None):

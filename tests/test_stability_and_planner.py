@@ -155,3 +155,12 @@ def test_stability_command_json_and_bad_input(capsys):
     assert cli.main(["stability", "pendulum", "--sweep", "horizon"]) == 2
     assert cli.main(["stability", "pendulum", "--sweep", "nonsense=1,2"]) == 2
     assert "unknown controller setting 'nonsense'" in capsys.readouterr().err
+
+
+def test_control_command_refuses_a_plan_segment_that_is_not_whole_steps(capsys):
+    from empowerment import cli
+
+    # τ = 0.25/2 = 0.125 s is not a whole number of the 0.01 s rollout steps: refused before compiling.
+    assert cli.main(["control", "pendulum", "--rule", "plan", "--plan-horizon", "0.25", "--plan-segments", "2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "plan segment" in err

@@ -30,8 +30,8 @@ knowledge of the goal. The task's goal is used only to report an episode.
   projected Cauchy step along the gradient, all tried at once (0 included, so no iteration
   lowers $J$).
 
-The first decision starts from the warm start and from the constant plans $-b$, $0$ and $+b$
-and keeps the best; later decisions refine the shifted plan only. Sampling methods are not
+The first decision starts from the constant plans $-b$, $0$ and $+b$ and keeps the best; later
+decisions refine the shifted previous plan only (the warm start). Sampling methods are not
 offered: near upright the objective is flat to the fifth digit and sampling cannot resolve it.
 """
 
@@ -65,13 +65,17 @@ EIGEN_FLOOR = 1e-6
 class Planner(NamedTuple):
     """The planner of one system and controller, as pure functions (see the module docstring).
 
-    - `initial(x)`: the first plan (K, d_a), solved from the warm start 0 and the constant
-      plans $-b, 0, +b$.
+    - `initial(x)`: the first plan (K, d_a), the best of the solves from the constant plans
+      $-b$, $0$ and $+b$.
     - `decide(x, plan) -> (action, objective, next_plan)`: refines `plan` at `x`, returns its
       first action (d_a,), the objective $J$ [nats, summed over the segment ends] and the plan
       shifted by one segment for the next decision.
     - `objective(x, plan)`: $J(x, u)$.
     - `solve(x, plan, iterations)`: `iterations` projected Newton steps from `plan`.
+    - `derivatives(x, plan) -> (g, H)`: the gradient (n,) of $J$ in the plan's n = K d_a
+      components and the Hessian (n + d_x, n + d_x) of $J$ in (plan, state): the rollout's
+      second derivatives by forward mode, the measure's curvature by central differences of its
+      exact gradient (for the stability analysis).
     - `segments`, `segment_s`: K and τ [s].
     """
 
@@ -79,6 +83,7 @@ class Planner(NamedTuple):
     decide: object
     objective: object
     solve: object
+    derivatives: object
     segments: int
     segment_s: float
 
@@ -193,7 +198,21 @@ def make_planner(system, controller, score=None) -> Planner:
         shifted = jnp.concatenate([u[1:], u[-1:]], axis=0)
         return u[0], value, shifted
 
-    return Planner(initial, decide, objective, solve, K, tau)
+    def derivatives(x, u):
+        n = K * d_a
+
+        def ends_z(z):
+            return ends(z[n:], z[:n].reshape(K, d_a))
+
+        z = jnp.concatenate([u.reshape(n), x])
+        S = jax.jacfwd(ends_z)(z)
+        D2 = jax.jacfwd(jax.jacfwd(ends_z))(z)
+        g_c, H_c = score_derivatives(ends_z(z))
+        g = jnp.einsum("k,kin,ki->n", weights, S, g_c)
+        H = jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S) + jnp.einsum("k,ki,kinm->nm", weights, g_c, D2)
+        return g[:n], 0.5 * (H + H.T)
+
+    return Planner(initial, decide, objective, solve, derivatives, K, tau)
 
 
 def check_plan_decision(decision, decision_dt: float) -> None:

@@ -16,13 +16,17 @@ open loop ($a \equiv a^\star$) is $\partial\Phi/\partial x$ alone.
 How $K$ is found, by rule (all by automatic differentiation, in float64):
 
 - "parabola" (the paper's rule): differentiate the rule itself, through the lookahead rollout,
-  the measure and the parabola's vertex;
+  the measure and the parabola's vertex (where the three scores are not concave the rule takes
+  the best of them, a piecewise-constant choice: the gain is then 0 and $\rho$ the open loop's);
 - "gradient": the rule ascends the score to its local maximum $a(x)$, so
   $K = -S_{aa}^{-1}S_{ax}$ (implicit function theorem on $\partial_a S = 0$), at the maximum
   found from the rule's own answer by Newton steps;
 - "plan": likewise at the converged optimal plan, $\partial u^\star/\partial x =
-  -H_{uu}^{-1}H_{ux}$ over the plan components not held at the bound (the exact Hessian of
-  the planner's objective), and $K$ its first segment's rows;
+  -H_{uu}^{-1}H_{ux}$ over the plan components not held at the bound, and $K$ its first
+  segment's rows; the Hessian of the planner's objective is `Planner.derivatives`' (the
+  rollout's second derivatives by forward mode, the measure's curvature by central
+  differences of its exact gradient, about 1e-8 relative: second-order autodiff through the
+  measure took over 5 minutes to compile for the cart-pole);
 - "grid" is piecewise constant ($K = 0$ almost everywhere): refused.
 
 Coordinates the task marks free at the goal (the cart position) are left out of the
@@ -159,7 +163,8 @@ def feedback(system: ControlSystem, controller: Controller, score=None):
 
         def gain(x):
             a = action(x)
-            return _implicit_gain(jax.grad(s, 1), x, a, bound)
+            grad_a = jax.grad(s, 1)
+            return _implicit_gain(grad_a(x, a), jax.jacfwd(grad_a, 1)(x, a), jax.jacfwd(grad_a, 0)(x, a), a, bound)
 
         return action, gain
     planner = make_planner(system, controller, score=score)
@@ -173,22 +178,17 @@ def feedback(system: ControlSystem, controller: Controller, score=None):
 
     def gain(x):
         u = plan(x)
-        shape = u.shape
-
-        def grad_flat(x, flat):
-            return jax.grad(planner.objective, 1)(x, flat.reshape(shape)).reshape(-1)
-
-        return _implicit_gain(grad_flat, x, u.reshape(-1), bound)[: shape[1]]
+        n = u.size
+        g, H = planner.derivatives(x, u)
+        return _implicit_gain(g, H[:n, :n], H[:n, n:], u.reshape(n), bound)[: u.shape[1]]
 
     return action, gain
 
 
-def _implicit_gain(grad_u, x, u, bound):
+def _implicit_gain(g, H_uu, H_ux, u, bound):
     r"""$\partial u^\star/\partial x = -H_{uu}^{-1}H_{ux}$ over the components of the maximizer
-    `u` not held at the bound (those held have zero gain), from the gradient `grad_u(x, u)`."""
-    g = grad_u(x, u)
-    H_uu = jax.jacfwd(grad_u, 1)(x, u)
-    H_ux = jax.jacfwd(grad_u, 0)(x, u)
+    `u` not held at the bound (those held have zero gain), from the gradient `g` and the
+    Hessian blocks at the maximizer."""
     held = ((u >= bound) & (g > 0)) | ((u <= -bound) & (g < 0))
     free = ~held
     M = jnp.where(free[:, None] & free[None, :], H_uu, 0.0) - jnp.diag(jnp.where(free, 0.0, 1.0))
