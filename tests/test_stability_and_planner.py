@@ -164,3 +164,15 @@ def test_control_command_refuses_a_plan_segment_that_is_not_whole_steps(capsys):
     assert cli.main(["control", "pendulum", "--rule", "plan", "--plan-horizon", "0.25", "--plan-segments", "2"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "plan segment" in err
+
+
+def test_shipped_settings_file_sweeps_the_stability(capsys):
+    import json
+    from pathlib import Path
+
+    from empowerment import cli
+
+    cfg = Path(__file__).resolve().parents[1] / "examples" / "settings.toml"
+    assert cli.main(["stability", "--config", str(cfg), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["sweep"]
+    assert [r["horizon"] for r in rows] == [0.5, 1.0] and all(r["holds"] for r in rows)

@@ -440,10 +440,18 @@ def _indices(text: str) -> tuple[int, ...]:
 
 
 def _controller_options() -> list[Option]:
-    """The controller flags shared by `control` and `stability` (besides the measure's)."""
+    """The controller flags shared by `control` and `stability`: the measure's and the rule's."""
     from .controller import PLAN_OBJECTIVES, RULES
 
+    from .measures import MEASURES
+
     return [
+        Option("measure", "the measure the controller climbs (default: the system's)", choices=MEASURES),
+        Option("horizon", "t_e of the measure [s]", _number),
+        Option("dt", "Δt of the measure's discretization [s]", _number),
+        Option("power", "action energy budget P of the measure", _number),
+        Option("obs-noise", "observation-noise variance of the measure", _number),
+        Option("process-noise", "process-noise intensity Q of the measure", _number),
         Option("observation", "state indices the measure observes, e.g. 0,1 (default: the whole state)", _indices),
         Option("lookahead", "Δt', how long a candidate is held before scoring [s] (greedy rules)", _number),
         Option("rule", "decision rule: the paper's greedy rules (grid, parabola, gradient) or the receding-"
@@ -471,15 +479,9 @@ def _options() -> dict[str, list[Option]]:
         "control": [
             Option("system", "a built-in name, path/to/file.py:object, gym:Pendulum-v1, gym:Acrobot-v1 or "
                              "mujoco:MODEL", kind="positional", metavar="SYSTEM"),
-            Option("measure", "the measure to climb (default: the system's)", choices=MEASURES),
             Option("duration", "episode length in seconds (default 30)", _number, 30.0),
             Option("seed", "random seed (default 0)", int, 0),
             Option("x0", "initial state (default: the task's start, hanging at rest)", _floats),
-            Option("horizon", "t_e of the measure [s]", _number),
-            Option("dt", "Δt of the measure's discretization [s]", _number),
-            Option("power", "action energy budget P of the measure", _number),
-            Option("obs-noise", "observation-noise variance of the measure", _number),
-            Option("process-noise", "process-noise intensity Q of the measure", _number),
             *_controller_options(),
             Option("sim-noise", "process-noise intensity of the true plant", _number),
             Option("catch", "optional extension, not the paper's rule: a clipped LQR takes over inside its "
@@ -494,12 +496,6 @@ def _options() -> dict[str, list[Option]]:
             Option("system", "a built-in name, path/to/file.py:object or gym:ENV (a JAX model)", kind="positional",
                    metavar="SYSTEM"),
             Option("at", "the equilibrium, comma-separated (default: the task's goal, upright)", _floats),
-            Option("measure", "the measure the controller climbs (default: the system's)", choices=MEASURES),
-            Option("horizon", "t_e of the measure [s]", _number),
-            Option("dt", "Δt of the measure's discretization [s]", _number),
-            Option("power", "action energy budget P of the measure", _number),
-            Option("obs-noise", "observation-noise variance of the measure", _number),
-            Option("process-noise", "process-noise intensity Q of the measure", _number),
             *_controller_options(),
             Option("sweep", "sweep a controller setting, NAME=V1,V2,... (repeat for a grid), e.g. "
                             "--sweep horizon=0.5,1,2 --sweep power=1,40", _sweep, metavar="NAME=VALUES",
