@@ -45,8 +45,8 @@ from .planner import make_planner
 from .systems import ControlSystem, wrap_angle
 
 __all__ = ["RULES", "Controller", "Decision", "Episode", "HostPlant", "SimulatedPlant", "candidate_grid",
-           "default_controller", "episode_metrics", "make_candidate_score", "make_decider", "make_policy", "run", "run_episode", "run_episodes",
-           "select", "summarize", "wrap_angle"]
+           "default_controller", "episode_metrics", "make_candidate_score", "make_decider", "make_policy", "run",
+           "run_episode", "run_episodes", "select", "summarize", "wrap_angle"]
 
 EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode, for d_x <= 2
 

@@ -18,6 +18,9 @@ $[-b, b]^{d_a}$; "parabola" (the authors' rule) the clipped vertex of the parabo
 scores of $-b, 0, b$ (the best of the three if it is convex); "gradient" starts from the best
 grid candidate and ascends the differentiable score. `select` is the one selection function of
 compiled and host episodes alike.
+
+Rule "plan" is not the paper's: the receding-horizon planner of `empowerment.planner` maximizes
+the measure summed along a plan of K segments (no reward) and decides once per segment.
 """
 
 from __future__ import annotations
@@ -270,7 +273,8 @@ def require_bound(system) -> float:
 class Episode(NamedTuple):
     """One episode: `times` (n+1,) [s], `states` (n+1, d_x), `actions` (n, d_a) applied over
     each decision step, `scores` (n,) the best candidate's expected measure [nats]
-    (for "gradient", that of the final action)."""
+    (for "gradient", that of the final action; for "plan", the plan's objective $J$, the
+    measure summed over its segment ends)."""
 
     times: jax.Array
     states: jax.Array
