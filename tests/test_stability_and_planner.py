@@ -178,3 +178,15 @@ def test_shipped_settings_file_sweeps_the_stability(capsys):
     # Lookahead 0.4 s holds with t_e = 0.5 s and not with t_e = 1 s: the README's success map
     # (episodes, bench/robustness.py --map) has 100% and 0% in those two cells.
     assert [(r["horizon"], r["holds"]) for r in rows] == [(0.5, True), (1.0, False)]
+
+
+@pytest.mark.parametrize("name", ["double-pendulum", "cart-pole"])  # the pendulum's: above
+def test_hanging_at_rest_is_open_loop_stable(name):
+    # The open loop does not depend on the score, so a cheap one keeps the compile short. The
+    # frictionless equations put every open-loop eigenvalue on the unit circle (RK4 at 1 ms
+    # is dissipative by about 1e-12 per step here); none may lie outside it.
+    system = emp.systems.get(name)
+    ctl = control.default_controller(system, rule="parabola", lookahead=0.01)
+    r = stability.closed_loop_stability(system, ctl, at=system.task.start, score=lambda x: -x @ x)
+    assert r.open_loop_spectral_radius == pytest.approx(1.0, abs=1e-9)
+    assert np.all(np.abs(r.open_loop_eigenvalues) <= 1.0 + 1e-9)
