@@ -339,3 +339,8 @@ def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_work(tmp_path,
         assert main([*argv, "--out", str(blocker / "sub")]) == 2
         err = capsys.readouterr().err
         assert "cannot be created" in err and str(blocker / "sub") in err and err.count("\n") == 1
+
+
+def test_version_flag_prints_the_package_version():
+    r = run_cli("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"empowerment {emp.__version__}"

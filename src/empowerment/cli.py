@@ -601,6 +601,9 @@ def build_parser(defaults: dict[str, dict] | None = None) -> argparse.ArgumentPa
                 description="Linear-response generalized empowerment for dynamical control systems.",
                 epilog="Example: empowerment value pendulum --state 0,0 --measure empowerment --horizon 0.5 "
                        "--dt 0.001 --json")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"empowerment {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     for command, info in COMMANDS.items():
         c = sub.add_parser(command, help=info["help"], description=info["description"],
