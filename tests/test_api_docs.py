@@ -63,8 +63,12 @@ def _private_uses(path: Path):
                 if private(alias.name):
                     yield node.lineno, f"from {'.' * node.level}{node.module or ''} import {alias.name}"
         elif isinstance(node, ast.Attribute) and private(node.attr) and isinstance(node.value, ast.Name) \
-                and node.value.id in imported:
+                and node.value.id in imported and f"{node.value.id}.{node.attr}" not in DOCUMENTED_UNDERSCORE:
             yield node.lineno, f"{node.value.id}.{node.attr}"
+
+
+#: Standard-library functions whose documented name starts with an underscore.
+DOCUMENTED_UNDERSCORE = {"os._exit"}
 
 
 def test_no_module_uses_another_modules_private_names():

@@ -344,3 +344,27 @@ def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_work(tmp_path,
 def test_version_flag_prints_the_package_version():
     r = run_cli("--version")
     assert r.returncode == 0 and r.stdout.strip() == f"empowerment {emp.__version__}"
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["control", "pendulum", "--duration", "1e308"], "duration"),
+    (["stability", "pendulum", "--sweep", "horizon=1e308"], "horizon"),
+    (["control", "pendulum", "--rule", "plan", "--plan-horizon", "1e308"], "plan segment"),
+])
+def test_durations_past_the_step_limit_are_one_line_exit_2(argv, needle, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err and "at most" in err
+
+
+def test_ctrl_c_is_one_line_and_exit_1():
+    import signal
+    import time
+
+    # The double pendulum's stability compiles for tens of seconds: interrupt it at 5 s.
+    p = subprocess.Popen([sys.executable, "-m", "empowerment.cli", "stability", "double-pendulum", "--rule",
+                          "parabola"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(5)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1 and err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err

@@ -190,3 +190,21 @@ def test_hanging_at_rest_is_open_loop_stable(name):
     r = stability.closed_loop_stability(system, ctl, at=system.task.start, score=lambda x: -x @ x)
     assert r.open_loop_spectral_radius == pytest.approx(1.0, abs=1e-9)
     assert np.all(np.abs(r.open_loop_eigenvalues) <= 1.0 + 1e-9)
+
+
+def test_planner_episode_applies_the_first_segment_and_warm_starts_from_the_shifted_plan():
+    # The compiled episode against the planner's own functions called step by step: the first
+    # action comes from the restarted solve at x0, the second from refining the shifted plan at
+    # x1. Small settings (a 0.2 s measure, 3 segments) keep the compile short.
+    p = emp.systems.pendulum()
+    ctl = control.default_controller(p, rule="plan", horizon=0.2, plan_horizon=0.3, plan_segments=3,
+                                     lookahead_dt=0.05, plan_iterations=2, plan_start_iterations=3)
+    assert ctl.decision_dt == pytest.approx(0.1)
+    x0 = jnp.array([0.3, 0.0])
+    ep = control.run_episode(p, x0, ctl, duration=0.2)
+    planner = make_planner(p, ctl)
+    a0, _, shifted = planner.decide(x0, planner.initial(x0))
+    a1, _, _ = planner.decide(ep.states[1], shifted)
+    np.testing.assert_allclose(np.asarray(ep.actions), np.stack([np.asarray(a0), np.asarray(a1)]), rtol=1e-9,
+                               atol=1e-12)
+    assert np.all(np.abs(np.asarray(ep.actions)) <= 1.0)

@@ -80,10 +80,20 @@ def step_count(name: str, value, minimum: int = 0) -> int:
     return int(value)
 
 
+#: The most steps any duration may span (a 60 s episode at 1 ms is 6·10⁴): more is refused
+#: rather than allocated or looped over for hours.
+MAX_STEPS = 10**8
+
+
 def steps_from_seconds(name: str, seconds, dt: float) -> int:
-    """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio."""
+    """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio and more
+    than `MAX_STEPS` steps."""
     seconds = positive_float(name, seconds)
-    n = round(seconds / dt)
+    ratio = seconds / dt
+    if not np.isfinite(ratio) or ratio > MAX_STEPS:
+        raise EmpowermentError(f"{name} = {seconds} s is {ratio:.3g} steps of dt = {dt} s; at most {MAX_STEPS:.0e} "
+                               "steps are allowed")
+    n = round(ratio)
     if n < 1 or abs(n * dt - seconds) > 1e-9 * max(1.0, seconds):
         raise EmpowermentError(
             f"{name} = {seconds} s is not a whole number of steps of dt = {dt} s "

@@ -18,6 +18,7 @@ import dataclasses
 import importlib.util
 import json
 import math
+import os
 import sys
 import time
 import tomllib
@@ -25,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 EXIT_USAGE = 2
+EXIT_RUNTIME = 1
 
 
 class UsageError(Exception):
@@ -259,7 +261,7 @@ def _sweep(text: str) -> tuple[str, list]:
             continue
         if not math.isfinite(number):
             raise argparse.ArgumentTypeError(f"expected finite values in {text!r}")
-        out.append(int(number) if number.is_integer() and name in ("plan_segments", "n_candidates") else number)
+        out.append(int(number) if number.is_integer() else number)  # counts must be ints; 1 == 1.0 elsewhere
     return name, out
 
 
@@ -743,6 +745,13 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, EmpowermentError) as exc:
         print(f"empowerment {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"empowerment {args.command}: interrupted; rerun the same command to start again "
+              "(a landscape resumes from its finished chunks)", file=sys.stderr)
+        sys.stderr.flush()
+        # Leave at once: the interpreter's teardown under an interrupted XLA compile segfaulted
+        # (exit -11 after this line). Every file is written atomically, so nothing half-written stays.
+        os._exit(EXIT_RUNTIME)
     if args.config is not None:
         result["config_file"] = str(args.config)
     if args.json:

@@ -46,7 +46,8 @@ import numpy as np
 from ._checks import EmpowermentError
 from .discretize import discretize
 
-__all__ = ["Planner", "check_plan_decision", "gradient_and_curvature", "make_planner", "segment_ends"]
+__all__ = ["Planner", "check_plan_decision", "gradient_and_curvature", "held_at_bound", "make_planner",
+           "segment_ends"]
 
 #: Fractions of the projected Newton step tried in parallel at each iteration.
 STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.1, 0.03, 0.0)
@@ -86,6 +87,15 @@ class Planner(NamedTuple):
     derivatives: object
     segments: int
     segment_s: float
+
+
+def held_at_bound(u, g, bound, margin=0.0):
+    r"""Which components of a box-constrained maximizer are held: within `margin` of the bound
+    $\pm b$ with the gradient `g` pointing out of the box.
+
+    **Arguments:** `u` the point (n,); `g` the objective's gradient there (n,); `bound` $b$;
+    `margin` the ε of an ε-active set (0: exactly at the bound)."""
+    return ((u >= bound - margin) & (g > 0)) | ((u <= -bound + margin) & (g < 0))
 
 
 def segment_ends(rollout, x, plan, steps_per_segment: int):
@@ -156,8 +166,9 @@ def make_planner(system, controller, score=None) -> Planner:
 
     def newton_step(x, u):
         n = K * d_a
-        S = jax.jacfwd(ends, argnums=1)(x, u).reshape(K, system.state_dim, n)
-        g_c, H_c = score_derivatives(ends(x, u))
+        S, X = jax.jacfwd(lambda v: (ends(x, v),) * 2, has_aux=True)(u)  # one rollout for both
+        S = S.reshape(K, system.state_dim, n)
+        g_c, H_c = score_derivatives(X)
         g = jnp.einsum("k,kin,ki->n", weights, S, g_c)
         H = jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S)
         flat = u.reshape(n)
@@ -167,8 +178,7 @@ def make_planner(system, controller, score=None) -> Planner:
                            bound / (jnp.max(jnp.abs(g)) + 1e-300))
         # ε-active set (Bertsekas): near a bound, with the gradient pointing out, a component is held.
         eps = jnp.minimum(ACTIVE_MARGIN * bound, jnp.max(jnp.abs(flat - jnp.clip(flat + cauchy * g, -bound, bound))))
-        held = ((flat >= bound - eps) & (g > 0)) | ((flat <= -bound + eps) & (g < 0))
-        free = ~held
+        free = ~held_at_bound(flat, g, bound, eps)
         M = jnp.where(free[:, None] & free[None, :], H, 0.0)
         lam, V = jnp.linalg.eigh(0.5 * (M + M.T))
         floor = EIGEN_FLOOR * jnp.max(jnp.abs(lam)) + 1e-300

@@ -50,6 +50,7 @@ from . import _checks
 from ._checks import EmpowermentError
 from .controller import Controller, default_controller
 from .discretize import discretize
+from .planner import held_at_bound, make_planner
 from .systems import ControlSystem
 from .systems.task import require_task
 
@@ -132,7 +133,6 @@ def feedback(system: ControlSystem, controller: Controller, score=None):
 
     **Returns:** `(action, gain)`: `action(x)` (d_a,) and `gain(x)` (d_a, d_x), pure JAX."""
     from . import control
-    from .planner import make_planner
 
     rule = controller.decision.rule
     key = jax.random.PRNGKey(0)  # common random numbers: a noisy lookahead is a fixed function of x
@@ -189,8 +189,7 @@ def _implicit_gain(g, H_uu, H_ux, u, bound):
     r"""$\partial u^\star/\partial x = -H_{uu}^{-1}H_{ux}$ over the components of the maximizer
     `u` not held at the bound (those held have zero gain), from the gradient `g` and the
     Hessian blocks at the maximizer."""
-    held = ((u >= bound) & (g > 0)) | ((u <= -bound) & (g < 0))
-    free = ~held
+    free = ~held_at_bound(u, g, bound)
     M = jnp.where(free[:, None] & free[None, :], H_uu, 0.0) - jnp.diag(jnp.where(free, 0.0, 1.0))
     return jnp.where(free[:, None], -jnp.linalg.solve(M, jnp.where(free[:, None], H_ux, 0.0)), 0.0)
 
@@ -269,8 +268,7 @@ def stability_sweep(system: ControlSystem, controller: Controller | None = None,
         raise EmpowermentError("stability_sweep needs at least one setting to sweep, e.g. horizon=[0.5, 1.0]")
     names = list(grid)
     rows = []
-    for values in itertools.product(*(list(np.atleast_1d(grid[n]).tolist()) if not isinstance(grid[n], (list, tuple))
-                                      else list(grid[n]) for n in names)):
+    for values in itertools.product(*(grid[n] if isinstance(grid[n], (list, tuple)) else [grid[n]] for n in names)):
         setting = dict(zip(names, values))
         r = closed_loop_stability(system, controller.with_settings(**setting), at=at)
         rows.append({**setting, "spectral_radius": r.spectral_radius,
