@@ -361,9 +361,13 @@ def test_ctrl_c_is_one_line_and_exit_1():
     import signal
     import time
 
-    # The double pendulum's stability compiles for tens of seconds: interrupt it at 5 s.
-    p = subprocess.Popen([sys.executable, "-m", "empowerment.cli", "stability", "double-pendulum", "--rule",
-                          "parabola"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The double pendulum's stability compiles for tens of seconds: interrupt it at 5 s. A job
+    # started in the background inherits SIGINT ignored (and Python then keeps it ignored), so
+    # the child installs Python's own handler first, as a terminal's foreground process has it.
+    child = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+             "sys.argv = ['empowerment', 'stability', 'double-pendulum', '--rule', 'parabola']; "
+             "runpy.run_module('empowerment.cli', run_name='__main__')")
+    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(5)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
