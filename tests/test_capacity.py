@@ -109,6 +109,33 @@ def test_water_filling_closed_forms():
     assert float(wf.capacity) == pytest.approx(0.5 * np.log(4.25 / 2) + 0.5 * np.log(4 * 4.25 / 2), rel=1e-14)
 
 
+def test_water_filling_powers_sum_to_the_budget_for_very_weak_and_strong_channels():
+    # Over gains from 1e-14 to 1e14 and budgets from 1e-6 to 1e6 (P·ρ from 1e-20 to 1e20) the
+    # powers must sum to P to 1e-12 relative: rounding, with a margin of ~10^4 over the unit
+    # roundoff for sums of up to 8 terms. The plain form ν − 1/ρ_i cancels: at P·ρ = 1e-14 it
+    # keeps about two digits. Equal gains (ties) and zero gains are included on purpose.
+    rng = np.random.default_rng(12)
+    worst = 0.0
+    for _ in range(400):
+        n = int(rng.integers(1, 9))
+        g = 10.0 ** rng.uniform(-14, 14, n)
+        if rng.random() < 0.3:
+            g[:] = g[0]
+        if n > 1 and rng.random() < 0.2:
+            g[0] = 0.0
+        P = 10.0 ** rng.uniform(-6, 6)
+        wf = emp.water_filling(jnp.asarray(g), P)
+        p = np.asarray(wf.powers)
+        assert np.all(p >= 0.0) and np.all(p[g == 0] == 0.0)
+        worst = max(worst, abs(p.sum() - P) / P)
+    assert worst < 1e-12
+    # One very weak channel beside a weaker one: all the power goes to the strongest, exactly,
+    # and the capacity is ½ log1p(ρP) to rounding (not 0, not the cancelled value).
+    wf = emp.water_filling(jnp.array([3e-14, 1e-14]), 1e-6)
+    np.testing.assert_allclose(np.asarray(wf.powers), [1e-6, 0.0], rtol=1e-15)
+    assert float(wf.capacity) == pytest.approx(0.5 * np.log1p(3e-20), rel=1e-14)
+
+
 def test_water_filling_order_is_kept():
     # Powers are returned in the order of the given gains, not sorted.
     g = np.array([0.5, 0.0, 8.0, 2.0])

@@ -10,7 +10,8 @@ $$C = \max_{\sigma_i \ge 0,\ \sum_i\sigma_i = P}\ \tfrac12\sum_i \ln(1 + \rho_i\
 
 `water_filling` solves it exactly: sort the gains, and for each number k of active channels the
 water level is $\nu_k = (P + \sum_{i\le k} 1/\rho_i)/k$; the solution uses the largest k with
-$\nu_k > 1/\rho_k$. No iteration. Information is in nats unless `units="bits"`.
+$\nu_k \ge 1/\rho_k$. No iteration. The powers are formed relative to the largest gain, in a
+form with no cancellation: they sum to P to rounding for any product $P\rho$ (down to 1e-30). Information is in nats unless `units="bits"`.
 """
 
 from __future__ import annotations
@@ -67,17 +68,31 @@ def water_filling(gains, power) -> WaterFilling:
     order = jnp.argsort(-gains)
     g = gains[order]
     positive = g > 0
-    inv = jnp.where(positive, 1.0 / jnp.where(positive, g, 1.0), 0.0)
+    safe = jnp.where(positive, g, 1.0)
+    # Everything is measured from the largest gain g_1: e_j = 1/g_j - 1/g_1 >= 0, formed as
+    # ((g_1 - g_j)/g_1)/g_j so that it is exact to rounding even when 1/g_j ~ 1e14 >> P.
+    # With E_k = sum_{j<=k} e_j the level is nu_k = 1/g_1 + (P + E_k)/k and the powers are
+    # sigma_i = nu_k - 1/g_i = (P + E_k - k e_i)/k: no term of the size 1/g cancels, so
+    # sum_i sigma_i = P to rounding whatever P*g is (the plain nu - 1/g_i loses every digit
+    # once P*g ~ 1e-16).
+    g1 = safe[0]
+    excess = jnp.where(positive, ((g1 - safe) / g1) / safe, 0.0)
     k = jnp.arange(1, n + 1, dtype=gains.dtype)
-    level_k = (power + jnp.cumsum(inv)) / k
-    # Channels exactly at the water line (zero power) count as active: that changes no value
-    # and gives the one-sided derivative dC/dP = 1/(2ν) = g_max/2 at P = 0.
-    feasible = positive & (level_k >= inv)
-    # The feasible k form a prefix 1..k*: nu_k - 1/g_k is non-increasing while active.
+    excess_k = jnp.cumsum(excess)
+    # k channels are feasible when the k-th still gets power: nu_k >= 1/g_k, i.e.
+    # P + E_k - k e_k >= 0 (>= keeps channels exactly at the water line active: that changes no
+    # value and gives the one-sided derivative dC/dP = g_max/2 at P = 0).
+    feasible = positive & (power + excess_k - k * excess >= 0)
+    # The feasible k form a prefix 1..k*: P + E_k - k e_k is non-increasing in k.
     n_active = jnp.sum(feasible)
-    level = jnp.where(n_active > 0, level_k[jnp.maximum(n_active - 1, 0)], 0.0)
+    last = jnp.maximum(n_active - 1, 0)
+    k_star = jnp.maximum(n_active, 1).astype(gains.dtype)
+    level = jnp.where(n_active > 0, 1.0 / g1 + (power + excess_k[last]) / k_star, 0.0)
     active = jnp.arange(n) < n_active
-    p_sorted = jnp.where(active, level - inv, 0.0)
+    # Non-negative in exact arithmetic on the active prefix (e_i <= e_k*); the guard only removes
+    # a rounding-size negative, and keeps the gradient at P = 0 one-sided.
+    share = power + excess_k[last] - k_star * excess
+    p_sorted = jnp.where(active & (share >= 0), share, 0.0) / k_star
     # ½ ln(1 + g σ) = ½ ln(ν g) on active channels; the log1p form is exactly 0 at zero power.
     capacity = 0.5 * jnp.sum(jnp.where(active, jnp.log1p(jnp.where(positive, g, 0.0) * p_sorted), 0.0))
     # A non-finite gain means a broken linearization: propagate it, never report it as zero.
