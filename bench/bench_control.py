@@ -4,7 +4,9 @@ r"""Benchmark: a 30 s pendulum swing-up episode at the paper's resolution.
 Setting (controller issue): measure = empowerment, t_e = 0.5 s at Δt = 10⁻³ (T = 500,
 Euler, the paper's eq. discretized-dynamics), a decision every 0.01 s, 3 candidates
 (−1, 0, +1 N·m) each held for a 0.4 s lookahead (RK4, 0.01 s steps) then scored, parabola
-rule, plant RK4 with 10 substeps, P = 40, unit observation and process noise.
+rule, plant RK4 with 10 substeps, P = 40 (N·m)² s, unit observation noise, Q = 1 (N·m)²/s (the
+library's default P and Q: the authors' script's numbers read in the library's units, about 10×
+the script's power and process noise).
 
 Rows, in one process:
 * `library` — `control.run_episode` / `control.run_episodes` (64 episodes, vmapped).

@@ -4,10 +4,12 @@ paper's greedy rule in the same process.
 
 Settings: the double pendulum's defaults (the book acrobot, |a| ≤ 1 N·m). The measure is
 empowerment, t_e = 0.5 s at Δt = 0.1 s (T_e = 5, RK4), P = 40 (N·m)² s, Q = 1 (N·m)²/s, unit
-observation noise, full observation. The planner uses K = 20 segments of τ = 0.1 s (a 2 s
-horizon), the sum objective, 4 projected Newton iterations per decision and rollouts of RK4
-at 0.01 s; the plant is RK4 at 1 ms. The greedy row is the paper's parabola rule (3
-candidates held 0.4 s, a decision every 0.01 s) on the same measure.
+observation noise, full observation (the library's defaults: the authors' pendulum script's
+numbers read in the library's units, about 10× the script's power and process noise). The
+planner uses K = 20 segments of τ = 0.1 s (a 2 s horizon), the sum objective, 4 projected
+Newton iterations per decision and rollouts of RK4 at 0.01 s; the plant is RK4 at 1 ms. The
+greedy row is the paper's parabola rule (3 candidates held 0.4 s, a decision every 0.01 s) on
+the same measure.
 
 Rows: compile [s] (the first call minus a second one), wall after compile [s], the ratio
 to real time (episode seconds per wall second), decisions per second, the cost of one

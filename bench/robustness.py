@@ -5,9 +5,12 @@ For each system and measure: 64 episodes from the hanging state perturbed by uni
 process noise (intensity `--sim-noise`). Success = the goal of the controller issue
 (pendulum: upright within 20 s of a 30 s episode with mean |a| < 0.1 over the last 5 s;
 double pendulum: held >= 5 s within 60 s; cart-pole: held >= 5 s within 30 s).
-`--map` adds the pendulum's success map over horizon t_e × lookahead Δt'.
+`--map` adds the pendulum's success map over horizon t_e × lookahead Δt'. `--power` and
+`--process-noise` replace the measure's P and Q (library units; default: each system's own), e.g.
+P = 4, Q = 0.1 for the authors' script's channel (`measure_spec.from_script_units`).
 
     python bench/robustness.py [--systems pendulum] [--episodes 64] [--map]
+    python bench/robustness.py --systems pendulum --power 4 --process-noise 0.1
     python bench/robustness.py --systems cart-pole --measures empowerment --rules plan
 """
 
@@ -64,8 +67,16 @@ def main():
     p.add_argument("--measures", default=",".join(emp.MEASURES), help="comma-separated measures")
     p.add_argument("--rules", default="default",
                    help="comma-separated decision rules (default: the system's own; e.g. parabola,plan)")
+    p.add_argument("--power", type=float, default=None,
+                   help="the measure's action energy P [(N m)^2 s or N^2 s] (default: the system's own)")
+    p.add_argument("--process-noise", type=float, default=None,
+                   help="the measure's process-noise intensity Q [(N m)^2 s^-1 or N^2 s^-1] (default: the system's own)")
     p.add_argument("--map", action="store_true")
     args = p.parse_args()
+    measure_settings = {k: v for k, v in (("power", args.power), ("process_noise", args.process_noise))
+                        if v is not None}
+    if measure_settings:
+        print("measure settings: " + ", ".join(f"{k} = {v:g}" for k, v in measure_settings.items()) + "\n")
     rng = np.random.default_rng(2026)
     print(f"| system | measure | rule | success ({args.episodes} episodes) | median reach time [s] | wall [s] |")
     print("|---|---|---|---|---|---|")
@@ -76,7 +87,8 @@ def main():
         for measure in args.measures.split(","):
             for rule in args.rules.split(","):
                 rule_setting = {} if rule == "default" else {"rule": rule}
-                ctl = control.default_controller(system, measure=measure, sim_noise=args.sim_noise, **rule_setting)
+                ctl = control.default_controller(system, measure=measure, sim_noise=args.sim_noise,
+                                                 **rule_setting, **measure_settings)
                 t = time.perf_counter()
                 r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
                 print(f"| {name} | {measure} | {ctl.decision.rule} | {100 * r:.0f}% | "
@@ -93,7 +105,8 @@ def main():
         for te in horizons:
             row = []
             for la in lookaheads:
-                ctl = control.default_controller(system, horizon=te, lookahead=la, sim_noise=args.sim_noise)
+                ctl = control.default_controller(system, horizon=te, lookahead=la, sim_noise=args.sim_noise,
+                                                 **measure_settings)
                 r, _, _ = rate(system, ctl, x0s, np.arange(k), DURATION["pendulum"])
                 row.append(f"{100 * r:.0f}%")
             print(f"| {te:g} | " + " | ".join(row) + " |", flush=True)

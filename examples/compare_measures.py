@@ -1,5 +1,9 @@
 """Compare the three measures on one pendulum landscape slice and plot them side by side.
 
+The settings are the library's defaults, t_e = 0.5 s at Δt = 0.1 s, P = 40 (N·m)² s, Q = 1 (N·m)²/s
+(the authors' script's numbers read in the library's units, about 10× the script's power and
+process noise; its own channel is P = 4, Q = 0.1: `empowerment.measure_spec.from_script_units`).
+
     python examples/compare_measures.py out_dir
 """
 import sys

@@ -1,5 +1,6 @@
 """Swing up the shipped MuJoCo pendulum with the greedy empowerment controller, in MuJoCo's
-physics, and compare a value with the built-in JAX pendulum.
+physics, and compare a value with the built-in JAX pendulum (at the library's default P = 40 (N·m)² s
+and Q = 1 (N·m)²/s, about 10× the authors' script's power and process noise).
 
     pip install -e ".[mujoco]"
     python examples/mujoco_pendulum.py [--duration 30] [--model path/to/model.xml]

@@ -8,7 +8,7 @@ import pytest
 
 import empowerment as emp
 from empowerment import control
-from empowerment.controller import AUTHORS_MEASURE
+from empowerment.controller import DEFAULT_MEASURE
 
 
 @pytest.mark.parametrize("measure", ["empowerment", "kicked-cef", "controlled-lyapunov"])
@@ -160,7 +160,7 @@ def test_controller_settings_are_checked(kw, needle):
 
 def test_with_settings_routes_flat_names_to_the_parts():
     ctl = control.Controller().with_settings(measure="kicked-cef", lookahead=0.2, sim_noise=0.5)
-    assert ctl.measure == AUTHORS_MEASURE.replace(measure="kicked-cef")
+    assert ctl.measure == DEFAULT_MEASURE.replace(measure="kicked-cef")
     assert ctl.decision == control.Decision(lookahead=0.2)
     assert ctl.plant == control.SimulatedPlant(sim_noise=0.5)
     spec = emp.MeasureSpec(horizon=1.0, dt=0.1)
@@ -168,7 +168,7 @@ def test_with_settings_routes_flat_names_to_the_parts():
     # The cart-pole's task settings reach its default controller, on top of the library's.
     cp = control.default_controller(emp.systems.cart_pole())
     assert cp.measure.measure == "controlled-lyapunov" and cp.measure.observation == (1, 3)
-    assert cp.measure.power == AUTHORS_MEASURE.power and cp.decision.lookahead == 0.1
+    assert cp.measure.power == DEFAULT_MEASURE.power and cp.decision.lookahead == 0.1
 
 
 def test_control_cli_reports_what_the_library_computes(capsys):

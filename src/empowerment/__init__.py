@@ -28,7 +28,7 @@ from .capacity import (
 from .discretize import discretize, euler_step, rk4_step
 from .devices import use_cpu_cores
 from .landscape import landscape, state_grid
-from .measure_spec import MeasureSpec
+from .measure_spec import MeasureSpec, from_script_units
 from .linearize import Linearization, finite_difference_jacobian, linearize, nominal_trajectory, step_jacobians
 from .lyapunov import controlled_lyapunov_spectrum, lyapunov_spectrum
 from .measures import (
@@ -62,7 +62,7 @@ __all__ = [
     "MEASURES", "MeasureSpec", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
     "channel_gains", "check_window", "closed_loop_stability", "controlled_lyapunov", "controlled_lyapunov_spectrum",
     "discrete_map", "discretize", "empowerment", "euler_step", "final_state_gramians",
-    "final_state_response", "finite_difference_jacobian", "gaussian_channel_capacity",
+    "final_state_response", "finite_difference_jacobian", "from_script_units", "gaussian_channel_capacity",
     "generalized_empowerment", "information_matrix", "kicked_cef", "landscape", "linearize",
     "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory",
     "observed_noise_covariance", "rk4_step", "sensitivity_matrix", "Stability", "stability_sweep", "state_grid",

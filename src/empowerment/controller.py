@@ -2,8 +2,11 @@ r"""The empowerment-maximizing controller as small frozen objects, and what ever
 
 A `Controller` is composed of
 
-* `measure`: the `MeasureSpec` the candidates are scored by (the authors' settings by default:
-  empowerment, $t_e$ = 0.5 s at $\Delta t$ = 0.1 s, P = 40, unit observation and process noise);
+* `measure`: the `MeasureSpec` the candidates are scored by (`DEFAULT_MEASURE` by default:
+  empowerment, $t_e$ = 0.5 s at $\Delta t$ = 0.1 s, P = 40 (N·m)² s, unit observation noise and
+  Q = 1 (N·m)²/s: the authors' script's numbers read in the library's units, about 10× the
+  script's power and process noise; `SCRIPT_MEASURE` is the script's own channel, converted by
+  `measure_spec.from_script_units`);
 * `decision`: the `Decision` rule (candidates, lookahead $\Delta t'$, noise samples);
 * `plant`: the `SimulatedPlant` a compiled episode integrates (decision step, integrator,
   plant noise); a simulator that steps itself (`control.HostPlant`) replaces it;
@@ -14,10 +17,10 @@ The decision rule (the paper's eq. EmpOptAction) scores each candidate action $a
 measure of the state reached by holding it for the lookahead $\Delta t'$,
 $a^* = \arg\max_a \mathbb E_\eta\,\mathcal C(x(t + \Delta t'))$, and `select` turns the
 scores into the action: "grid" takes the best candidate of `n_candidates` per axis over
-$[-b, b]^{d_a}$; "parabola" (the authors' rule) the clipped vertex of the parabola through the
-scores of $-b, 0, b$ (the best of the three if it is convex); "gradient" starts from the best
-grid candidate and ascends the differentiable score. `select` is the one selection function of
-compiled and host episodes alike.
+$[-b, b]^{d_a}$; "parabola" (the rule of the authors' script) the clipped vertex of the
+parabola through the scores of $-b, 0, b$ (the best of the three if it is convex); "gradient"
+starts from the best grid candidate and ascends the differentiable score. `select` is the one
+selection function of compiled and host episodes alike.
 
 Rule "plan" is not the paper's: the receding-horizon planner of `empowerment.planner` maximizes
 the measure summed along a plan of K segments (no reward) and decides once per segment.
@@ -133,9 +136,18 @@ class SimulatedPlant:
         _checks.nonnegative_float("sim_noise", self.sim_noise)
 
 
-#: The authors' measure settings (their pendulum script, in the library's units; README).
-AUTHORS_MEASURE = MeasureSpec(measure="empowerment", horizon=0.5, dt=0.1, power=40.0, obs_noise=1.0,
+#: The library's default measure: empowerment, t_e = 0.5 s at Δt = 0.1 s (T_e = 5), P = 40 (N·m)² s,
+#: observation-noise variance 1, Q = 1 (N·m)²/s. These are the authors' script's numbers read in the
+#: library's units: in the script's units (Σa_k² over the 5 steps, noise variance per step) they are
+#: Σa² ≤ 400 and a process-noise variance 10 per step, about 10× the script's power and process noise.
+DEFAULT_MEASURE = MeasureSpec(measure="empowerment", horizon=0.5, dt=0.1, power=40.0, obs_noise=1.0,
                               process_noise=1.0)
+
+#: The authors' script's channel in the library's units: P = 4 (N·m)² s and Q = 0.1 (N·m)²/s, which
+#: are the script's Σa_k² ≤ 40 over its 5 steps and process-noise variance 1 per step at Δt = 0.1 s
+#: (`measure_spec.from_script_units(power_sum=40, noise_variance=1, dt=0.1)`); otherwise as
+#: `DEFAULT_MEASURE` (the script's observation-noise variance 1 is the same number in both units).
+SCRIPT_MEASURE = DEFAULT_MEASURE.replace(power=4.0, process_noise=0.1)
 
 _PARTS = {"measure": MeasureSpec, "decision": Decision, "plant": SimulatedPlant}
 
@@ -149,7 +161,7 @@ class Controller:
     paper's rule alone) or an optional catch such as `catch.LQRCatch()`.
     `with_settings` changes fields by their flat names."""
 
-    measure: MeasureSpec = AUTHORS_MEASURE
+    measure: MeasureSpec = DEFAULT_MEASURE
     decision: Decision = Decision()
     plant: SimulatedPlant = SimulatedPlant()
     catch: Any = None

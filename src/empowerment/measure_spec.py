@@ -10,6 +10,10 @@ landscape, the Gymnasium reward wrapper, the command line) builds it from a `Mea
 The window in steps follows the paper's notation: $T_e = t_e/\Delta t$ the horizon, actions at
 steps $0..T_a-1$, observations at $T_a+\Delta T..T_e$. A named measure fixes $(T_a, \Delta T)$
 (`measures.named_window`); `measure="generalized"` takes them from `T_a` and `delta_T`.
+
+The example's P = 40 (N·m)² s and Q = 1 (N·m)²/s are the values of the controller's defaults
+(`controller.DEFAULT_MEASURE`): the authors' script's numbers read in the library's units, about
+10× the script's power and process noise. `from_script_units` converts the script's numbers.
 """
 
 from __future__ import annotations
@@ -151,3 +155,36 @@ class MeasureSpec:
                 "process_noise": np.asarray(self.process_noise, float).tolist(),
                 "observation": np.asarray(model.observation).tolist()}
 
+
+def from_script_units(*, power_sum, noise_variance, dt) -> tuple[float, float]:
+    r"""The power P and process-noise intensity Q, in the library's units, of a channel given in
+    the units of the authors' pendulum script.
+
+    The script steps $x_{k+1} = x_k + f(x_k)\Delta t + g\,\Delta t\,a_k + g\,\Delta t\,w_k$ and
+    bounds the plain sum $\sum_k a_k^2 \le P_\Sigma$ over its steps, with
+    $w_k \sim \mathcal N(0, \sigma_w^2)$ per step. The library's Euler step is the same with
+    $g\,\Delta W_k$ in place of $g\,\Delta t\,w_k$, $\Delta W_k \sim \mathcal N(0, Q\,\Delta t)$, and
+    bounds the action energy $\sum_k a_k^2\,\Delta t \le P$. The two budgets admit the same
+    actions, and the two noise increments have the same covariance, exactly when
+
+    $$P = P_\Sigma\,\Delta t, \qquad Q = \sigma_w^2\,\Delta t.$$
+
+    The script's $P_\Sigma = 40$ and $\sigma_w^2 = 1$ at $\Delta t = 0.1$ s are P = 4 (N·m)² s and
+    Q = 0.1 (N·m)²/s (`controller.SCRIPT_MEASURE`). The observation-noise variance is a variance
+    per observation in both and needs no conversion.
+
+    **Arguments:**
+
+    - `power_sum`: $P_\Sigma$, the bound on $\sum_k a_k^2$ over the action steps
+      [(action unit)²], non-negative.
+    - `noise_variance`: $\sigma_w^2$, the variance of the process noise $w_k$ per step, which
+      enters like the action, as $g\,\Delta t\,w_k$ [(action unit)²], non-negative.
+    - `dt`: the step $\Delta t$ of the script's discretization [s], positive.
+
+    **Returns:** `(power, process_noise)`: P [(action unit)² s] and Q [(action unit)²/s], the
+    `MeasureSpec` fields of the same channel.
+    """
+    power_sum = _checks.nonnegative_float("power_sum", power_sum)
+    noise_variance = _checks.nonnegative_float("noise_variance", noise_variance)
+    dt = _checks.positive_float("dt", dt)
+    return power_sum * dt, noise_variance * dt

@@ -2,7 +2,7 @@ r"""MuJoCo models as black-box systems: any MJCF model becomes a `BlackBoxSystem
 
     from empowerment.adapters import mujoco as emj
     pend = emj.load("pendulum", frame_skip=10)           # a shipped model, dt = 10 x 0.01 s
-    emp.empowerment(pend, np.array([0.0, 0.0]), T_e=5, power=40.0, process_noise=1.0)
+    emp.empowerment(pend, np.array([0.0, 0.0]), T_e=5, power=40.0, process_noise=1.0)  # the defaults' P, Q
     sys_ = emj.mujoco_system("path/to/model.xml")         # any MJCF file (or an MjModel)
 
 **State and tangent space.** The state vector is MuJoCo's own, $x = (q, v, \text{act})$ of size

@@ -46,8 +46,9 @@ def plot(data):
             ax.grid(alpha=0.3)
             if r["summary"]["reached_at_s"] is not None:
                 ax.axvline(r["summary"]["reached_at_s"], color="k", ls="--", lw=0.8)
-    fig.suptitle("Fig. 2: pendulum landscapes ($t_e$ = 0.5 s, $\\Delta t$ = 0.1 s, P = 40, unit noise) "
-                 "and greedy swing-up from hanging, |a| ≤ 1 N m")
+    fig.suptitle("Fig. 2: pendulum landscapes and greedy swing-up from hanging, |a| ≤ 1 N m\n"
+                 "library defaults: $t_e$ = 0.5 s, $\\Delta t$ = 0.1 s, P = 40 (N m)$^2$ s, Q = 1 (N m)$^2$/s, "
+                 "$\\sigma^2$ = 1 (about 10× the script's P and Q)")
     return fig
 
 
@@ -66,6 +67,10 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
     report = ("## Fig. 2: pendulum landscapes and swing-up\n\n"
               "Paper: every measure peaks at upright; the greedy controller swings up with |a| ≤ 1 "
               "(≈ 13 s empowerment, ≈ 10 s kicked CEF and controlled Lyapunov).\n\n"
+              "Settings: the library's defaults, t_e = 0.5 s at Δt = 0.1 s, P = 40 (N·m)² s, "
+              "Q = 1 (N·m)²/s, observation-noise variance 1 (the authors' script's numbers read in the "
+              "library's units, about 10× the script's power and process noise; the script's own channel "
+              "is P = 4 (N·m)² s, Q = 0.1 (N·m)²/s).\n\n"
               f"Measured ({'quick: ' if quick else ''}{data['rows'][0]['landscape'].attrs['grid']} grid, "
               f"{data['duration']:g} s episodes, seed {seed}):\n\n"
               "| measure | landscape | swing-up | holding effort |\n|---|---|---|---|\n" + "\n".join(lines) +

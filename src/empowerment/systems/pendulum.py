@@ -45,7 +45,9 @@ def links(x, params=None) -> np.ndarray:
 
 
 #: The swing-up task: from hanging at rest (θ = π) to upright (θ = 0) within 0.2 rad, with the
-#: authors' controller settings (the library's defaults). The LQR catch level (not the paper's
+#: library's default controller (its measure `controller.DEFAULT_MEASURE`: the authors' script's
+#: numbers read in the library's units, about 10× the script's power and process noise; the
+#: script's θ = 0 is hanging, this pendulum's upright). The LQR catch level (not the paper's
 #: rule; `python -m empowerment.catch` recomputes it) holds at the default parameters, bound 1
 #: and a decision step of 0.01 s.
 TASK = Task(

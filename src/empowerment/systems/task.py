@@ -74,7 +74,8 @@ class Task:
     - `goal_tolerance`: the goal region is distance < this [rad].
     - `controller`: controller settings that work for this system, as flat
       `Controller.with_settings` keywords (e.g. `{"measure": "controlled-lyapunov"}`); empty:
-      the library's defaults (the authors' pendulum settings).
+      the library's defaults (`controller.DEFAULT_MEASURE`: the authors' pendulum script's
+      numbers read in the library's units, about 10× the script's power and process noise).
     - `catch`: a `CatchCalibration`, or None (a catch needs an explicit level).
     - `links`: `links(x, params) -> (k, 2)` joint positions [m] for drawing (params may be
       None: default lengths); None if it cannot be drawn.
