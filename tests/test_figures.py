@@ -146,7 +146,7 @@ def test_control_out_writes_episode(tmp_path):
 def test_reproduce_quick(tmp_path):
     assert run_cli(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
     report = (tmp_path / "report.md").read_text()
-    for n in ("fig2", "fig3", "fig4", "fig5"):
+    for n in ("fig2", "fig3", "fig4", "fig5", "validation"):
         assert (tmp_path / f"{n}.png").exists() and f"{n}.png" in report
     numbers = json.loads((tmp_path / "numbers.json").read_text())
     assert numbers["figures"]["fig2"]["empowerment"]["reached_at_s"] is not None

@@ -42,6 +42,7 @@ from .measures import (
     measure,
     named_window,
 )
+from .nonlinear import ChannelCheck, nonlinear_channel, relative_gap_function
 from .response import (
     final_state_gramians,
     final_state_response,
@@ -58,13 +59,13 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - running from a sour
     __version__ = "0+unknown"
 
 __all__ = [
-    "BlackBoxSystem", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",
+    "BlackBoxSystem", "ChannelCheck", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",
     "MEASURES", "MeasureSpec", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
     "channel_gains", "check_window", "closed_loop_stability", "controlled_lyapunov", "controlled_lyapunov_spectrum",
     "discrete_map", "discretize", "empowerment", "euler_step", "final_state_gramians",
     "final_state_response", "finite_difference_jacobian", "from_script_units", "gaussian_channel_capacity",
     "generalized_empowerment", "information_matrix", "kicked_cef", "landscape", "linearize",
-    "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory",
-    "observed_noise_covariance", "rk4_step", "sensitivity_matrix", "Stability", "stability_sweep", "state_grid",
+    "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory", "nonlinear_channel",
+    "observed_noise_covariance", "relative_gap_function", "rk4_step", "sensitivity_matrix", "Stability", "stability_sweep", "state_grid",
     "step_jacobians", "systems", "to_units", "use_cpu_cores", "water_filling", "whitened_gains",
 ]

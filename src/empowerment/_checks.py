@@ -85,6 +85,17 @@ def step_count(name: str, value, minimum: int = 0) -> int:
 MAX_STEPS = 10**8
 
 
+#: Seeds are integers in [0, SEED_MAX]: what NumPy, JAX and Gymnasium all accept.
+SEED_MAX = 2**32 - 1
+
+
+def seed(name: str, value) -> int:
+    """A random seed: an integer in [0, 2³² − 1] (a bool or a float is refused)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 0 <= value <= SEED_MAX:
+        raise EmpowermentError(f"{name} must be an integer in [0, {SEED_MAX}], got {value!r}")
+    return int(value)
+
+
 def steps_from_seconds(name: str, seconds, dt: float) -> int:
     """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio and more
     than `MAX_STEPS` steps."""

@@ -162,6 +162,36 @@ def cmd_value(args) -> dict:
     }
 
 
+def cmd_validate(args) -> dict:
+    import numpy as np
+
+    import empowerment as emp
+
+    system = load_system(args.system)
+    spec = _spec(args)
+    model = spec.model(system)
+    if len(args.state) != model.state_dim:
+        raise UsageError(f"--state needs {model.state_dim} comma-separated values for {model.name} "
+                         f"({', '.join(model.state_names)}), got {len(args.state)}")
+    check = emp.nonlinear_channel(system, np.array(args.state), spec, samples=args.samples, batches=args.batches,
+                                  noise_paths=args.noise_paths, seed=args.seed)
+    return {**check.to_dict(), "measure": args.measure, "system": model.name,
+            "state": dict(zip(model.state_names, args.state)),
+            "state_units": dict(zip(model.state_names, model.state_units)),
+            "seed": args.seed, "settings": spec.settings(system), "version": emp.__version__}
+
+
+def _format_validate(r: dict) -> str:
+    s = r["settings"]
+    state = ", ".join(f"{k}={v:g} {r['state_units'][k]}".strip() for k, v in r["state"].items())
+    return (f"{r['measure']} of {r['system']} at ({state}): linear response {r['linear']:.6g} {r['units']}, "
+            f"nonlinear channel {r['nonlinear']:.6g} ± {r['stderr']:.2g} {r['units']} "
+            f"(relative gap {r['relative_gap']:+.3g}; contrastive lower estimate {r['lower']:.6g}; "
+            f"{r['samples']} samples in {r['batches']} batches, {r['wall_s']:.2f} s)  "
+            f"[t_e={s['horizon_s']:g} s, dt={s['dt_s']:g} s ({s['integrator']}), P={s['power']:g}, "
+            f"obs noise={s['obs_noise']}, process noise={s['process_noise']}]")
+
+
 def _format_value(r: dict) -> str:
     s = r["settings"]
     state = ", ".join(f"{k}={v:g} {r['state_units'][k]}".strip() for k, v in r["state"].items())
@@ -478,6 +508,20 @@ def _options() -> dict[str, list[Option]]:
             *_measure_options("time step Δt in seconds (default 0.001 for continuous systems)"),
             out_json,
         ],
+        "validate": [
+            Option("system", "a built-in name, path/to/file.py:object or gym:ENV (a JAX model; not mujoco:)",
+                   kind="positional", metavar="SYSTEM"),
+            Option("state", "the state, comma-separated (e.g. 0.0,0.0)", _floats, required=True),
+            *[o for o in _measure_options("time step Δt in seconds (default 0.001 for continuous systems)")
+              if o.name != "frame-skip"],
+            Option("samples", "N, input sequences drawn in all (default 4096)", _positive_int, 4096),
+            Option("batches", "independent batches the N samples are split into, for the standard error "
+                              "(default 8)", _positive_int, 8),
+            Option("noise-paths", "K, process-noise paths averaged in p(y|a) (with --process-noise; default 16)",
+                   _positive_int, 16),
+            Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", int, 0),
+            out_json,
+        ],
         "control": [
             Option("system", "a built-in name, path/to/file.py:object, gym:Pendulum-v1, gym:Acrobot-v1 or "
                              "mujoco:MODEL", kind="positional", metavar="SYSTEM"),
@@ -539,6 +583,17 @@ COMMANDS = {
                             "empowerment value pendulum --state 3.14159,0 --measure kicked-cef --horizon 0.5 --dt 0.001",
                             "empowerment value my_system.py:system --state 1,0,0 --power 2 --units bits",
                             "empowerment value mujoco:pendulum --frame-skip 10 --state 0,0 --power 40"]),
+    "validate": dict(run=cmd_validate, fmt=_format_validate,
+                     help="check the linear response against the true nonlinear channel at one state",
+                     description="Drive the true nonlinear discretized system with the linear channel's optimal "
+                                 "Gaussian input and estimate the mutual information between actions and "
+                                 "observations by nested Monte Carlo (empowerment.nonlinear). Prints the linear-"
+                                 "response value (the measure), the nonlinear estimate with its standard error "
+                                 "over independent batches, and their relative gap.",
+                     examples=["empowerment validate pendulum --state 0,0 --power 1 --horizon 0.5 --dt 0.001 "
+                               "--integrator euler --obs-noise 1 --process-noise 0 --json",
+                               "empowerment validate pendulum --state 3.14159,0 --power 100 --samples 8192 --seed 1",
+                               "empowerment validate cart-pole --state 0,0,0,0 --measure kicked-cef --dt 0.01"]),
     "control": dict(run=cmd_control, fmt=_format_control,
                     help="swing up a system with the empowerment-maximizing controller",
                     description="Run one episode of the empowerment-maximizing controller from the task's start "
@@ -579,7 +634,8 @@ COMMANDS = {
                                 "empowerment landscape pendulum --range=-1,1,-4,4 --grid 51x51 --out runs/zoom --force",
                                 "empowerment landscape mujoco:pendulum --frame-skip 10 --grid 21x21 --out runs/mj"]),
     "reproduce": dict(run=cmd_reproduce, fmt=_format_reproduce, help="regenerate the paper's figures and a report",
-                      description="Regenerate Figs. 2-5 of the paper into DIR, with DIR/report.md setting each figure "
+                      description="Regenerate Figs. 2-5 of the paper and the validation of the linear response against the "
+                                  "nonlinear channel (validation.png) into DIR, with DIR/report.md setting each figure "
                                   "beside the paper's claim and the numbers measured.",
                       examples=["empowerment reproduce --quick --out runs/quick", "empowerment reproduce --out runs/full"]),
     "systems": dict(run=cmd_systems, fmt=_format_systems, help="list the built-in systems and their parameters",

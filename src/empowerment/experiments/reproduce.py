@@ -1,14 +1,16 @@
-"""`reproduce(out, quick)`: every figure of the paper into `out`, and `report.md` setting
-each beside the paper's claim and the numbers measured."""
+"""`reproduce(out, quick)`: every figure of the paper into `out` (and the validation of the
+linear response, `experiments.validation`), and `report.md` setting each beside the paper's
+claim and the numbers measured."""
 
 from __future__ import annotations
 
 import time
 
 from .. import outputs
-from . import fig2, fig3, fig4, fig5
+from . import fig2, fig3, fig4, fig5, validation
 
-FIGURES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5}
+#: The paper's Figs. 2-5, then the library's check of the linear response they all rest on.
+FIGURES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "validation": validation}
 
 
 def targets():
