@@ -372,3 +372,135 @@ def test_ctrl_c_is_one_line_and_exit_1():
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 1 and err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------- hostile but fair input (issue 9)
+
+USER_FILE = '''
+import jax.numpy as jnp
+import empowerment as emp
+
+def needs_args(k):
+    return None
+
+def raises():
+    raise RuntimeError("boom")
+
+wrong_gain = emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((1, 3)), params={},
+                               state_dim=2, action_dim=1)
+wrong_drift = emp.ControlSystem(drift=lambda x, p: jnp.zeros(3), gain=lambda x, p: jnp.ones((2, 1)), params={},
+                                state_dim=2, action_dim=1)
+broken_drift = emp.ControlSystem(drift=lambda x, p: x @ jnp.ones((5, 5)), gain=lambda x, p: jnp.ones((2, 1)),
+                                 params={}, state_dim=2, action_dim=1)
+wrong_step = emp.DiscreteSystem(lambda x, a, w, p: jnp.concatenate([x, a]), {}, 2, 1, 1.0)
+good = emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((2, 1)), params={}, state_dim=2,
+                         action_dim=1)
+'''
+
+
+@pytest.mark.parametrize("obj, needle", [
+    ("needs_args", "needs_args() must take no arguments"),
+    ("raises", "calling raises() raised RuntimeError: boom"),
+    ("wrong_gain", "gain g(x, params) must return shape (2, 1)"),
+    ("wrong_drift", "drift f(x, params) must return shape (2,)"),
+    ("broken_drift", "drift f(x, params) failed on a zero state"),
+    ("wrong_step", "step(x, a, w, params) must return shape (2,)"),
+])
+def test_user_files_that_fail_are_one_line_exit_2(tmp_path, capsys, obj, needle):
+    f = tmp_path / "user.py"
+    f.write_text(USER_FILE)
+    assert main(["value", f"{f}:{obj}", "--state", "0,0", "--dt", "0.1" if obj != "wrong_step" else "1",
+                 "--horizon", "0.5" if obj != "wrong_step" else "3"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    # The first line says which file's code runs (it is the user's code); the second is the error.
+    assert err[0].startswith("empowerment: running the code of") and str(f) in err[0]
+    assert len(err) == 2 and needle in err[1] and "Traceback" not in err[1]
+
+
+def test_a_wrong_gain_shape_is_refused_by_the_library_too():
+    bad = emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((1, 3)), params={}, state_dim=2,
+                            action_dim=1)
+    with pytest.raises(emp.EmpowermentError, match=r"gain g\(x, params\) must return shape \(2, 1\)"):
+        emp.discretize(bad, 0.1)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["value", "pendulum", "--state", "0,,0"], "none left out"),
+    (["value", "pendulum", "--state", "0,0,"], "none left out"),
+    (["control", "pendulum", "--seed", "99999999999999999999"], "--seed"),
+    (["control", "pendulum", "--seed", "-5"], "--seed"),
+    (["control", "gym:Pendulum-v1", "--seed", "-5"], "--seed"),
+    (["landscape", "pendulum", "--chunk", "0", "--out", "unused"], "--chunk"),
+    (["landscape", "pendulum", "--chunk", "-3", "--out", "unused"], "--chunk"),
+    (["landscape", "pendulum", "--trajectory", "-1", "--out", "unused"], "--trajectory"),
+    (["landscape", "pendulum", "--range=-inf,1,-1,1", "--out", "unused"], "--range"),
+    (["validate", "pendulum", "--state", "0,0", "--seed", "4294967296"], "--seed"),
+])
+def test_hostile_flags_are_refused_at_parsing(args, needle, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err and "Traceback" not in err
+
+
+def test_a_grid_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
+    # 10^5 × 10^5 states of the pendulum would need ~370 GiB: refused at once, naming the grid.
+    assert main(["landscape", "pendulum", "--grid", "100000x100000", "--dt", "0.1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--grid 100000x100000 needs about" in err and "GiB" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_trajectory_that_cannot_be_drawn_is_refused_before_the_grid(tmp_path, capsys):
+    assert main(["landscape", "lorenz", "--trajectory", "5", "--grid", "3x3", "--dt", "0.01",
+                 "--out", str(tmp_path / "l")]) == 2
+    assert "has no task" in capsys.readouterr().err
+    assert not (tmp_path / "l" / ".partial.npz").exists()
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("[landscape]\nsystem = 'pendulum'\nout = [1, 2]", "out takes one value, not a list"),
+    ("system = 'pendulum'\n[horizon]\na = 1", "[horizon] is not a command"),
+    ("system = 'pendulum'\nhorizon = 100000000000000000000", "at most 1e+08 steps"),
+])
+def test_config_values_of_the_wrong_kind_are_refused(tmp_path, capsys, text, needle):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(text)
+    command = "landscape" if "landscape" in text else "value"
+    argv = [command, "--config", str(cfg)] + (["--state", "0,0"] if command == "value" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+
+
+def test_a_config_files_system_path_is_relative_to_the_config(tmp_path, monkeypatch, capsys):
+    # The TOML names `user.py:good`; run from another folder, the file next to the config is loaded.
+    (tmp_path / "cfg").mkdir()
+    (tmp_path / "cfg" / "user.py").write_text(USER_FILE)
+    (tmp_path / "cfg" / "s.toml").write_text("system = 'user.py:good'\nstate = [0.5, 0]\ndt = 0.1\n")
+    monkeypatch.chdir(tmp_path)
+    assert main(["value", "--config", str(tmp_path / "cfg" / "s.toml"), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert str(tmp_path / "cfg" / "user.py") in captured.err and json.loads(captured.out)["value"] > 0
+
+
+def test_mujoco_parse_errors_are_one_line_naming_the_line(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco>\n<worldbody>\n<body>\n<geom type='sphere' size='0.1'/>\n</body>\n<bogus/>\n"
+                   "</worldbody>\n</mujoco>\n")
+    assert main(["value", f"mujoco:{bad}", "--state", "0,0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(bad) in err and "line 6" in err
+
+
+def test_an_internal_error_is_one_line_exit_1(monkeypatch, capsys):
+    from empowerment import cli
+
+    def boom(args):
+        raise ZeroDivisionError("a bug of ours")
+
+    monkeypatch.setitem(cli.COMMANDS["systems"], "run", boom)
+    monkeypatch.delenv("EMPOWERMENT_DEBUG", raising=False)
+    assert main(["systems"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error: ZeroDivisionError: a bug of ours" in err

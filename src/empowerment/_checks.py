@@ -96,6 +96,33 @@ def seed(name: str, value) -> int:
     return int(value)
 
 
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux `MemAvailable`; else the physical
+    memory), or None where neither can be read."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        import os
+
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def fits_in_memory(name: str, value, nbytes: int, share: float = 0.5) -> None:
+    """Refuse `value` of parameter `name` when its arrays (`nbytes`) would take more than
+    `share` of the available memory, before anything is allocated."""
+    free = available_memory()
+    if free is not None and nbytes > share * free:
+        raise EmpowermentError(f"{name} {value} needs about {nbytes / 2**30:.3g} GiB for its arrays, more than "
+                               f"{share:.0%} of the {free / 2**30:.3g} GiB available; choose a coarser {name}")
+
+
 def steps_from_seconds(name: str, seconds, dt: float) -> int:
     """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio and more
     than `MAX_STEPS` steps."""

@@ -34,8 +34,11 @@ class UsageError(Exception):
 
 
 def _floats(text: str) -> list[float]:
+    items = text.replace(" ", "").split(",")
+    if any(v == "" for v in items):
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers with none left out, got {text!r}")
     try:
-        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+        vals = [float(v) for v in items]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
     if not vals or not all(math.isfinite(v) for v in vals):
@@ -50,6 +53,26 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def _nonnegative(text: str) -> float:
+    v = _number(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return v
+
+
+def _seed(text: str) -> int:
+    """A random seed: an integer in [0, 2^32 - 1], what NumPy, JAX and Gymnasium all accept."""
+    from ._checks import SEED_MAX
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer seed, got {text!r}") from None
+    if not 0 <= v <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"expected a seed in [0, {SEED_MAX}], got {text!r}")
     return v
 
 
@@ -88,6 +111,8 @@ def load_system(spec: str, frame_skip: int | None = None):
         file = Path(path)
         if not file.is_file():
             raise UsageError(f"SYSTEM file not found: {path}")
+        # A SYSTEM file is Python code and runs with the user's rights: say which file, always.
+        print(f"empowerment: running the code of {file.resolve()} to load {name!r}", file=sys.stderr)
         module_spec = importlib.util.spec_from_file_location(file.stem, file)
         module = importlib.util.module_from_spec(module_spec)
         try:
@@ -98,7 +123,12 @@ def load_system(spec: str, frame_skip: int | None = None):
             raise UsageError(f"{path} has no object named {name!r}")
         obj = getattr(module, name)
         if callable(obj) and not isinstance(obj, kinds):
-            obj = obj()
+            try:
+                obj = obj()
+            except TypeError as exc:
+                raise UsageError(f"{spec}: {name}() must take no arguments and return a system ({exc})") from None
+            except Exception as exc:  # the user's function failed
+                raise UsageError(f"{spec}: calling {name}() raised {type(exc).__name__}: {exc}") from None
         if not isinstance(obj, kinds):
             raise UsageError(f"{spec} is a {type(obj).__name__}, not a ControlSystem, DiscreteSystem or BlackBoxSystem")
         return obj
@@ -370,14 +400,28 @@ def _pair(text: str) -> tuple[int, int]:
 def cmd_landscape(args) -> dict:
     from .experiments import landscape_files
 
+    from . import _checks
+    from .systems._base import BlackBoxSystem
+
     system = load_system(args.system, args.frame_skip)
     ranges = None
     if args.range is not None:
         if len(args.range) != 4:
             raise UsageError(f"--range needs four values lo1,hi1,lo2,hi2, got {len(args.range)}")
         ranges = (args.range[:2], args.range[2:])
+    spec = _spec(args)
+    model = spec.model(system)
+    # Everything that can be refused is refused before the grid is computed.
+    n1, n2 = args.grid
+    _checks.fits_in_memory("--grid", f"{n1}x{n2}", n1 * n2 * (model.state_dim + 3) * 8)
+    if args.trajectory > 0:
+        if isinstance(system, BlackBoxSystem):
+            raise UsageError("--trajectory overlays a JAX episode of a built-in system; for a black box run the "
+                             "controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
+        landscape_files.require_task(system, "--trajectory (an episode from the task's start)")
+        _checks.steps_from_seconds("--trajectory", args.trajectory, 0.01)
     return landscape_files.run_landscape(
-        system, args.out, _spec(args), force=args.force, progress=not args.no_progress,
+        system, args.out, spec, force=args.force, progress=not args.no_progress,
         trajectory_s=args.trajectory, seed=args.seed, axes=args.slice, ranges=ranges, grid=args.grid,
         base_state=args.base, chunk_size=args.chunk)
 
@@ -499,7 +543,8 @@ def _controller_options() -> list[Option]:
 def _options() -> dict[str, list[Option]]:
     from .measures import MEASURES
 
-    system_help = "a built-in name (see `empowerment systems`), path/to/file.py:object or mujoco:MODEL"
+    system_help = ("a built-in name (see `empowerment systems`), path/to/file.py:object (runs that file's "
+                   "Python code) or mujoco:MODEL")
     out_json = Option("json", "print JSON with every setting used", kind="flag", default=False)
     return {
         "value": [
@@ -519,14 +564,14 @@ def _options() -> dict[str, list[Option]]:
                               "(default 8)", _positive_int, 8),
             Option("noise-paths", "K, process-noise paths averaged in p(y|a) (with --process-noise; default 16)",
                    _positive_int, 16),
-            Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", int, 0),
+            Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", _seed, 0),
             out_json,
         ],
         "control": [
             Option("system", "a built-in name, path/to/file.py:object, gym:Pendulum-v1, gym:Acrobot-v1 or "
                              "mujoco:MODEL", kind="positional", metavar="SYSTEM"),
             Option("duration", "episode length in seconds (default 30)", _number, 30.0),
-            Option("seed", "random seed (default 0)", int, 0),
+            Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", _seed, 0),
             Option("x0", "initial state (default: the task's start, hanging at rest)", _floats),
             *_controller_options(),
             Option("sim-noise", "process-noise intensity of the true plant", _number),
@@ -557,8 +602,8 @@ def _options() -> dict[str, list[Option]]:
                             "write --range=-1,1,-4,4", _floats),
             Option("base", "the other state components (default 0)", _floats),
             Option("trajectory", "overlay an episode of the system's default controller from its task's start "
-                                 "(default: none)", _number, 0.0, metavar="SECONDS"),
-            Option("seed", "seed of the overlaid episode (default 0)", int, 0),
+                                 "(default: none)", _nonnegative, 0.0, metavar="SECONDS"),
+            Option("seed", "seed of the overlaid episode, in [0, 2^32-1] (default 0)", _seed, 0),
             Option("chunk", "states per compiled call and per saved chunk", _positive_int, 2048),
             Option("no-progress", "no progress bar on stderr", kind="flag", default=False),
             Option("out", "output folder", _folder, required=True, metavar="DIR"),
@@ -567,7 +612,7 @@ def _options() -> dict[str, list[Option]]:
         ],
         "reproduce": [
             Option("quick", "coarse grids and short episodes (under 2 minutes)", kind="flag", default=False),
-            Option("seed", "random seed (default 0)", int, 0),
+            Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", _seed, 0),
             Option("out", "output folder", _folder, required=True, metavar="DIR"),
             Option("force", "overwrite existing files in DIR", kind="flag", default=False),
             Option("json", "print JSON", kind="flag", default=False),
@@ -713,6 +758,10 @@ def _load_config(path: Path, command: str) -> tuple[dict, dict]:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise UsageError(f"--config {path} is not valid TOML (UTF-8): {exc}") from None
     shared = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    tables = [k for k, v in data.items() if isinstance(v, dict) and k not in COMMANDS]
+    if tables:
+        raise UsageError(f"--config {path}: [{tables[0]}] is not a command; tables are named after commands "
+                         f"({', '.join(COMMANDS)}) and {tables[0]!r} takes one value, not a table")
     own = data.get(command, {})
     if not isinstance(own, dict):
         raise UsageError(f"--config {path}: [{command}] must be a table")
@@ -732,6 +781,12 @@ def _convert(option: Option, key: str, value, path: Path):
             return [option.type(v) for v in value]
         except argparse.ArgumentTypeError as exc:
             raise UsageError(f"--config {path}: {key}: {exc}") from None
+    if isinstance(value, dict):
+        raise UsageError(f"--config {path}: {key} must be a value, not a table")
+    if isinstance(value, list) and option.type not in _LIST_TYPES:
+        raise UsageError(f"--config {path}: {key} takes one value, not a list")
+    if option.dest == "system" and isinstance(value, str):
+        value = _relative_to_config(value, path)
     text = _config_text(value)
     try:
         converted = option.type(text) if option.type is not None else text
@@ -741,6 +796,17 @@ def _convert(option: Option, key: str, value, path: Path):
         raise UsageError(f"--config {path}: {key} must be one of {', '.join(map(str, option.choices))}, "
                          f"got {converted!r}")
     return converted
+
+
+def _relative_to_config(system: str, path: Path) -> str:
+    """A `file.py:object` SYSTEM named in a config file, its relative path taken from the
+    config file's folder (not the working directory)."""
+    if ":" not in system or not system.split(":", 1)[0].endswith(".py"):
+        return system
+    file, name = system.split(":", 1)
+    if Path(file).is_absolute():
+        return system
+    return f"{Path(path).parent / file}:{name}"
 
 
 def config_defaults(path: Path, command: str) -> dict[str, dict]:
@@ -777,6 +843,13 @@ def _file_defaults(argv: list[str]) -> dict[str, dict]:
 
 
 OPTIONS = _options()
+#: The flag types that read a comma-separated list, so a TOML list may stand for them.
+_LIST_TYPES = (_floats, _noise, _indices, _grid, _pair)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message as one line (a simulator's multi-line message joined)."""
+    return " ".join(part.strip() for part in str(exc).splitlines() if part.strip())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -794,13 +867,27 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "system", "") is None:
             raise UsageError("the following arguments are required: SYSTEM (on the command line or in --config)")
     except UsageError as exc:
-        print(f"empowerment: error: {exc}", file=sys.stderr)
+        print(f"empowerment: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     try:
         result = args.run(args)
     except (UsageError, EmpowermentError) as exc:
-        print(f"empowerment {args.command}: error: {exc}", file=sys.stderr)
+        print(f"empowerment {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except OSError as exc:  # the file system refused a read or a write: not the user's input
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"empowerment {args.command}: error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_RUNTIME
+    except MemoryError:
+        print(f"empowerment {args.command}: error: out of memory; use a coarser grid, fewer samples or a shorter "
+              "horizon", file=sys.stderr)
+        return EXIT_RUNTIME
+    except Exception as exc:  # a failure of ours: one line, the traceback on request
+        if os.environ.get("EMPOWERMENT_DEBUG"):
+            raise
+        print(f"empowerment {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(rerun with EMPOWERMENT_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        return EXIT_RUNTIME
     except KeyboardInterrupt:
         print(f"empowerment {args.command}: interrupted; rerun the same command to start again "
               "(a landscape resumes from its finished chunks)", file=sys.stderr)

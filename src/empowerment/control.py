@@ -169,7 +169,12 @@ def make_decider(system: ControlSystem, controller: Controller):
 # ------------------------------------------------------------------------------- compiled episodes
 
 def _key(seed):
-    return jax.random.PRNGKey(seed) if np.ndim(seed) == 0 and not isinstance(seed, jax.Array) else seed
+    """A key from a seed in [0, 2³² − 1] (or a given key, unchanged)."""
+    if isinstance(seed, jax.Array):  # a key, or a (possibly traced) integer seed
+        if seed.ndim > 0 or jax.dtypes.issubdtype(seed.dtype, jax.dtypes.prng_key):
+            return seed
+        return jax.random.PRNGKey(seed)
+    return jax.random.PRNGKey(_checks.seed("seed", seed))
 
 
 def run_episode(system: ControlSystem, x0=None, controller: Controller | None = None, duration: float = 30.0,
@@ -194,6 +199,11 @@ def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller | Non
     x0s = jnp.asarray(x0s, dtype=float)
     if x0s.ndim != 2 or x0s.shape[1] != system.state_dim:
         raise EmpowermentError(f"x0s must have shape (k, {system.state_dim}), got {x0s.shape}")
+    seeds = np.asarray(seeds)
+    if seeds.ndim != 1 or not np.issubdtype(seeds.dtype, np.integer) or seeds.size and (
+            seeds.min() < 0 or seeds.max() > _checks.SEED_MAX):
+        raise EmpowermentError(f"seeds must be a 1-D array of integers in [0, {_checks.SEED_MAX}], got "
+                               f"{seeds.dtype} of shape {seeds.shape}")
     keys = jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds))
     if keys.shape[0] != x0s.shape[0]:
         raise EmpowermentError(f"need one seed per initial state: {keys.shape[0]} seeds for {x0s.shape[0]} states")

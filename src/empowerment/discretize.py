@@ -14,7 +14,7 @@ from typing import Callable
 import jax
 
 from ._checks import EmpowermentError, choice, positive_float
-from .systems._base import ControlSystem, DiscreteSystem
+from .systems._base import ControlSystem, DiscreteSystem, check_shapes
 
 INTEGRATORS = ("euler", "rk4")
 
@@ -76,6 +76,7 @@ def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: 
     choice("method", method, INTEGRATORS)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise EmpowermentError(f"substeps must be a positive integer, got {substeps!r}")
+    check_shapes(system)
     scheme = _SCHEMES[method]
     h = dt / substeps
     vector_field = system.vector_field

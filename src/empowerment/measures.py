@@ -43,7 +43,7 @@ from .response import (
     observed_noise_covariance,
     sensitivity_matrix,
 )
-from .systems._base import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem
+from .systems._base import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem, check_shapes
 
 METHODS = ("auto", "gramian", "response", "information", "dense")
 MEASURES = ("empowerment", "kicked-cef", "controlled-lyapunov")
@@ -95,6 +95,8 @@ def _check_system(system):
         )
     if not isinstance(system, DiscreteBase):
         raise EmpowermentError(f"system must be a DiscreteSystem or BlackBoxSystem, got {type(system).__name__}")
+    if isinstance(system, DiscreteSystem):
+        check_shapes(system)
 
 
 def _choose_method(method, system, T_e, T_a, delta_T):

@@ -262,6 +262,48 @@ for _cls in (ControlSystem, DiscreteSystem):
         meta_fields=[f.name for f in dataclasses.fields(_cls) if f.name not in _DATA_FIELDS])
 
 
+def _traced_shape(system, what: str, fn, *args):
+    """The output shape of `fn(*args)` by tracing it (no computation); a failure in the user's
+    function becomes one `EmpowermentError` naming it."""
+    try:
+        return tuple(jax.eval_shape(fn, *args).shape)
+    except EmpowermentError:
+        raise
+    except Exception as exc:  # the user's function, traced on a zero state
+        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        raise EmpowermentError(f"{system.name}: {what} failed on a zero state of shape ({system.state_dim},): "
+                               f"{type(exc).__name__}{': ' + detail if detail else ''}") from None
+
+
+def check_shapes(system) -> None:
+    """Refuse a system whose functions return the wrong shapes, naming the function: a
+    `ControlSystem`'s drift f (d_x,), gain g (d_x, d_a) and noise gain h (d_x, d_w), or a
+    `DiscreteSystem`'s step (d_x,). Traced once at a zero state (`jax.eval_shape`: nothing is
+    computed); a black box is not checked here (it is stepped on the host).
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` or `DiscreteSystem` to check.
+    """
+    d, da = system.state_dim, system.action_dim
+    x = jnp.zeros(d)
+    if isinstance(system, ControlSystem):
+        wanted = {"drift f(x, params)": (system.drift, (d,)), "gain g(x, params)": (system.gain, (d, da))}
+        if system.noise_gain is not None:
+            wanted["noise_gain h(x, params)"] = (system.noise_gain, (d, system.noise_dim))
+        for what, (fn, shape) in wanted.items():
+            got = _traced_shape(system, what, fn, x, system.params)
+            if got != shape:
+                raise EmpowermentError(f"{system.name}: {what} must return shape {shape} for state_dim={d}, "
+                                       f"action_dim={da}; it returns {got}")
+    elif isinstance(system, DiscreteSystem):
+        got = _traced_shape(system, "step(x, a, w, params)", system.step, x, jnp.zeros(da),
+                            jnp.zeros(system.noise_dim), system.params)
+        if got != (d,):
+            raise EmpowermentError(f"{system.name}: step(x, a, w, params) must return shape ({d},) for "
+                                   f"state_dim={d}; it returns {got}")
+
+
 def discrete_map(
     F: Callable,
     G: Callable,
