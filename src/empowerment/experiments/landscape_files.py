@@ -5,17 +5,20 @@ data, computed in chunks that are saved as they finish so an interrupted run res
 one `MeasureSpec` into a labelled dataset, its figure and its files.)
 
 `compute_landscape` returns an `xarray.Dataset`; `write_landscape` writes it as netCDF with
-its figure (PNG and PDF). Both are what `empowerment landscape` calls.
+its figure (PNG and PDF). `run_landscape`, what `empowerment landscape` calls, does both under
+the output folder's lock (`outputs.output_lock`), resuming from the finished chunks of an
+interrupted run with the same settings and inputs, and completing the files such a run left.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -36,48 +39,59 @@ def default_range(unit: str) -> tuple[float, float]:
 
 
 class TextProgress:
-    """A one-line textual progress bar on a stream (stderr by default): `bar(done, total)`."""
+    """A one-line textual progress bar on a stream (stderr by default): `bar(done, total)`.
+
+    `bar.resume(done, total, message)` before the first call says that `done` of `total`
+    were already finished (resumed) and prints `message` on its own line; the time estimate
+    then counts only the new work."""
 
     def __init__(self, label: str = "", stream=None, width: int = 30):
         self.label, self.stream, self.width = label, stream or sys.stderr, width
         self.start = time.perf_counter()
+        self.base = 0  # states done before this run (resumed): not in the rate
+
+    def resume(self, done: int, total: int, message: str | None = None):
+        self.base, self.start = int(done), time.perf_counter()
+        if message:
+            self.stream.write(f"{self.label}: {message}\n" if self.label else f"{message}\n")
+            self.stream.flush()
 
     def __call__(self, done: int, total: int):
         frac = done / max(total, 1)
         n = int(round(frac * self.width))
         elapsed = time.perf_counter() - self.start
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        new = done - self.base
+        left = f"{elapsed * (total - done) / new:5.1f}" if new > 0 else "    ?"
         self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {done}/{total} "
-                          f"{100 * frac:5.1f}%  {elapsed:6.1f} s elapsed, ~{eta:5.1f} s left")
+                          f"{100 * frac:5.1f}%  {elapsed:6.1f} s elapsed, ~{left} s left")
         if done >= total:
             self.stream.write("\n")
         self.stream.flush()
 
 
-def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[int, int] = (0, 1),
-                      ranges=None, grid: tuple[int, int] = (201, 201), base_state=None,
-                      chunk_size: int = 2048, partial_path=None,
-                      progress: Callable[[int, int], None] | None = None):
-    """The measure `spec` of `system` over a 2-D grid of states, as an `xarray.Dataset`.
+@dataclasses.dataclass
+class _Plan:
+    """A landscape's settings, checked, with the states to evaluate and the resume key."""
 
-    **Arguments:** `spec` the `MeasureSpec` (measure, horizon t_e [s], `dt` — None: 1 ms for
-    a continuous system, a discrete system's own step —, power, noises, observation, units);
-    `axes` the two state indices spanned (the other components are taken from `base_state`,
-    default zeros: a slice as in the paper's Fig. 4); `ranges` ((lo, hi), (lo, hi)) in the
-    state's units (default by unit: ±π rad, ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis;
-    `chunk_size` states per compiled call; `partial_path` a file where finished chunks are
-    kept (a rerun with the same settings resumes from it); `progress(done, total)` after each
-    chunk.
+    fn: Callable
+    dsys: object
+    settings: dict
+    axes: tuple
+    grid: tuple
+    base: np.ndarray
+    coords: list
+    flat: np.ndarray
+    chunk_size: int
+    host: bool
+    params: str
+    key: str
 
-    A `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`) keeps its own step (`dt` must
-    be None or equal it) and is evaluated on the host one state at a time (`landscape(...,
-    host=True)`), with progress within each chunk; its grid spans its own state coordinates.
-    """
+
+def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201), base_state=None,
+          chunk_size: int = 2048, inputs: Sequence = ()) -> _Plan:
     import empowerment as emp
 
-    xr = outputs.require("xarray")
     fn, dsys, settings = spec.bind(system), spec.model(system), spec.settings(system)
-    measure, units = spec.measure, spec.units
     d = dsys.state_dim
     axes = tuple(int(i) for i in axes)
     if len(axes) != 2 or axes[0] == axes[1] or not all(0 <= i < d for i in axes):
@@ -97,53 +111,117 @@ def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[
     coords = [np.linspace(lo, hi, n) for (lo, hi), n in zip(ranges, grid)]
     states = emp.state_grid({axes[0]: coords[0], axes[1]: coords[1]}, base)
     flat = states.reshape(-1, d)
-    total = flat.shape[0]
-    chunk_size = max(1, min(int(chunk_size), total))
+    chunk_size = max(1, min(int(chunk_size), flat.shape[0]))
 
     host = isinstance(dsys, BlackBoxSystem)  # stepped on the host: one state at a time
     params = repr(dsys.params) if not host else dsys.description
-    key = json.dumps({"system": dsys.name, "params": params, "settings": settings, "axes": axes,
-                      "ranges": ranges, "grid": grid, "base": base.tolist(), "chunk": chunk_size}, sort_keys=True)
+    # The key names every setting and, by content, every input: the library version, the
+    # parameters' arrays (repr abbreviates large ones), a user model's source files and the
+    # files in `inputs`, a MuJoCo model as compiled. A resume with any of them changed starts afresh.
+    key = json.dumps({"system": dsys.name, "params": params,
+                      "params_sha256": None if host else outputs.tree_sha256(dsys.params),
+                      "settings": settings, "axes": axes, "ranges": ranges, "grid": grid,
+                      "base": base.tolist(), "chunk": chunk_size,
+                      "content": outputs.content_fingerprint(system, inputs)}, sort_keys=True)
+    return _Plan(fn, dsys, settings, axes, grid, base, coords, flat, chunk_size, host, params, key)
+
+
+def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[int, int] = (0, 1),
+                      ranges=None, grid: tuple[int, int] = (201, 201), base_state=None,
+                      chunk_size: int = 2048, partial_path=None,
+                      progress: Callable[[int, int], None] | None = None, inputs: Sequence = (),
+                      note: Callable[[str], None] | None = None):
+    """The measure `spec` of `system` over a 2-D grid of states, as an `xarray.Dataset`.
+
+    **Arguments:** `spec` the `MeasureSpec` (measure, horizon t_e [s], `dt` — None: 1 ms for
+    a continuous system, a discrete system's own step —, power, noises, observation, units);
+    `axes` the two state indices spanned (the other components are taken from `base_state`,
+    default zeros: a slice as in the paper's Fig. 4); `ranges` ((lo, hi), (lo, hi)) in the
+    state's units (default by unit: ±π rad, ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis;
+    `chunk_size` states per compiled call; `partial_path` a file where finished chunks are
+    kept (a rerun with the same settings and inputs resumes from it); `progress(done, total)`
+    after each chunk (states finished so far, resumed ones included); `inputs` files the
+    system was made from (a model's `.py` source, an MJCF file and the files it includes):
+    their contents enter the resume key, so an edited file is never resumed from; `note`
+    receives one-line notes (default: stderr).
+
+    A resume file is checked before use (same key, shapes and dtypes, finite where done);
+    one that fails is ignored with a note. Resumed chunks are announced — by
+    `progress.resume(done, total, message)` when the progress object has it (`TextProgress`
+    does, and then estimates the time left from new work only), else through `note` — and
+    counted in `ds.attrs["resumed_chunks"]` (of `ds.attrs["chunks"]`).
+
+    A `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`) keeps its own step (`dt` must
+    be None or equal it) and is evaluated on the host one state at a time (`landscape(...,
+    host=True)`), with progress within each chunk; its grid spans its own state coordinates.
+    A MuJoCo black box's compiled model enters the key by content (with the files it includes).
+    """
+    plan = _plan(system, spec, axes=axes, ranges=ranges, grid=grid, base_state=base_state,
+                 chunk_size=chunk_size, inputs=inputs)
+    return _compute(plan, spec, partial_path, progress, note)
+
+
+def _compute(plan: _Plan, spec: MeasureSpec, partial_path, progress, note):
+    import empowerment as emp
+
+    xr = outputs.require("xarray")
+    say = note or outputs.note_stderr
+    dsys, flat, chunk_size, host = plan.dsys, plan.flat, plan.chunk_size, plan.host
+    measure, units = spec.measure, spec.units
+    total = flat.shape[0]
+    starts = range(0, total, chunk_size)
     values, done = np.full(total, np.nan), np.zeros(total, bool)
     if partial_path is not None:
-        resumed = outputs.load_partial(partial_path, key, (total,))
+        resumed = outputs.load_partial(partial_path, plan.key, (total,), note=say)
         if resumed is not None:
             values, done = resumed
-    start = time.perf_counter()
-    for lo in range(0, total, chunk_size):
-        hi = min(lo + chunk_size, total)
-        if not done[lo:hi].all():
-            chunk = flat[lo:hi]
-            if host:
-                inner = None if progress is None else (lambda k, n, lo=lo: progress(lo + k, total))
-                values[lo:hi] = emp.landscape(fn, chunk, host=True, progress=inner)
-            else:
-                if hi - lo < chunk_size:  # pad so every chunk has one shape: one compiled program
-                    chunk = np.concatenate([chunk, np.repeat(chunk[-1:], chunk_size - (hi - lo), axis=0)])
-                values[lo:hi] = emp.landscape(fn, chunk, chunk_size=chunk_size)[: hi - lo]
-            done[lo:hi] = True
-            if partial_path is not None:
-                outputs.save_partial(partial_path, key, values, done)
-            if host:  # the host path has reported its progress state by state
-                continue
+    resumed_chunks = sum(bool(done[lo:lo + chunk_size].all()) for lo in starts)
+    done_states = sum(min(chunk_size, total - lo) for lo in starts if done[lo:lo + chunk_size].all())
+    if resumed_chunks:
+        message = (f"resuming {resumed_chunks} of {len(starts)} chunks ({done_states} of {total} states) "
+                   f"from {partial_path}")
+        if hasattr(progress, "resume"):
+            progress.resume(done_states, total, message)
+        else:
+            say(message)
         if progress is not None:
-            progress(hi, total)
+            progress(done_states, total)
+    start = time.perf_counter()
+    for lo in starts:
+        hi = min(lo + chunk_size, total)
+        if done[lo:hi].all():
+            continue
+        chunk = flat[lo:hi]
+        if host:
+            inner = None if progress is None else (lambda k, n, b=done_states: progress(b + k, total))
+            values[lo:hi] = emp.landscape(plan.fn, chunk, host=True, progress=inner)
+        else:
+            if hi - lo < chunk_size:  # pad so every chunk has one shape: one compiled program
+                chunk = np.concatenate([chunk, np.repeat(chunk[-1:], chunk_size - (hi - lo), axis=0)])
+            values[lo:hi] = emp.landscape(plan.fn, chunk, chunk_size=chunk_size)[: hi - lo]
+        done[lo:hi] = True
+        done_states += hi - lo
+        if partial_path is not None:
+            outputs.save_partial(partial_path, plan.key, values, done)
+        if progress is not None and not host:  # the host path has reported its progress state by state
+            progress(done_states, total)
     wall = time.perf_counter() - start
 
+    axes, grid, base, settings = plan.axes, plan.grid, plan.base, plan.settings
     names = [dsys.state_names[i] for i in axes]
     field = values.reshape(grid)
     ds = xr.Dataset(
         {measure.replace("-", "_"): ((names[0], names[1]), field,
                                      {"units": units, "long_name": measure, "measure": measure})},
         coords={n: (n, c, {"units": dsys.state_units[i] or "1", "state_index": i})
-                for n, c, i in zip(names, coords, axes)},
+                for n, c, i in zip(names, plan.coords, axes)},
     )
     ds.attrs.update({
         "title": f"{measure} landscape of {dsys.name}", "system": dsys.name, "measure": measure,
         "measure_units": units, "library": "empowerment", "library_version": emp.__version__,
         "state_names": ",".join(dsys.state_names), "state_units": ",".join(dsys.state_units),
         "slice_axes": list(axes), "base_state": base.tolist(), "grid": list(grid),
-        "params": params, "wall_s": wall,
+        "params": plan.params, "wall_s": wall, "chunks": len(starts), "resumed_chunks": resumed_chunks,
         "settings_json": json.dumps(settings),
         **{k: (json.dumps(v) if isinstance(v, list) else v) for k, v in settings.items() if k not in ("measure", "units")},
     })
@@ -154,21 +232,62 @@ def field_name(ds) -> str:
     return next(iter(ds.data_vars))
 
 
-def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title: str | None = None) -> list[Path]:
-    """Write `landscape.nc`, `landscape.png` and `landscape.pdf` into `out_dir` atomically
-    (refusing existing files unless `force`); `trajectories` as `plotting.landscape_axes`."""
+#: Attributes that differ between runs of the same computation (not part of what was computed).
+_RUN_ATTRS = ("wall_s", "chunks", "resumed_chunks")
+
+
+def _dataset_key(ds, trajectories, title) -> str:
+    attrs = {k: v for k, v in ds.attrs.items() if k not in _RUN_ATTRS}
+    data = {k: outputs.tree_sha256(np.asarray(v.values)) for k, v in ds.variables.items()}
+    trajs = [(str(label), outputs.tree_sha256(np.asarray(x))) for label, x in trajectories]
+    return outputs.run_key({"landscape_dataset": attrs, "data": data, "trajectories": trajs, "title": title})
+
+
+def _write_files(ds, run: outputs.OutputSet, names, trajectories, title) -> list[Path]:
+    """Write those of LANDSCAPE_FILES in `names`, recording each in `run` as it is finished."""
     from .. import plotting
 
-    out = outputs.check_targets(out_dir, LANDSCAPE_FILES, force)
-    files = [outputs.write_netcdf(out / "landscape.nc", ds)]
-    fig = plotting.landscape_figure(ds, trajectories=trajectories, title=title)
-    files += [outputs.save_figure(fig, out / "landscape.png", dpi=150), outputs.save_figure(fig, out / "landscape.pdf")]
-    plotting.close(fig)
+    out = run.out
+    if "landscape.nc" in names:
+        run.record(outputs.write_netcdf(out / "landscape.nc", ds))
+    figures = [n for n in LANDSCAPE_FILES if n != "landscape.nc" and n in names]
+    if figures:
+        fig = plotting.landscape_figure(ds, trajectories=trajectories, title=title)
+        try:
+            for n in figures:
+                run.record(outputs.save_figure(fig, out / n, **({"dpi": 150} if n.endswith(".png") else {})))
+        finally:
+            plotting.close(fig)
+    return [out / n for n in LANDSCAPE_FILES]
+
+
+def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title: str | None = None,
+                    wait: bool = False) -> list[Path]:
+    """Write `landscape.nc`, `landscape.png` and `landscape.pdf` into `out_dir` atomically
+    (refusing existing files unless `force`); `trajectories` as `plotting.landscape_axes`.
+
+    Holds the folder's `outputs.output_lock` (`wait` as there); when an earlier call with the
+    same dataset was interrupted, the files it left are completed without `force`."""
+    with outputs.output_lock(out_dir, wait=wait) as out:
+        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=_dataset_key(ds, trajectories, title), force=force)
+        files = _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title)
+        run.finish()
     return files
 
 
+def _load_written(path):
+    """The dataset an interrupted run of the same command wrote, as the run had it."""
+    xr = outputs.require("xarray")
+    ds = xr.load_dataset(path, engine="scipy")
+    for k in ("slice_axes", "grid", "base_state"):
+        if k in ds.attrs:
+            ds.attrs[k] = np.atleast_1d(ds.attrs[k]).tolist()
+    return ds
+
+
 def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: bool = False,
-                  progress: bool = True, trajectory_s: float = 0.0, seed: int = 0, **grid) -> dict:
+                  progress: bool = True, trajectory_s: float = 0.0, seed: int = 0, inputs: Sequence = (),
+                  wait: bool = False, note: Callable[[str], None] | None = None, **grid) -> dict:
     """`compute_landscape(system, spec, **grid)` resumable in `out_dir/.partial.npz`, then
     `write_landscape`; `grid` takes `compute_landscape`'s axes, ranges, grid, base_state and
     chunk_size.
@@ -177,27 +296,52 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
     (with the same measure) from its task's start (hanging at rest).
 
     `system` may be a `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`): evaluated on
-    the host one state at a time at its own step (a `dt` that differs is an error)."""
+    the host one state at a time at its own step (a `dt` that differs is an error).
+
+    Faults and reruns: the run holds `out_dir`'s lock (`outputs.output_lock`; another run
+    there raises `outputs.OutputLockedError` at once, or is waited for with `wait=True`).
+    `inputs` (files the system was made from) enter the resume key by content, as in
+    `compute_landscape`. A rerun of an interrupted run with the same settings and inputs
+    resumes its chunks (returned as `resumed_chunks` of `chunks`) and completes the files it
+    left (a finished `landscape.nc` is reused), without `force`; files of other settings are
+    refused. A file that cannot be written raises `outputs.OutputWriteError` ("cannot write
+    PATH: REASON"), leaving no temporary and a manifest so that the rerun completes. `note`
+    receives one-line notes (default: stderr)."""
     if trajectory_s > 0 and isinstance(system, BlackBoxSystem):
         raise EmpowermentError("--trajectory overlays a JAX episode of a built-in system; for a black box run "
                                "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
-    out = outputs.check_targets(out_dir, LANDSCAPE_FILES, force)
-    partial = out / PARTIAL
-    bar = TextProgress(f"{spec.measure} landscape") if progress else None
-    ds = compute_landscape(system, spec, partial_path=partial, progress=bar, **grid)
-    trajectories = []
-    if trajectory_s > 0:
-        from .. import control
+    say = note or outputs.note_stderr
+    plan = _plan(system, spec, inputs=inputs, **grid)  # every setting checked before the folder is touched
+    with outputs.output_lock(out_dir, wait=wait, note=say) as out:
+        key = outputs.run_key({"landscape": plan.key, "trajectory_s": float(trajectory_s), "seed": int(seed)})
+        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=key, force=force)
+        partial = out / PARTIAL
+        reused = run.recorded("landscape.nc")
+        if reused:
+            ds = _load_written(out / "landscape.nc")
+            say(f"{out / 'landscape.nc'} was finished by an interrupted run of this command; "
+                "completing the other files")
+        else:
+            bar = TextProgress(f"{spec.measure} landscape") if progress else None
+            ds = _compute(plan, spec, partial, bar, say)
+        missing = [n for n in LANDSCAPE_FILES if not run.recorded(n)]
+        trajectories = []
+        if trajectory_s > 0 and any(n != "landscape.nc" for n in missing):
+            from .. import control
 
-        require_task(system, "--trajectory (an episode from the task's start)")
-        ctl = control.default_controller(system, measure=ds.attrs["measure"])
-        ep, _ = control.run(system, ctl, duration=trajectory_s, seed=seed)
-        trajectories.append((f"greedy {ds.attrs['measure']} controller, from hanging", np.asarray(ep.states)))
-    files = write_landscape(ds, out, force=force, trajectories=trajectories)
-    partial.unlink(missing_ok=True)
+            require_task(system, "--trajectory (an episode from the task's start)")
+            ctl = control.default_controller(system, measure=ds.attrs["measure"])
+            ep, _ = control.run(system, ctl, duration=trajectory_s, seed=seed)
+            trajectories.append((f"greedy {ds.attrs['measure']} controller, from hanging", np.asarray(ep.states)))
+        files = _write_files(ds, run, missing, trajectories, None)
+        partial.unlink(missing_ok=True)
+        run.finish()
     field = ds[field_name(ds)]
     i = np.unravel_index(int(np.argmax(field.values)), field.shape)
     return {"files": [str(f) for f in files], "system": ds.attrs["system"], "measure": ds.attrs["measure"],
-            "units": ds.attrs["measure_units"], "grid": ds.attrs["grid"], "wall_s": float(ds.attrs["wall_s"]),
+            "units": ds.attrs["measure_units"], "grid": [int(g) for g in ds.attrs["grid"]],
+            "wall_s": float(ds.attrs["wall_s"]),
             "max": float(field.values[i]), "argmax": {d: float(ds[d].values[k]) for d, k in zip(field.dims, i)},
-            "min": float(np.min(field.values)), "version": ds.attrs["library_version"]}
+            "min": float(np.min(field.values)), "version": ds.attrs["library_version"],
+            "chunks": int(ds.attrs.get("chunks", 0)), "resumed_chunks": int(ds.attrs.get("resumed_chunks", 0)),
+            "completed": sorted(set(LANDSCAPE_FILES) - set(missing)) if reused or len(missing) < 3 else []}
