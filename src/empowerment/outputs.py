@@ -218,6 +218,16 @@ def run_key(obj, *, system=None, inputs: Sequence = ()) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def command_key(command: str, options: dict, *, inputs: Sequence = (),
+                ignore: Iterable[str] = ("out", "force", "wait", "json", "no_progress", "config")) -> str:
+    """`run_key` of a command line: the command's name and its parsed `options` (e.g.
+    `vars(args)`), less those in `ignore` (where to write, how to report) and any callables
+    (argparse's handlers), with the contents of the files in `inputs`."""
+    skip = set(ignore)
+    opts = {k: v for k, v in options.items() if k not in skip and not callable(v)}
+    return run_key({"command": command, "options": opts}, inputs=inputs)
+
+
 # ------------------------------------------------------------------------------ atomic files
 
 def _new_temporary(path: Path) -> str:
@@ -599,7 +609,7 @@ def check_targets(out_dir, names: Iterable[str], force: bool = False, *, key: st
         existing = [n for n in existing if n not in own]
     if existing and not force:
         other = (" (left by an unfinished run with other settings or inputs)"
-                 if manifest is not None and manifest["key"] != key else "")
+                 if key is not None and manifest is not None and manifest["key"] != key else "")
         raise OutputExistsError(f"{', '.join(str(out / n) for n in existing)} already exist(s){other}; "
                                 "give --force to overwrite")
     return out
@@ -608,17 +618,20 @@ def check_targets(out_dir, names: Iterable[str], force: bool = False, *, key: st
 class OutputSet:
     """One run's outputs in one folder, recorded in `MANIFEST` while they are written.
 
-    `recorded(name)`: this run (or an interrupted run with the same key) finished that file
-    and it is unchanged (sha256); `record(path)` after writing a file; `finish()` when all are
-    written (removes the manifest). Until then a rerun with the same key completes the set."""
+    `start()` before the first file is written (writes the manifest: from then on a rerun with
+    the same key may complete the set); `recorded(name)`: this run (or an interrupted run with
+    the same key) finished that file and it is unchanged (sha256); `record(path)` after
+    writing a file; `finish()` when all are written (removes the manifest)."""
 
     def __init__(self, out: Path, names: Sequence[str], key: str, files: dict | None = None):
         self.out, self.names, self.key = out, list(names), key
         self.files = dict(files or {})
+        self.started = False
 
-    def _save(self) -> None:
+    def start(self) -> None:
         write_json(self.out / MANIFEST, {"key": self.key, "names": self.names, "files": self.files,
                                          "pid": os.getpid(), "updated": time.strftime("%Y-%m-%d %H:%M:%S")})
+        self.started = True
 
     def recorded(self, name: str) -> bool:
         sha = self.files.get(name)
@@ -634,20 +647,22 @@ class OutputSet:
         for p in paths:
             p = Path(p)
             self.files[p.name] = file_sha256(p)
-        self._save()
+        self.start()
 
     def finish(self) -> None:
         with contextlib.suppress(FileNotFoundError):
             os.remove(self.out / MANIFEST)
 
 
-def begin_outputs(out_dir, names: Sequence[str], *, key: str, force: bool = False) -> OutputSet:
-    """`check_targets(out_dir, names, force, key=key)`, then record in `out_dir/MANIFEST`
-    that a run with `key` is writing `names`. Call it holding `output_lock(out_dir)`."""
+def begin_outputs(out_dir, names: Sequence[str], *, key: str, force: bool = False, start: bool = True) -> OutputSet:
+    """`check_targets(out_dir, names, force, key=key)`, then (with `start`, else at the
+    returned set's `start()`) record in `out_dir/MANIFEST` that a run with `key` is writing
+    `names`. Call it holding `output_lock(out_dir)`."""
     out = check_targets(out_dir, names, force, key=key)
     previous = _read_manifest(out)
     files = previous["files"] if previous is not None and previous["key"] == key and not force else {}
     files = {k: v for k, v in files.items() if k in names}
     outs = OutputSet(out, names, key, files)
-    outs._save()
+    if start:
+        outs.start()
     return outs

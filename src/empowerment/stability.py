@@ -200,9 +200,15 @@ def plant_step(system: ControlSystem, controller: Controller):
     **Arguments:** `system` the `ControlSystem`; `controller` the `Controller` whose `plant`
     (decision step, integrator, substeps) it integrates."""
     p = controller.plant
-    plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
+    # One sub-step, looped: the same arithmetic as the episodes' unrolled sub-steps, but its
+    # Jacobian compiles in a second rather than ~20 s (the cart-pole's 10 unrolled RK4 steps).
+    sub = discretize(system, dt=p.decision_dt / p.sim_substeps, method=p.sim_integrator)
     noise = jnp.zeros(system.noise_dim)
-    return lambda x, a: plant.step(x, a, noise, plant.params)
+
+    def step(x, a):
+        return jax.lax.fori_loop(0, p.sim_substeps, lambda i, y: sub.step(y, a, noise, sub.params), x)
+
+    return step
 
 
 def closed_loop_stability(system: ControlSystem, controller: Controller | None = None, at=None,
@@ -248,8 +254,7 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
 def _linearized(step, action, gain_fn, x):
     a = action(x)
     K = gain_fn(x)
-    A = jax.jacfwd(step, 0)(x, a)
-    B = jax.jacfwd(step, 1)(x, a)
+    A, B = jax.jacfwd(step, (0, 1))(x, a)
     residual = jnp.linalg.norm(step(x, a) - x)
     return a, K, A, B, residual
 

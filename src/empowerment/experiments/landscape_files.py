@@ -248,6 +248,7 @@ def _write_files(ds, run: outputs.OutputSet, names, trajectories, title) -> list
     from .. import plotting
 
     out = run.out
+    run.start()  # from here a rerun of the same command may complete the files
     if "landscape.nc" in names:
         run.record(outputs.write_netcdf(out / "landscape.nc", ds))
     figures = [n for n in LANDSCAPE_FILES if n != "landscape.nc" and n in names]
@@ -269,7 +270,8 @@ def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title:
     Holds the folder's `outputs.output_lock` (`wait` as there); when an earlier call with the
     same dataset was interrupted, the files it left are completed without `force`."""
     with outputs.output_lock(out_dir, wait=wait) as out:
-        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=_dataset_key(ds, trajectories, title), force=force)
+        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=_dataset_key(ds, trajectories, title), force=force,
+                                    start=False)
         files = _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title)
         run.finish()
     return files
@@ -306,7 +308,8 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
     left (a finished `landscape.nc` is reused), without `force`; files of other settings are
     refused. A file that cannot be written raises `outputs.OutputWriteError` ("cannot write
     PATH: REASON"), leaving no temporary and a manifest so that the rerun completes. `note`
-    receives one-line notes (default: stderr)."""
+    receives one-line notes (default: stderr). The result's `kept` names the files an
+    interrupted run had finished and this one kept."""
     if trajectory_s > 0 and isinstance(system, BlackBoxSystem):
         raise EmpowermentError("--trajectory overlays a JAX episode of a built-in system; for a black box run "
                                "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
@@ -314,7 +317,7 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
     plan = _plan(system, spec, inputs=inputs, **grid)  # every setting checked before the folder is touched
     with outputs.output_lock(out_dir, wait=wait, note=say) as out:
         key = outputs.run_key({"landscape": plan.key, "trajectory_s": float(trajectory_s), "seed": int(seed)})
-        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=key, force=force)
+        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=key, force=force, start=False)
         partial = out / PARTIAL
         reused = run.recorded("landscape.nc")
         if reused:
@@ -344,4 +347,4 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
             "max": float(field.values[i]), "argmax": {d: float(ds[d].values[k]) for d, k in zip(field.dims, i)},
             "min": float(np.min(field.values)), "version": ds.attrs["library_version"],
             "chunks": int(ds.attrs.get("chunks", 0)), "resumed_chunks": int(ds.attrs.get("resumed_chunks", 0)),
-            "completed": sorted(set(LANDSCAPE_FILES) - set(missing)) if reused or len(missing) < 3 else []}
+            "kept": [n for n in LANDSCAPE_FILES if n not in missing]}

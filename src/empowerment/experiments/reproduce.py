@@ -18,31 +18,43 @@ def targets():
 
 
 def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 0, figures=None,
-              progress=None) -> dict:
+              progress=None, wait: bool = False) -> dict:
     """Run the figure modules (all, or those named in `figures`), write their PNG/PDF, then
-    `report.md` and `numbers.json`. Refuses existing files unless `force`."""
+    `report.md` and `numbers.json`. Refuses existing files unless `force`.
+
+    Holds `out_dir`'s `outputs.output_lock` (another run there: `outputs.OutputLockedError`,
+    or waited for with `wait=True`). A rerun of an interrupted run with the same settings
+    (and library version) completes its files without `force`. An unwritable file raises
+    `outputs.OutputWriteError`."""
     import sys
 
     import empowerment as emp
 
-    out = outputs.check_targets(out_dir, targets(), force)
     names = list(FIGURES) if figures is None else list(figures)
-    start = time.perf_counter()
-    sections, numbers, timings, files = [], {}, {}, []
-    for n in names:
-        t0 = time.perf_counter()
-        print(f"reproduce: {n} ...", file=progress or sys.stderr, flush=True)
-        r = FIGURES[n].run(out, quick=quick, seed=seed)
-        timings[n] = time.perf_counter() - t0
-        sections.append(r["report"] + f"\n({timings[n]:.1f} s)\n")
-        numbers[n] = r["numbers"]
-        files += [str(f) for f in r["files"]]
-    wall = time.perf_counter() - start
-    head = (f"# Reproduced figures{' (--quick: coarse grids, short episodes)' if quick else ''}\n\n"
-            f"`empowerment reproduce {'--quick ' if quick else ''}--out {out}`, empowerment {emp.__version__}, "
-            f"seed {seed}: {wall:.1f} s in all (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n\n")
-    files.append(str(outputs.write_text(out / "report.md", head + "\n".join(sections))))
-    files.append(str(outputs.write_json(out / "numbers.json", {"quick": quick, "seed": seed, "wall_s": wall,
-                                                                "timings_s": timings, "figures": numbers})))
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise emp.EmpowermentError(f"unknown figure(s) {', '.join(map(str, unknown))}; known: {', '.join(FIGURES)}")
+    stream = progress or sys.stderr
+    with outputs.output_lock(out_dir, wait=wait, note=lambda m: print(f"reproduce: {m}", file=stream, flush=True)) as out:
+        key = outputs.run_key({"reproduce": names, "quick": bool(quick), "seed": int(seed)})
+        run = outputs.begin_outputs(out, targets(), key=key, force=force)
+        start = time.perf_counter()
+        sections, numbers, timings, files = [], {}, {}, []
+        for n in names:
+            t0 = time.perf_counter()
+            print(f"reproduce: {n} ...", file=stream, flush=True)
+            r = FIGURES[n].run(out, quick=quick, seed=seed)
+            timings[n] = time.perf_counter() - t0
+            sections.append(r["report"] + f"\n({timings[n]:.1f} s)\n")
+            numbers[n] = r["numbers"]
+            files += [str(f) for f in r["files"]]
+        wall = time.perf_counter() - start
+        head = (f"# Reproduced figures{' (--quick: coarse grids, short episodes)' if quick else ''}\n\n"
+                f"`empowerment reproduce {'--quick ' if quick else ''}--out {out}`, empowerment {emp.__version__}, "
+                f"seed {seed}: {wall:.1f} s in all (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n\n")
+        files.append(str(outputs.write_text(out / "report.md", head + "\n".join(sections))))
+        files.append(str(outputs.write_json(out / "numbers.json", {"quick": quick, "seed": seed, "wall_s": wall,
+                                                                    "timings_s": timings, "figures": numbers})))
+        run.finish()
     return {"figures": names, "files": files, "report": str(out / "report.md"), "wall_s": wall, "quick": quick,
             "timings_s": timings}
