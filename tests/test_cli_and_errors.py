@@ -504,3 +504,21 @@ def test_an_internal_error_is_one_line_exit_1(monkeypatch, capsys):
     assert main(["systems"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "internal error: ZeroDivisionError: a bug of ours" in err
+
+
+def test_default_horizon_works_for_every_builtin(capsys):
+    # 0.5 s, or 5 steps where a model's own step does not divide it (the Hénon map: 1 s steps).
+    for name in emp.systems.names():
+        s = emp.systems.get(name)
+        state = ",".join(["0.1"] * s.state_dim)
+        dt = [] if isinstance(s, emp.DiscreteSystem) else ["--dt", "0.05"]
+        assert main(["value", name, "--state", state, *dt, "--json"]) == 0, name
+        r = json.loads(capsys.readouterr().out)
+        assert r["settings"]["horizon_s"] == (5.0 if name == "henon" else 0.5)
+
+
+def test_systems_lists_units_of_actions_and_parameters(capsys):
+    assert main(["systems"]) == 0
+    out = capsys.readouterr().out
+    assert "action: 1 component [N m], |a| <= 1 N m" in out and "g = 9.81 m/s^2" in out
+    assert "I1 = 1 kg m^2" in out and "unbounded; a map, one step per 1 s" in out

@@ -155,13 +155,25 @@ def _folder(text: str) -> Path:
     return Path(text)
 
 
-def _spec(args, **overrides):
-    """The `MeasureSpec` of the measure flags."""
+#: --horizon when none is given: 0.5 s, or DEFAULT_HORIZON_STEPS steps of a model whose own step
+#: (a map, a MuJoCo model's frame) does not divide 0.5 s.
+DEFAULT_HORIZON_S, DEFAULT_HORIZON_STEPS = 0.5, 5
+
+
+def _spec(args, system, **overrides):
+    """The `MeasureSpec` of the measure flags for `system` (the default horizon depends on its step)."""
     from .measure_spec import MeasureSpec
 
-    return MeasureSpec(measure=args.measure, horizon=args.horizon, dt=args.dt, integrator=args.integrator,
-                       power=args.power, obs_noise=args.obs_noise, process_noise=args.process_noise,
-                       units=args.units, **overrides)
+    spec = MeasureSpec(measure=args.measure, horizon=DEFAULT_HORIZON_S if args.horizon is None else args.horizon,
+                       dt=args.dt,
+                       integrator=args.integrator, power=args.power, obs_noise=args.obs_noise,
+                       process_noise=args.process_noise, units=args.units, **overrides)
+    if args.horizon is None:
+        dt = spec.model(system).dt
+        ratio = DEFAULT_HORIZON_S / dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            spec = spec.replace(horizon=DEFAULT_HORIZON_STEPS * dt)
+    return spec
 
 
 # ------------------------------------------------------------------------------- commands
@@ -172,7 +184,7 @@ def cmd_value(args) -> dict:
     import empowerment as emp
 
     system = load_system(args.system, args.frame_skip)
-    spec = _spec(args)
+    spec = _spec(args, system)
     model = spec.model(system)
     if len(args.state) != model.state_dim:
         raise UsageError(f"--state needs {model.state_dim} comma-separated values for {model.name} "
@@ -198,7 +210,7 @@ def cmd_validate(args) -> dict:
     import empowerment as emp
 
     system = load_system(args.system)
-    spec = _spec(args)
+    spec = _spec(args, system)
     model = spec.model(system)
     if len(args.state) != model.state_dim:
         raise UsageError(f"--state needs {model.state_dim} comma-separated values for {model.name} "
@@ -239,12 +251,14 @@ def cmd_systems(args) -> dict:
     for name in systems.names():
         s = systems.get(name)
         params = s.params._asdict() if hasattr(s.params, "_asdict") else s.params
+        units = getattr(type(s.params), "UNITS", {})
         out[name] = {
-            "kind": type(s).__name__, "description": s.description,
+            "kind": type(s).__name__, "description": s.description, "dt_s": getattr(s, "dt", None),
             "state": [f"{n} [{u}]" if u else n for n, u in zip(s.state_names, s.state_units)],
             "action_dim": s.action_dim, "action_bound": s.action_bound,
             "action_units": s.action_units,
             "params": {k: float(np.asarray(v)) for k, v in params.items()} if isinstance(params, dict) else str(params),
+            "param_units": {k: units.get(k, "") for k in params} if isinstance(params, dict) else {},
         }
     return out
 
@@ -409,7 +423,7 @@ def cmd_landscape(args) -> dict:
         if len(args.range) != 4:
             raise UsageError(f"--range needs four values lo1,hi1,lo2,hi2, got {len(args.range)}")
         ranges = (args.range[:2], args.range[2:])
-    spec = _spec(args)
+    spec = _spec(args, system)
     model = spec.model(system)
     # Everything that can be refused is refused before the grid is computed.
     n1, n2 = args.grid
@@ -457,12 +471,17 @@ def _format_systems(r: dict) -> str:
     for name, s in r.items():
         if not isinstance(s, dict):  # e.g. config_file
             continue
+        unit = f" [{s['action_units']}]" if s["action_units"] else ""
+        bound = (f"|a| <= {s['action_bound']:g}{' ' + s['action_units'] if s['action_units'] else ''}"
+                 if s["action_bound"] is not None else "unbounded")
+        step = f"; a map, one step per {s['dt_s']:g} s" if s["kind"] == "DiscreteSystem" else ""
         lines.append(f"{name}: {s['description']}")
-        lines.append(f"    state: {', '.join(s['state'])}; action: {s['action_dim']} "
-                     f"[{s['action_units']}], bound {s['action_bound']}")
-        lines.append(f"    params: {s['params']}")
+        lines.append(f"    state: {', '.join(s['state'])}")
+        lines.append(f"    action: {s['action_dim']} component{'s' if s['action_dim'] > 1 else ''}{unit}, {bound}{step}")
+        params = ", ".join(f"{k} = {v:g}" + (f" {s['param_units'].get(k)}" if s["param_units"].get(k, "1") != "1"
+                                              else "") for k, v in s["params"].items())
+        lines.append(f"    params: {params}")
     return "\n".join(lines)
-
 
 
 # ------------------------------------------------------------------------------- the option table
@@ -493,7 +512,8 @@ def _measure_options(default_dt_help: str):
 
     return [
         Option("measure", "which measure (default: empowerment)", choices=MEASURES, default="empowerment"),
-        Option("horizon", "t_e, the horizon in seconds (default 0.5)", _number, 0.5),
+        Option("horizon", "t_e, the horizon in seconds (default 0.5 s, or 5 steps of a map or MuJoCo model "
+                          "whose step does not divide 0.5 s)", _number),
         Option("dt", default_dt_help, _number),
         Option("integrator", "discretization (default rk4)", choices=("rk4", "euler"), default="rk4"),
         Option("power", "action energy budget P = ∫|a|² dt (default 1)", _number, 1.0),
@@ -594,7 +614,7 @@ def _options() -> dict[str, list[Option]]:
             out_json,
         ],
         "landscape": [
-            Option("system", system_help, kind="positional", metavar="SYSTEM"),
+            Option("system", system_help + " (or gym:ENV, its matching model)", kind="positional", metavar="SYSTEM"),
             *_measure_options("Δt [s] (default 0.001 for continuous systems)"),
             Option("grid", "points per axis, e.g. 201x201 (default)", _grid, (201, 201)),
             Option("slice", "the two state indices spanned (default 0,1)", _pair, (0, 1)),

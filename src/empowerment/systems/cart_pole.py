@@ -64,6 +64,8 @@ class CartPoleParams(NamedTuple):
     l: float = 0.5  #: pole length, pivot to the pole's mass [m]
     g: float = 9.81  #: gravitational acceleration [m/s²]
 
+    UNITS = {"M": "kg", "m": "kg", "l": "m", "g": "m/s^2"}  # not a field: each parameter's unit
+
 
 def _drift(x, p):
     th, v, w = x[1], x[2], x[3]

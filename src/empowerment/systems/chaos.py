@@ -25,6 +25,8 @@ class LorenzParams(NamedTuple):
     rho: float = 28.0
     beta: float = 8.0 / 3.0
 
+    UNITS = {"sigma": "1/s", "rho": "1", "beta": "1/s"}  # not a field: each parameter's unit (time in s)
+
 
 def _lorenz_drift(s, p):
     x, y, z = s[0], s[1], s[2]
@@ -59,6 +61,8 @@ def lorenz(sigma: float = 10.0, rho: float = 28.0, beta: float = 8.0 / 3.0) -> C
 class HenonParams(NamedTuple):
     a: float = 1.4
     b: float = 0.3
+
+    UNITS = {"a": "1", "b": "1"}  # not a field: both dimensionless
 
 
 def _henon_map(s, p):

@@ -79,6 +79,9 @@ class DoublePendulumParams(NamedTuple):
     I2: float = 1.0  #: moment of inertia of link 2 about its centre of mass [kg m²]
     g: float = 9.8  #: gravitational acceleration [m/s²]
 
+    UNITS = {"m1": "kg", "m2": "kg", "l1": "m", "l2": "m", "lc1": "m", "lc2": "m", "I1": "kg m^2", "I2": "kg m^2",
+             "g": "m/s^2"}  # not a field: each parameter's unit
+
 
 def mass_matrix(th2, p):
     c2 = jnp.cos(th2)

@@ -29,6 +29,8 @@ class PendulumParams(NamedTuple):
     l: float = 1.0  #: length [m]
     g: float = 9.81  #: gravitational acceleration [m/s²]
 
+    UNITS = {"m": "kg", "l": "m", "g": "m/s^2"}  # not a field: each parameter's unit, for listings
+
 
 def _drift(x, p):
     return jnp.stack([x[1], p.g / p.l * jnp.sin(x[0])])
