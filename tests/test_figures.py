@@ -9,7 +9,7 @@ import pytest
 xr = pytest.importorskip("xarray")
 pytest.importorskip("matplotlib")
 
-from empowerment import cli, outputs, systems  # noqa: E402
+from empowerment import cli, control, outputs, systems  # noqa: E402
 from empowerment.experiments import landscape_files as landscapes  # noqa: E402
 from empowerment.measure_spec import MeasureSpec  # noqa: E402
 
@@ -175,3 +175,24 @@ def test_axis_symbols_of_any_state_name_are_valid_mathtext(name, expected):
 
     assert plotting.symbol(name) == expected
     MathTextParser("agg").parse(plotting.symbol(name))
+
+
+def test_plotting_draws_on_given_axes_and_leaves_matplotlib_settings_alone():
+    # A user composes the library's drawings into a figure of their own (ax= / axes=), and
+    # importing or drawing changes no global matplotlib setting.
+    import matplotlib
+    import matplotlib.figure
+
+    from empowerment import plotting
+
+    before = dict(matplotlib.rcParams)
+    ds = landscapes.compute_landscape(systems.pendulum(), SPEC, grid=(4, 3))
+    fig = matplotlib.figure.Figure()
+    axes = fig.subplots(2, 2)
+    assert plotting.landscape_figure(ds, ax=axes[0, 0]) is fig
+    ep, _ = control.run(systems.pendulum(), control.default_controller(systems.pendulum(), lookahead=0.1),
+                        duration=0.05)
+    trio = [axes[0, 1], axes[1, 0], axes[1, 1]]
+    assert plotting.episode_figure(ep, systems.pendulum(), axes=trio) is fig
+    assert all(a.has_data() for a in axes.flat)
+    assert dict(matplotlib.rcParams) == before

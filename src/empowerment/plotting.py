@@ -1,4 +1,4 @@
-"""Figures: landscapes with trajectories, episode traces, animations, Δt convergence.
+"""Figures: landscapes with trajectories, episode traces, animations (Fig. 3 draws its own).
 
 The only module that imports matplotlib (the `plots` extra); it draws, it computes nothing.
 Importing it changes no global state: figures are made by `subplots`/`figure` here, which
@@ -137,8 +137,15 @@ def landscape_axes(ax, ds, *, trajectories=(), colorbar: bool = True, title: str
 
 
 @_styled
-def landscape_figure(ds, *, trajectories=(), title: str | None = None):
-    fig, ax = subplots(figsize=(5.2, 4.0))
+def landscape_figure(ds, *, trajectories=(), title: str | None = None, ax=None):
+    """A landscape Dataset with its trajectories, titled with the measure's settings.
+
+    **Arguments:** `ds` the Dataset (from `compute_landscape`); `trajectories` (label, states)
+    pairs; `title` (default: measure, system, t_e, Δt, P); `ax` the axes to draw on (default:
+    a new figure's).
+
+    **Returns:** the figure (`ax.figure` when `ax` is given)."""
+    fig, ax = subplots(figsize=(5.2, 4.0)) if ax is None else (ax.figure, ax)
     if title is None:
         title = (f"{MEASURE_LABELS.get(ds.attrs['measure'], ds.attrs['measure'])} of {ds.attrs['system']}, "
                  f"$t_e$ = {float(ds.attrs['horizon_s']):g} s, $\\Delta t$ = {float(ds.attrs['dt_s']):g} s, "
@@ -170,9 +177,20 @@ def trace_axes(axes, episode, system, *, label: str | None = None, color=None, s
 
 
 @_styled
-def episode_figure(episode, system, *, title: str | None = None, reached_at=None):
-    """State, action and the controller's score over time."""
-    fig, axes = subplots(3, 1, figsize=(6.5, 5.5), sharex=True)
+def episode_figure(episode, system, *, title: str | None = None, reached_at=None, axes=None):
+    """State, action and the controller's score over time.
+
+    **Arguments:** `episode` an `Episode`; `system` its system (names, units); `title`;
+    `reached_at` the time [s] upright was reached (a dashed line), or None; `axes` three axes
+    to draw on (default: a new figure's).
+
+    **Returns:** the figure."""
+    if axes is None:
+        fig, axes = subplots(3, 1, figsize=(6.5, 5.5), sharex=True)
+    else:
+        if len(axes) != 3:
+            raise ValueError(f"axes must be three axes (state, action, score), got {len(axes)}")
+        fig = axes[0].figure
     trace_axes(axes, episode, system)
     if reached_at is not None:
         for ax in axes:
@@ -192,7 +210,8 @@ def can_animate(system) -> bool:
 
 @_styled
 def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi: int = 72):
-    """A GIF of the system moving (PillowWriter), frames subsampled to at most `max_frames`."""
+    """A GIF of the system moving (PillowWriter), frames subsampled to at most `max_frames`.
+    It draws on a figure of its own (an animation owns its canvas), so it takes no `ax`."""
     require("PIL")
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -222,28 +241,3 @@ def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi:
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
     anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
     close(fig)
-
-
-@_styled
-def convergence_figure(dts, values, *, units: str = "nats", title: str | None = None, reference=None):
-    """Fig. 3: the measure at one state against Δt, and its change under fourfold refinement."""
-    dts, values = np.asarray(dts, float), np.asarray(values, float)
-    fig, (a0, a1) = subplots(1, 2, figsize=(8, 3.3))
-    a0.semilogx(dts, values, "o-")
-    a0.set_xlabel(r"$\Delta t$ [s]")
-    a0.set_ylabel(f"measure at the landscape maximum [{units}]")
-    a0.invert_xaxis()
-    a0.grid(alpha=0.3, which="both")
-    diffs = np.abs(np.diff(values))
-    a1.loglog(dts[1:], diffs, "s-", label=r"$|C(\Delta t) - C(4\Delta t)|$")
-    if diffs.size >= 2 and np.all(diffs > 0):
-        slope = np.polyfit(np.log(dts[1:]), np.log(diffs), 1)[0]
-        a1.set_title(f"fitted order {slope:.2f}")
-    a1.set_xlabel(r"$\Delta t$ [s]")
-    a1.set_ylabel(f"change on refining fourfold [{units}]")
-    a1.invert_xaxis()
-    a1.grid(alpha=0.3, which="both")
-    a1.legend(fontsize=7)
-    if title:
-        fig.suptitle(title)
-    return fig
