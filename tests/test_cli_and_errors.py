@@ -522,3 +522,17 @@ def test_systems_lists_units_of_actions_and_parameters(capsys):
     out = capsys.readouterr().out
     assert "action: 1 component [N m], |a| <= 1 N m" in out and "g = 9.81 m/s^2" in out
     assert "I1 = 1 kg m^2" in out and "unbounded; a map, one step per 1 s" in out
+
+
+def test_quiet_prints_the_result_only_and_verbose_adds_settings(tmp_path, capsys):
+    f = tmp_path / "user.py"
+    f.write_text(USER_FILE)
+    argv = ["value", f"{f}:good", "--state", "0.5,0", "--dt", "0.1"]
+    assert main(argv + ["--quiet"]) == 0
+    quiet = capsys.readouterr()
+    assert quiet.err == "" and "nats" in quiet.out
+    assert main(argv + ["--verbose"]) == 0
+    loud = capsys.readouterr()
+    assert "running the code of" in loud.err and "settings {" in loud.err and "wall" in loud.err
+    assert loud.out == quiet.out
+    assert main(argv + ["-q", "-v"]) == 2

@@ -28,6 +28,16 @@ from typing import Any, Callable
 EXIT_USAGE = 2
 EXIT_RUNTIME = 1
 
+#: -1 with --quiet (results only), 0 by default (results, progress and notes), 1 with --verbose.
+_VERBOSITY = {"level": 0}
+
+
+def note(text: str, level: int = 0) -> None:
+    """A line on stderr for the user (progress, which file runs, what was resumed), shown when
+    the verbosity is at least `level` (0: by default; 1: with --verbose; --quiet hides all)."""
+    if _VERBOSITY["level"] >= level:
+        print(f"empowerment: {text}", file=sys.stderr, flush=True)
+
 
 class UsageError(Exception):
     """Bad command-line input: printed as one line, exit code 2."""
@@ -112,7 +122,7 @@ def load_system(spec: str, frame_skip: int | None = None):
         if not file.is_file():
             raise UsageError(f"SYSTEM file not found: {path}")
         # A SYSTEM file is Python code and runs with the user's rights: say which file, always.
-        print(f"empowerment: running the code of {file.resolve()} to load {name!r}", file=sys.stderr)
+        note(f"running the code of {file.resolve()} to load {name!r}")
         module_spec = importlib.util.spec_from_file_location(file.stem, file)
         module = importlib.util.module_from_spec(module_spec)
         try:
@@ -435,7 +445,7 @@ def cmd_landscape(args) -> dict:
         landscape_files.require_task(system, "--trajectory (an episode from the task's start)")
         _checks.steps_from_seconds("--trajectory", args.trajectory, 0.01)
     return landscape_files.run_landscape(
-        system, args.out, spec, force=args.force, progress=not args.no_progress,
+        system, args.out, spec, force=args.force, progress=not args.no_progress and _VERBOSITY["level"] >= 0,
         trajectory_s=args.trajectory, seed=args.seed, axes=args.slice, ranges=ranges, grid=args.grid,
         base_state=args.base, chunk_size=args.chunk)
 
@@ -748,6 +758,11 @@ def build_parser(defaults: dict[str, dict] | None = None) -> argparse.ArgumentPa
                                required=o.required and o.dest not in given, metavar=o.metavar, help=o.help)
         c.add_argument("--config", type=Path, default=None, metavar="FILE.toml",
                        help="read settings from a TOML file (keys are the flag names; flags given here win)")
+        loud = c.add_mutually_exclusive_group()
+        loud.add_argument("--quiet", "-q", action="store_true", default=given.get("quiet", False),
+                          help="print the result only: no progress, no notes")
+        loud.add_argument("--verbose", "-v", action="store_true", default=given.get("verbose", False),
+                          help="also print every setting used, the devices and the wall time on stderr")
         c.set_defaults(run=info["run"], fmt=info["fmt"])
     return p
 
@@ -834,8 +849,8 @@ def config_defaults(path: Path, command: str) -> dict[str, dict]:
     every command that takes them (a typo no command takes is refused), the command's own
     table (e.g. `[control]`) wins and may hold only the command's options."""
     shared, own = _load_config(path, command)
-    options = {o.dest: o for o in OPTIONS[command]}
-    anywhere = {o.dest for opts in OPTIONS.values() for o in opts} | {"config"}
+    options = {o.dest: o for o in OPTIONS[command] + VERBOSITY_OPTIONS}
+    anywhere = {o.dest for opts in OPTIONS.values() for o in opts} | {"config", "quiet", "verbose"}
     for key in shared:
         if key.replace("-", "_") not in anywhere:
             raise UsageError(f"--config {path}: unknown setting {key!r} (no command takes it)")
@@ -863,6 +878,8 @@ def _file_defaults(argv: list[str]) -> dict[str, dict]:
 
 
 OPTIONS = _options()
+#: --quiet and --verbose, which every command takes (as flags, or keys of a config file).
+VERBOSITY_OPTIONS = [Option("quiet", "results only", kind="flag"), Option("verbose", "more detail", kind="flag")]
 #: The flag types that read a comma-separated list, so a TOML list may stand for them.
 _LIST_TYPES = (_floats, _noise, _indices, _grid, _pair)
 
@@ -889,6 +906,11 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"empowerment: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    _VERBOSITY["level"] = -1 if args.quiet else (1 if args.verbose else 0)
+    if args.quiet and args.verbose:
+        print("empowerment: error: --quiet and --verbose exclude each other", file=sys.stderr)
+        return EXIT_USAGE
+    start = time.perf_counter()
     try:
         result = args.run(args)
     except (UsageError, EmpowermentError) as exc:
@@ -917,6 +939,11 @@ def main(argv: list[str] | None = None) -> int:
         os._exit(EXIT_RUNTIME)
     if args.config is not None:
         result["config_file"] = str(args.config)
+    if _VERBOSITY["level"] >= 1:
+        note(f"{args.command}: devices {', '.join(str(d) for d in jax.devices())}; "
+             f"wall {time.perf_counter() - start:.2f} s", level=1)
+        if "settings" in result:
+            note(f"{args.command}: settings {json.dumps(result['settings'], default=str)}", level=1)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
