@@ -217,7 +217,9 @@ def test_unsupported_env_and_env_dt_are_refused():
 
 def test_empowerment_reward_wrapper_adds_scale_times_the_measure():
     scale = 0.25
-    wrapped = eg.EmpowermentReward(gym.make("Pendulum-v1"), scale=scale)
+    # The internal state (float64) here, for a comparison to rounding; the observation's float32
+    # state is checked below.
+    wrapped = eg.EmpowermentReward(gym.make("Pendulum-v1"), scale=scale, from_observation=False)
     plain = gym.make("Pendulum-v1")
     # The measure computed independently: the default Pendulum-v1 settings spelled out.
     model = emp.discretize(eg.matching_model("Pendulum-v1"), dt=0.1, method="rk4")
@@ -260,6 +262,50 @@ def test_empowerment_reward_wrapper_passes_gymnasiums_env_checker():
     _, reward, terminated, truncated, info = wrapped.step(1)
     assert np.isfinite(info["empowerment"]) and reward == -1.0 + 0.1 * info["empowerment"]
     assert not terminated and not truncated
+
+
+@pytest.mark.parametrize("env_id", eg.SUPPORTED_ENVS)
+def test_the_state_read_from_the_observation_gives_the_measure_of_the_internal_state(env_id):
+    # Both envs' observations determine the state (cos, sin of the angles and the velocities);
+    # they are float32, so the state and the measure agree to float32 rounding (~1e-7).
+    by_obs = eg.EmpowermentReward(gym.make(env_id), horizon=0.4)
+    by_state = eg.EmpowermentReward(gym.make(env_id), horizon=0.4, from_observation=False)
+    (obs, a), (_, b) = by_obs.reset(seed=3), by_state.reset(seed=3)
+    np.testing.assert_allclose(eg.state_from_observation(env_id, obs) % (2 * np.pi),
+                               np.asarray(by_obs.unwrapped.state) % (2 * np.pi), rtol=1e-6, atol=1e-6)
+    assert a["empowerment"] == pytest.approx(b["empowerment"], rel=1e-6)
+    action = by_obs.action_space.sample() if env_id == "Acrobot-v1" else np.array([0.7], np.float32)
+    (*_, a), (*_, b) = by_obs.step(action), by_state.step(action)
+    assert a["empowerment"] == pytest.approx(b["empowerment"], rel=1e-6)
+    with pytest.raises(emp.EmpowermentError, match="components"):
+        eg.state_from_observation(env_id, np.zeros(7))
+
+
+def test_vector_wrapper_equals_the_single_env_wrapper_per_sub_env():
+    n, scale = 3, 0.5
+    vec = eg.VectorEmpowermentReward(gym.make_vec("Pendulum-v1", num_envs=n, vectorization_mode="sync"), scale=scale)
+    singles = [eg.EmpowermentReward(gym.make("Pendulum-v1"), scale=scale) for _ in range(n)]
+    _, infos = vec.reset(seed=[10, 11, 12])
+    first = [s.reset(seed=10 + k)[1]["empowerment"] for k, s in enumerate(singles)]
+    np.testing.assert_allclose(infos["empowerment"], first, rtol=1e-12)
+    actions = np.array([[0.5], [-1.0], [2.0]], np.float32)
+    _, rewards, _, _, infos = vec.step(actions)
+    stepped = [s.step(a) for s, a in zip(singles, actions)]
+    np.testing.assert_allclose(infos["empowerment"], [st[4]["empowerment"] for st in stepped], rtol=1e-12)
+    np.testing.assert_allclose(rewards, [st[1] for st in stepped], rtol=1e-6)  # the env's float32 rewards
+
+
+def test_registered_intrinsic_envs_make_and_pass_the_env_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    assert eg.register_envs() == ["empowerment/Pendulum-v1", "empowerment/Acrobot-v1"]
+    assert eg.register_envs() == ["empowerment/Pendulum-v1", "empowerment/Acrobot-v1"]  # idempotent
+    env = gym.make("empowerment/Pendulum-v1", scale=0.2, measure_changes={"horizon": 0.2})
+    assert env.spec.max_episode_steps == gym.spec("Pendulum-v1").max_episode_steps
+    check_env(env.unwrapped, skip_render_check=True)
+    _, info = env.reset(seed=0)
+    _, reward, *_, info2 = env.step(np.array([0.0], np.float32))
+    assert info["empowerment"] > 0 and np.isfinite(reward) and "empowerment" in info2
 
 
 # ------------------------------------------------------------------ the optional extra

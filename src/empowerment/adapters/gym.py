@@ -44,7 +44,8 @@ $|\theta_1 - \pi|$ and $|\theta_1 + \theta_2 - \pi|$ wrapped), and the controlle
 by experiment for the env (`decision_dt` is the env's `dt`).
 
 gymnasium is an optional extra (`pip install 'empowerment[gym]'`), imported only when a
-function here runs; `EmpowermentReward` is created on first access.
+function here runs; `EmpowermentReward` and `VectorEmpowermentReward` (for `gymnasium.make_vec`)
+are created on first access, and `register_envs()` registers the intrinsic-reward envs.
 """
 
 from __future__ import annotations
@@ -241,6 +242,29 @@ def run_controller(env_id: str, *, changes: dict | None = None, duration: float 
     return run(host_plant(env_id, controller), x0=x0, duration=duration, seed=seed)
 
 
+def state_from_observation(env_id: str, obs) -> np.ndarray:
+    r"""The env's state from its observation, for the envs whose observation determines it:
+    Pendulum-v1's $(\cos\theta, \sin\theta, \dot\theta)$ and Acrobot-v1's
+    $(\cos\theta_1, \sin\theta_1, \cos\theta_2, \sin\theta_2, \dot\theta_1, \dot\theta_2)$.
+
+    **Arguments:**
+
+    - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
+    - `obs`: one observation, or a batch (..., n_obs) from a vector env.
+
+    **Returns:** the state (..., d_x) in the env's coordinates, angles in (−π, π] (the measures
+    are 2π-periodic in them), in float64: exact up to the observation's own float32 rounding."""
+    env_id = env_id_of(env_id)
+    o = np.asarray(obs, dtype=float)
+    width = {"Pendulum-v1": 3, "Acrobot-v1": 6}[env_id]
+    if o.shape[-1:] != (width,):
+        raise EmpowermentError(f"an observation of {env_id} has {width} components, got shape {o.shape}")
+    if env_id == "Pendulum-v1":
+        return np.stack([np.arctan2(o[..., 1], o[..., 0]), o[..., 2]], axis=-1)
+    return np.stack([np.arctan2(o[..., 1], o[..., 0]), np.arctan2(o[..., 3], o[..., 2]), o[..., 4], o[..., 5]],
+                    axis=-1)
+
+
 def measure_function(env, spec: MeasureSpec | None = None, **changes):
     """The jitted `x -> measure [nats]` of `spec` (default: the measure of the env's default
     controller, with `changes` as `MeasureSpec` fields) on `matching_model(env)`, x in the
@@ -252,39 +276,44 @@ def measure_function(env, spec: MeasureSpec | None = None, **changes):
 
 def _make_reward_wrapper(gym):
     class EmpowermentReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
-        """Exposes the measure of the environment's current internal state as an intrinsic reward.
+        """Exposes the measure of the environment's current state as an intrinsic reward.
 
         After every `reset` and `step`, the measure (the env's default controller's by default;
         any `MeasureSpec` via `spec`, or its fields as keyword `changes`, e.g.
-        `measure="kicked-cef"`) of `env.unwrapped.state` on the matching model is put in
-        `info["empowerment"]` [nats];
-        with `scale` ≠ 0, `step` adds `scale * value` to the reward. Works for any env with a
-        matching model (`SUPPORTED_ENVS`), wrapped or not.
+        `measure="kicked-cef"`) of the state on the matching model is put in
+        `info["empowerment"]` [nats]; with `scale` ≠ 0, `step` adds `scale * value` to the
+        reward. The state is read from the observation (`state_from_observation`: the envs'
+        observations determine it, to their float32 rounding), or with
+        `from_observation=False` from the env's internal `env.unwrapped.state` (float64).
+        Works for any env with a matching model (`SUPPORTED_ENVS`), wrapped or not;
+        `register_envs()` makes them `gymnasium.make("empowerment/Pendulum-v1", scale=...)`.
         """
 
-        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, **changes):
+        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, from_observation: bool = True,
+                     **changes):
             # Recorded so that `env.spec` can recreate the wrapped env (gymnasium's check_env does).
-            gym.utils.RecordConstructorArgs.__init__(self, scale=scale, spec=spec, **changes)
+            gym.utils.RecordConstructorArgs.__init__(self, scale=scale, spec=spec, from_observation=from_observation,
+                                                     **changes)
             gym.Wrapper.__init__(self, env)
-            self.scale = float(scale)
-            if not np.isfinite(self.scale):
-                raise EmpowermentError(f"scale must be finite, got {scale!r}")
+            self.scale = _finite_scale(scale)
             self.env_id = env_id_of(env)
+            self.from_observation = bool(from_observation)
             self._measure = measure_function(env, spec, **changes)
 
-        def empowerment(self) -> float:
-            """The measure of the current internal state [nats]."""
-            return float(self._measure(jnp.asarray(np.asarray(self.env.unwrapped.state, dtype=float))))
+        def _value(self, obs) -> float:
+            x = (state_from_observation(self.env_id, obs) if self.from_observation
+                 else np.asarray(self.env.unwrapped.state, dtype=float))
+            return float(self._measure(jnp.asarray(x)))
 
         def reset(self, **kwargs):
             obs, info = self.env.reset(**kwargs)
             info = dict(info)
-            info["empowerment"] = self.empowerment()
+            info["empowerment"] = self._value(obs)
             return obs, info
 
         def step(self, action):
             obs, reward, terminated, truncated, info = self.env.step(action)
-            value = self.empowerment()
+            value = self._value(obs)
             info = dict(info)
             info["empowerment"] = value
             if self.scale != 0.0:
@@ -294,13 +323,91 @@ def _make_reward_wrapper(gym):
     return EmpowermentReward
 
 
+def _make_vector_reward_wrapper(gym):
+    class VectorEmpowermentReward(gym.vector.VectorWrapper):
+        """`EmpowermentReward` for a vector env (`gymnasium.make_vec`): the measure of every
+        sub-env's state, read from the batched observations, in one compiled, vmapped call per
+        step; `infos["empowerment"]` (n_envs,) [nats] and, with `scale` ≠ 0, the rewards plus
+        `scale * values`. For batched reinforcement learning with an intrinsic reward."""
+
+        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, **changes):
+            super().__init__(env)
+            self.scale = _finite_scale(scale)
+            spec_of_env = getattr(env, "spec", None)  # make_vec's spec; else the sub-envs'
+            self.env_id = env_id_of(spec_of_env.id if spec_of_env is not None else env.get_attr("spec")[0].id)
+            self._measure = jax.jit(jax.vmap(measure_function(self.env_id, spec, **changes)))
+
+        def _values(self, obs) -> np.ndarray:
+            return np.asarray(self._measure(jnp.asarray(state_from_observation(self.env_id, obs))))
+
+        def reset(self, **kwargs):
+            obs, infos = self.env.reset(**kwargs)
+            infos = dict(infos)
+            infos["empowerment"] = self._values(obs)
+            return obs, infos
+
+        def step(self, actions):
+            obs, rewards, terminations, truncations, infos = self.env.step(actions)
+            values = self._values(obs)
+            infos = dict(infos)
+            infos["empowerment"] = values
+            if self.scale != 0.0:
+                rewards = np.asarray(rewards, dtype=float) + self.scale * values
+            return obs, rewards, terminations, truncations, infos
+
+    return VectorEmpowermentReward
+
+
+def _finite_scale(scale) -> float:
+    value = float(scale)
+    if not np.isfinite(value):
+        raise EmpowermentError(f"scale must be finite, got {scale!r}")
+    return value
+
+
+def _intrinsic_env(env_id: str, scale: float = 1.0, spec: MeasureSpec | None = None, from_observation: bool = True,
+                   measure_changes: dict | None = None, **env_kwargs):
+    """The entry point of the registered `empowerment/ENV` ids: the env with `EmpowermentReward`."""
+    gym = _gym()
+    base = gym.make(env_id, **env_kwargs).unwrapped  # gymnasium.make adds the usual wrappers around this
+    return _wrapper_class("EmpowermentReward")(base, scale=scale, spec=spec, from_observation=from_observation,
+                                               **(measure_changes or {}))
+
+
+def register_envs() -> list[str]:
+    """Register `empowerment/Pendulum-v1` and `empowerment/Acrobot-v1` with Gymnasium: the env
+    with the intrinsic reward, `gymnasium.make("empowerment/Pendulum-v1", scale=1.0)` (keywords:
+    `scale` (default 1), `spec`, `from_observation`, `measure_changes` (MeasureSpec fields), and
+    the env's own), with the env's own episode length. Registering again changes nothing.
+
+    **Returns:** the registered ids."""
+    import functools
+
+    gym = _gym()
+    ids = []
+    for env_id in SUPPORTED_ENVS:
+        new = f"empowerment/{env_id}"
+        if new not in gym.registry:
+            gym.register(id=new, entry_point=functools.partial(_intrinsic_env, env_id),
+                         max_episode_steps=gym.spec(env_id).max_episode_steps)
+        ids.append(new)
+    return ids
+
+
 _LAZY = {}
 
 
+_MAKERS = {"EmpowermentReward": _make_reward_wrapper, "VectorEmpowermentReward": _make_vector_reward_wrapper}
+
+
+def _wrapper_class(name):
+    if name not in _LAZY:
+        _LAZY[name] = _MAKERS[name](_gym())
+    return _LAZY[name]
+
+
 def __getattr__(name):
-    # `EmpowermentReward` subclasses gymnasium.Wrapper, so it is built on first access.
-    if name == "EmpowermentReward":
-        if name not in _LAZY:
-            _LAZY[name] = _make_reward_wrapper(_gym())
-        return _LAZY[name]
+    # The wrappers subclass gymnasium's classes, so they are built on first access.
+    if name in _MAKERS:
+        return _wrapper_class(name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
