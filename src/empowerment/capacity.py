@@ -46,7 +46,7 @@ def to_units(nats, units: str):
 
 class WaterFilling(NamedTuple):
     """The water-filling solution: `capacity` (nats), per-channel `powers` σ_i (in the order of
-    the given gains, summing to P), the water `level` ν, and `active`, the number of channels
+    the given gains, summing to P; all zero when no gain is positive), the water `level` ν, and `active`, the number of channels
     with σ_i > 0."""
 
     capacity: jax.Array

@@ -792,6 +792,9 @@ def _load_config(path: Path, command: str) -> tuple[dict, dict]:
         raise UsageError(f"--config {path} cannot be read: {exc.strerror or exc}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise UsageError(f"--config {path} is not valid TOML (UTF-8): {exc}") from None
+    except (ValueError, RecursionError) as exc:  # an integer of > 4300 digits, arrays nested thousands deep
+        raise UsageError(f"--config {path} cannot be read as settings: {type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0][:200]}") from None
     shared = {k: v for k, v in data.items() if not isinstance(v, dict)}
     tables = [k for k, v in data.items() if isinstance(v, dict) and k not in COMMANDS]
     if tables:
@@ -866,7 +869,7 @@ def config_defaults(path: Path, command: str) -> dict[str, dict]:
 
 def _file_defaults(argv: list[str]) -> dict[str, dict]:
     """If `--config FILE` is among `argv`, its settings as parser defaults for the command."""
-    pre = argparse.ArgumentParser(add_help=False)
+    pre = _Parser(prog="empowerment", add_help=False)  # its errors are one UsageError line too
     pre.add_argument("--config", type=Path, default=None)
     known, _ = pre.parse_known_args(argv)
     if known.config is None:
