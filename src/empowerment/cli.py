@@ -148,6 +148,17 @@ def load_system(spec: str, frame_skip: int | None = None):
     return systems.get(spec)
 
 
+def input_files(spec: str) -> list[Path]:
+    """The files a SYSTEM spec reads (a `file.py:object`'s Python file, a `mujoco:` model file),
+    whose contents key a resumable run."""
+    if spec.startswith("mujoco:"):
+        path = Path(spec[len("mujoco:"):])
+        return [path] if path.suffix in (".xml", ".mjb") and path.is_file() else []
+    if ":" in spec and spec.split(":", 1)[0].endswith(".py"):
+        return [Path(spec.split(":", 1)[0])]
+    return []
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -292,18 +303,31 @@ def _controller(args, system):
 def cmd_control(args) -> dict:
     import numpy as np
 
-    from . import control, outputs, systems
+    from . import outputs
 
     system = load_system(args.system)
     ctl = _controller(args, system)
-    # Check what can be checked before a simulator is made (it would stay open otherwise).
-    if args.out is not None:  # refuse an existing or unusable target before the episode runs
-        from .experiments.episode_files import EPISODE_FILES
-
-        outputs.check_targets(args.out, EPISODE_FILES, args.force)
     x0 = None if args.x0 is None else np.array(args.x0)
     if x0 is not None and x0.shape != (system.state_dim,):
         raise UsageError(f"--x0 needs {system.state_dim} values ({', '.join(system.state_names)}), got {x0.size}")
+    if args.out is None:
+        return _control_episode(args, system, ctl, x0, None)
+    from .experiments.episode_files import EPISODE_FILES
+
+    # The folder is locked for the whole command; a rerun of an interrupted one (same key)
+    # completes its files without --force.
+    key = outputs.command_key("control", vars(args), inputs=input_files(args.system))
+    with outputs.output_lock(args.out, wait=args.wait, note=note):
+        # Refuse an existing or unusable target before the episode runs (or a simulator opens).
+        outputs.check_targets(args.out, EPISODE_FILES, args.force, key=key)
+        return _control_episode(args, system, ctl, x0, key)
+
+
+def _control_episode(args, system, ctl, x0, key) -> dict:
+    """The episode of `control` (a simulator made here is closed by `control.run`), its files
+    written under `key` when --out is given."""
+    from . import control, systems
+
     prefix, _, name = args.system.partition(":")
     if prefix == "gym":
         from .adapters import gym
@@ -324,7 +348,8 @@ def cmd_control(args) -> dict:
 
         settings = {"controller": result["settings"], "x0": result["x0"], "duration_s": result["duration_s"],
                     "seed": result["seed"]}
-        files = episode_files.write_episode(drawn, episode, result, settings, args.out, force=args.force)
+        files = episode_files.write_episode(drawn, episode, result, settings, args.out, force=args.force, key=key,
+                                            wait=args.wait, note=note)
         result["files"] = [str(f) for f in files]
     return result
 
@@ -447,20 +472,23 @@ def cmd_landscape(args) -> dict:
     return landscape_files.run_landscape(
         system, args.out, spec, force=args.force, progress=not args.no_progress and _VERBOSITY["level"] >= 0,
         trajectory_s=args.trajectory, seed=args.seed, axes=args.slice, ranges=ranges, grid=args.grid,
-        base_state=args.base, chunk_size=args.chunk)
+        base_state=args.base, chunk_size=args.chunk, inputs=input_files(args.system), wait=args.wait, note=note)
 
 
 def _format_landscape(r: dict) -> str:
     at = ", ".join(f"{k}={v:.3g}" for k, v in r["argmax"].items())
     return (f"{r['measure']} landscape of {r['system']} on {r['grid'][0]}x{r['grid'][1]}: "
             f"max {r['max']:.4g} {r['units']} at ({at}), min {r['min']:.4g} {r['units']} "
-            f"[{r['wall_s']:.1f} s]; wrote {', '.join(r['files'])}")
+            f"[{r['wall_s']:.1f} s]; wrote {', '.join(r['files'])}"
+            + (f" ({r['resumed_chunks']} of {r['chunks']} chunks resumed)" if r.get("resumed_chunks") else "")
+            + (f" (kept from the interrupted run: {', '.join(r['kept'])})" if r.get("kept") else ""))
 
 
 def cmd_reproduce(args) -> dict:
     from .experiments import reproduce
 
-    return reproduce.reproduce(args.out, quick=args.quick, force=args.force, seed=args.seed)
+    return reproduce.reproduce(args.out, quick=args.quick, force=args.force, seed=args.seed, wait=args.wait,
+                               note=note, progress=None if _VERBOSITY["level"] >= 0 else open(os.devnull, "w"))
 
 
 def _format_reproduce(r: dict) -> str:
@@ -610,6 +638,8 @@ def _options() -> dict[str, list[Option]]:
                             "calibrated level; see empowerment.catch)", choices=("lqr",)),
             Option("out", "write episode.nc, episode.json, episode.png/.pdf and episode.gif into DIR", _folder,
                    metavar="DIR"),
+            Option("wait", "if another run holds the output folder, wait for it instead of stopping", kind="flag",
+                   default=False),
             Option("force", "overwrite existing files in --out", kind="flag", default=False),
             out_json,
         ],
@@ -637,6 +667,8 @@ def _options() -> dict[str, list[Option]]:
             Option("chunk", "states per compiled call and per saved chunk", _positive_int, 2048),
             Option("no-progress", "no progress bar on stderr", kind="flag", default=False),
             Option("out", "output folder", _folder, required=True, metavar="DIR"),
+            Option("wait", "if another run holds the output folder, wait for it instead of stopping", kind="flag",
+                   default=False),
             Option("force", "overwrite existing files in DIR", kind="flag", default=False),
             Option("json", "print JSON", kind="flag", default=False),
         ],
@@ -644,6 +676,8 @@ def _options() -> dict[str, list[Option]]:
             Option("quick", "coarse grids and short episodes (under 2 minutes)", kind="flag", default=False),
             Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", _seed, 0),
             Option("out", "output folder", _folder, required=True, metavar="DIR"),
+            Option("wait", "if another run holds the output folder, wait for it instead of stopping", kind="flag",
+                   default=False),
             Option("force", "overwrite existing files in DIR", kind="flag", default=False),
             Option("json", "print JSON", kind="flag", default=False),
         ],
@@ -900,6 +934,7 @@ def main(argv: list[str] | None = None) -> int:
 
     jax.config.update("jax_enable_x64", True)
     from ._checks import EmpowermentError
+    from .outputs import OutputWriteError
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -916,6 +951,10 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     try:
         result = args.run(args)
+    except OutputWriteError as exc:  # the file system refused a write (full, read-only, no permission)
+        print(f"empowerment {args.command}: error: {_one_line(exc)}; rerun the same command to complete the "
+              "outputs", file=sys.stderr)
+        return EXIT_RUNTIME
     except (UsageError, EmpowermentError) as exc:
         print(f"empowerment {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE

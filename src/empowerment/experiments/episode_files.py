@@ -36,15 +36,15 @@ def episode_dataset(system, episode, summary: dict, settings: dict):
 
 def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, force: bool = False,
                   gif: bool = True, max_frames: int = 150, animate_as=None, key: str | None = None,
-                  wait: bool = False) -> list[Path]:
+                  wait: bool = False, note=None) -> list[Path]:
     """Write `episode.nc`, `episode.json` (summary and settings), `episode.png/.pdf` and
     `episode.gif` into `out_dir` atomically, refusing existing files unless `force`.
 
     `animate_as`: `(system, episode in its coordinates)` to draw the GIF with instead (default:
     `system` itself, drawn by its task's `links` when it has them).
 
-    Holds the folder's `outputs.output_lock` (`wait` as there; re-entrant, so a caller may
-    hold it around the whole episode). `key` names the run (`outputs.run_key` /
+    Holds the folder's `outputs.output_lock` (`wait`, `note` as there; re-entrant, so a
+    caller may hold it around the whole episode). `key` names the run (`outputs.run_key` /
     `outputs.command_key`; default: the system's name and `settings`): files that an
     interrupted write with the same key left are overwritten without `force`. An unwritable
     file raises `outputs.OutputWriteError`."""
@@ -52,7 +52,7 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
 
     if key is None:
         key = outputs.run_key({"episode": system.name, "settings": settings})
-    with outputs.output_lock(out_dir, wait=wait) as out:
+    with outputs.output_lock(out_dir, wait=wait, note=note) as out:
         run = outputs.begin_outputs(out, EPISODE_FILES, key=key, force=force)
         files = [outputs.write_netcdf(out / "episode.nc", episode_dataset(system, episode, summary, settings)),
                  outputs.write_json(out / "episode.json", {"summary": summary, "settings": settings})]

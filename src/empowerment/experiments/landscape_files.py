@@ -263,13 +263,13 @@ def _write_files(ds, run: outputs.OutputSet, names, trajectories, title) -> list
 
 
 def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title: str | None = None,
-                    wait: bool = False) -> list[Path]:
+                    wait: bool = False, note=None) -> list[Path]:
     """Write `landscape.nc`, `landscape.png` and `landscape.pdf` into `out_dir` atomically
     (refusing existing files unless `force`); `trajectories` as `plotting.landscape_axes`.
 
-    Holds the folder's `outputs.output_lock` (`wait` as there); when an earlier call with the
+    Holds the folder's `outputs.output_lock` (`wait`, `note` as there); when an earlier call with the
     same dataset was interrupted, the files it left are completed without `force`."""
-    with outputs.output_lock(out_dir, wait=wait) as out:
+    with outputs.output_lock(out_dir, wait=wait, note=note) as out:
         run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=_dataset_key(ds, trajectories, title), force=force,
                                     start=False)
         files = _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title)

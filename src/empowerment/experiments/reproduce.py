@@ -18,14 +18,14 @@ def targets():
 
 
 def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 0, figures=None,
-              progress=None, wait: bool = False) -> dict:
+              progress=None, wait: bool = False, note=None) -> dict:
     """Run the figure modules (all, or those named in `figures`), write their PNG/PDF, then
     `report.md` and `numbers.json`. Refuses existing files unless `force`.
 
     Holds `out_dir`'s `outputs.output_lock` (another run there: `outputs.OutputLockedError`,
-    or waited for with `wait=True`). A rerun of an interrupted run with the same settings
-    (and library version) completes its files without `force`. An unwritable file raises
-    `outputs.OutputWriteError`."""
+    or waited for with `wait=True`; `note(line)` receives its notes, default: `progress`).
+    A rerun of an interrupted run with the same settings (and library version) completes its
+    files without `force`. An unwritable file raises `outputs.OutputWriteError`."""
     import sys
 
     import empowerment as emp
@@ -35,7 +35,8 @@ def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 
     if unknown:
         raise emp.EmpowermentError(f"unknown figure(s) {', '.join(map(str, unknown))}; known: {', '.join(FIGURES)}")
     stream = progress or sys.stderr
-    with outputs.output_lock(out_dir, wait=wait, note=lambda m: print(f"reproduce: {m}", file=stream, flush=True)) as out:
+    say = note or (lambda m: print(f"reproduce: {m}", file=stream, flush=True))
+    with outputs.output_lock(out_dir, wait=wait, note=say) as out:
         key = outputs.run_key({"reproduce": names, "quick": bool(quick), "seed": int(seed)})
         run = outputs.begin_outputs(out, targets(), key=key, force=force)
         start = time.perf_counter()
