@@ -536,3 +536,20 @@ def test_quiet_prints_the_result_only_and_verbose_adds_settings(tmp_path, capsys
     assert "running the code of" in loud.err and "settings {" in loud.err and "wall" in loud.err
     assert loud.out == quiet.out
     assert main(argv + ["-q", "-v"]) == 2
+
+
+def test_every_hostile_input_of_the_campaign_is_one_line_exit_2(tmp_path):
+    # bench/hostile_inputs.py: ~200 malformed command lines and config files across every
+    # command (the closing note's table); each must be exit 2 with one line, nothing written.
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "bench" / "hostile_inputs.py"
+    spec = importlib.util.spec_from_file_location("hostile_inputs", path)
+    campaign = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(campaign)
+    groups = campaign.cases(tmp_path)
+    bad = [(argv, *campaign.run_case(argv)) for argvs in groups.values() for argv in argvs]
+    bad = [(argv, rc, err) for argv, rc, err in bad if not campaign.clean(rc, err)]
+    assert not bad, bad[:3]
+    assert sum(len(a) for a in groups.values()) > 150
