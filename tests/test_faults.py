@@ -425,22 +425,29 @@ def test_resumed_chunks_are_reported(tmp_path, monkeypatch, capsys):
     assert notes == [f"resuming 2 of 4 chunks (16 of 25 states) from {tmp_path / 'b' / lf.PARTIAL}"]
 
 
-def test_progress_estimate_counts_only_new_work(monkeypatch):
+def test_progress_estimate_counts_only_new_work():
+    # The resumed 50 states are the bar's start (tqdm's `initial`): after 10 new states in 10 s
+    # the rate is 1 state/s and the 40 left take 40 s, not the 10 s that 60 % done would suggest.
     import io
 
-    clock = [100.0]
-    monkeypatch.setattr(lf.time, "perf_counter", lambda: clock[0])
+    from empowerment.progress import Progress
+
     stream = io.StringIO()
-    bar = lf.TextProgress("x", stream=stream)
-    clock[0] = 200.0  # time before the resume (start-up) does not count
+    bar = Progress("x", stream=stream)
     bar.resume(50, 100, "resuming 5 of 10 chunks")
     bar(50, 100)
-    assert "~    ? s left" in stream.getvalue()
-    clock[0] = 210.0
-    bar(60, 100)  # 10 new states in 10 s: 40 left take 40 s (not 10 s / 60%)
-    line = stream.getvalue().split("\r")[-1]
-    assert "~ 40.0 s left" in line and "10.0 s elapsed" in line
+    bar._bar.start_t -= 10.0  # ten seconds since this run started
+    bar(60, 100)
+    info = bar._bar.format_dict
+    assert info["initial"] == 50 and info["n"] == 60
+    line = bar._bar.format_meter(**info)
+    assert "00:40" in line and "60/100" in line
     assert stream.getvalue().startswith("x: resuming 5 of 10 chunks\n")
+    bar(100, 100)
+    assert bar._bar is None  # closed at the end
+    silent = Progress("y", enabled=False, stream=stream)
+    silent(5, 10)
+    assert silent._bar is None
 
 
 # ------------------------------------------------------------------------------ 5. disk full, read-only

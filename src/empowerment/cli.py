@@ -349,7 +349,7 @@ def _control_episode(args, system, ctl, x0, key) -> dict:
         settings = {"controller": result["settings"], "x0": result["x0"], "duration_s": result["duration_s"],
                     "seed": result["seed"]}
         files = episode_files.write_episode(drawn, episode, result, settings, args.out, force=args.force, key=key,
-                                            wait=args.wait, note=note)
+                                            wait=args.wait, note=note, progress=_VERBOSITY["level"] >= 0)
         result["files"] = [str(f) for f in files]
     return result
 
@@ -599,8 +599,6 @@ def _controller_options() -> list[Option]:
 
 
 def _options() -> dict[str, list[Option]]:
-    from .measures import MEASURES
-
     system_help = ("a built-in name (see `empowerment systems`), path/to/file.py:object (runs that file's "
                    "Python code) or mujoco:MODEL")
     out_json = Option("json", "print JSON with every setting used", kind="flag", default=False)

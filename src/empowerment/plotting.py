@@ -209,9 +209,10 @@ def can_animate(system) -> bool:
 
 
 @_styled
-def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi: int = 72):
+def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi: int = 72, progress=None):
     """A GIF of the system moving (PillowWriter), frames subsampled to at most `max_frames`.
-    It draws on a figure of its own (an animation owns its canvas), so it takes no `ax`."""
+    It draws on a figure of its own (an animation owns its canvas), so it takes no `ax`.
+    `progress(done, total)` is called after each frame written (e.g. a `progress.Progress`)."""
     require("PIL")
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -239,5 +240,6 @@ def animate(episode, system, path, *, fps: int = 20, max_frames: int = 100, dpi:
         return line, label
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    report = None if progress is None else (lambda i, n: progress(i + 1, n))
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi, progress_callback=report)
     close(fig)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import outputs
+from ..progress import Progress
 
 EPISODE_FILES = ("episode.nc", "episode.json", "episode.png", "episode.pdf", "episode.gif")
 
@@ -36,7 +37,7 @@ def episode_dataset(system, episode, summary: dict, settings: dict):
 
 def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, force: bool = False,
                   gif: bool = True, max_frames: int = 150, animate_as=None, key: str | None = None,
-                  wait: bool = False, note=None) -> list[Path]:
+                  wait: bool = False, note=None, progress: bool = True) -> list[Path]:
     """Write `episode.nc`, `episode.json` (summary and settings), `episode.png/.pdf` and
     `episode.gif` into `out_dir` atomically, refusing existing files unless `force`.
 
@@ -47,7 +48,7 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
     caller may hold it around the whole episode). `key` names the run (`outputs.run_key` /
     `outputs.command_key`; default: the system's name and `settings`): files that an
     interrupted write with the same key left are overwritten without `force`. An unwritable
-    file raises `outputs.OutputWriteError`."""
+    file raises `outputs.OutputWriteError`. `progress`: a bar while the GIF is written."""
     from .. import plotting
 
     if key is None:
@@ -68,7 +69,9 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
             plotting.close(fig)
         drawn_system, drawn = (system, episode) if animate_as is None else animate_as
         if gif and plotting.can_animate(drawn_system):
+            gif_bar = Progress("episode.gif", unit="frame", enabled=progress)
             files.append(outputs.atomic_write(out / "episode.gif",
-                                              lambda tmp: plotting.animate(drawn, drawn_system, tmp, max_frames=max_frames)))
+                                              lambda tmp: plotting.animate(drawn, drawn_system, tmp, max_frames=max_frames,
+                                                                           progress=gif_bar)))
         run.finish()
     return files

@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -25,6 +24,7 @@ import numpy as np
 from .. import outputs
 from .._checks import EmpowermentError
 from ..measure_spec import MeasureSpec
+from ..progress import Progress
 from ..systems import BlackBoxSystem, require_task
 
 #: Default half-widths of a landscape axis by the unit of its state component.
@@ -36,37 +36,6 @@ LANDSCAPE_FILES = ("landscape.nc", "landscape.png", "landscape.pdf")
 
 def default_range(unit: str) -> tuple[float, float]:
     return DEFAULT_RANGES.get(unit, (-1.0, 1.0))
-
-
-class TextProgress:
-    """A one-line textual progress bar on a stream (stderr by default): `bar(done, total)`.
-
-    `bar.resume(done, total, message)` before the first call says that `done` of `total`
-    were already finished (resumed) and prints `message` on its own line; the time estimate
-    then counts only the new work."""
-
-    def __init__(self, label: str = "", stream=None, width: int = 30):
-        self.label, self.stream, self.width = label, stream or sys.stderr, width
-        self.start = time.perf_counter()
-        self.base = 0  # states done before this run (resumed): not in the rate
-
-    def resume(self, done: int, total: int, message: str | None = None):
-        self.base, self.start = int(done), time.perf_counter()
-        if message:
-            self.stream.write(f"{self.label}: {message}\n" if self.label else f"{message}\n")
-            self.stream.flush()
-
-    def __call__(self, done: int, total: int):
-        frac = done / max(total, 1)
-        n = int(round(frac * self.width))
-        elapsed = time.perf_counter() - self.start
-        new = done - self.base
-        left = f"{elapsed * (total - done) / new:5.1f}" if new > 0 else "    ?"
-        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {done}/{total} "
-                          f"{100 * frac:5.1f}%  {elapsed:6.1f} s elapsed, ~{left} s left")
-        if done >= total:
-            self.stream.write("\n")
-        self.stream.flush()
 
 
 @dataclasses.dataclass
@@ -147,7 +116,7 @@ def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[
 
     A resume file is checked before use (same key, shapes and dtypes, finite where done);
     one that fails is ignored with a note. Resumed chunks are announced — by
-    `progress.resume(done, total, message)` when the progress object has it (`TextProgress`
+    `progress.resume(done, total, message)` when the progress object has it (`progress.Progress`
     does, and then estimates the time left from new work only), else through `note` — and
     counted in `ds.attrs["resumed_chunks"]` (of `ds.attrs["chunks"]`).
 
@@ -325,7 +294,7 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
             say(f"{out / 'landscape.nc'} was finished by an interrupted run of this command; "
                 "completing the other files")
         else:
-            bar = TextProgress(f"{spec.measure} landscape") if progress else None
+            bar = Progress(f"{spec.measure} landscape") if progress else None
             ds = _compute(plan, spec, partial, bar, say)
         missing = [n for n in LANDSCAPE_FILES if not run.recorded(n)]
         trajectories = []

@@ -7,6 +7,7 @@ from __future__ import annotations
 import time
 
 from .. import outputs
+from ..progress import Progress
 from . import fig2, fig3, fig4, fig5, validation
 
 #: The paper's Figs. 2-5, then the library's check of the linear response they all rest on.
@@ -41,14 +42,16 @@ def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 
         run = outputs.begin_outputs(out, targets(), key=key, force=force)
         start = time.perf_counter()
         sections, numbers, timings, files = [], {}, {}, []
-        for n in names:
+        bar = Progress("reproduce", unit="figure", stream=stream)
+        for k, n in enumerate(names):
             t0 = time.perf_counter()
-            print(f"reproduce: {n} ...", file=stream, flush=True)
+            bar.describe(n, k, len(names))
             r = FIGURES[n].run(out, quick=quick, seed=seed)
             timings[n] = time.perf_counter() - t0
             sections.append(r["report"] + f"\n({timings[n]:.1f} s)\n")
             numbers[n] = r["numbers"]
             files += [str(f) for f in r["files"]]
+        bar(len(names), len(names))
         wall = time.perf_counter() - start
         head = (f"# Reproduced figures{' (--quick: coarse grids, short episodes)' if quick else ''}\n\n"
                 f"`empowerment reproduce {'--quick ' if quick else ''}--out {out}`, empowerment {emp.__version__}, "
