@@ -28,14 +28,19 @@ def test_landscape_netcdf_contents_and_attrs(tmp_path, capsys):
     ds = xr.open_dataset(tmp_path / "landscape.nc", engine="scipy")
     field = ds["kicked_cef"]
     assert field.dims == ("theta", "theta_dot") and field.shape == (6, 5)
-    assert field.attrs["units"] == "nats" and field.attrs["measure"] == "kicked-cef"
+    # CF: information is dimensionless, units "1", with its unit named apart.
+    assert field.attrs["units"] == "1" and field.attrs["information_unit"] == "nats"
+    assert field.attrs["measure"] == "kicked-cef"
     assert ds["theta"].attrs["units"] == "rad" and ds["theta_dot"].attrs["units"] == "rad/s"
     np.testing.assert_allclose(ds["theta"].values[[0, -1]], [-np.pi, np.pi])
     np.testing.assert_allclose(ds["theta_dot"].values[[0, -1]], [-8, 8])
     a = ds.attrs
     assert a["system"] == "pendulum" and a["measure_units"] == "nats" and a["library_version"]
     assert a["power"] == 2.0 and a["dt_s"] == 0.05 and a["T_e"] == 10 and a["T_a"] == 1
-    assert json.loads(a["settings_json"])["horizon_s"] == 0.5
+    # CF global attributes, and the settings one attribute each (a matrix with its shape).
+    assert a["Conventions"] == "CF-1.10" and a["source"].startswith("empowerment ") and "Tiomkin" in a["references"]
+    assert a["horizon_s"] == 0.5 and list(a["observation"]) == [1, 0, 0, 1] and list(a["observation_shape"]) == [2, 2]
+    assert "settings_json" not in a
     # the numbers are the library's own value at a grid point
     import empowerment as emp
 
@@ -133,6 +138,9 @@ def test_control_out_writes_episode(tmp_path):
         assert (out / name).stat().st_size > 0, name
     ds = xr.open_dataset(out / "episode.nc", engine="scipy")
     assert ds["theta"].attrs["units"] == "rad" and ds["action"].attrs["units"] == "N m"
+    assert ds.attrs["Conventions"] == "CF-1.10" and ds["score"].attrs["information_unit"] == "nats"
+    assert ds.attrs["controller_measure_power"] == 40.0 and ds.attrs["duration_s"] == 0.5
+    assert ds.attrs["summary_reached_at_s"] == "none" and ds.attrs["seed"] == 0
     assert ds.sizes["time"] == 51 and ds.sizes["step"] == 50
     first = ds["theta"].values.copy()
     ds.close()

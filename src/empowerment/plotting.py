@@ -132,7 +132,8 @@ def landscape_axes(ax, ds, *, trajectories=(), colorbar: bool = True, title: str
         ax.set_title(title)
     if colorbar:
         cb = ax.figure.colorbar(mesh, ax=ax)
-        cb.set_label(measure_label(ds.attrs.get("measure", name), field.attrs.get("units", "")))
+        cb.set_label(measure_label(ds.attrs.get("measure", name),
+                                   field.attrs.get("information_unit", field.attrs.get("units", ""))))
     return mesh
 
 

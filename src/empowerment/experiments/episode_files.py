@@ -3,7 +3,6 @@ over time (PNG, PDF), and a GIF of the system moving."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +25,14 @@ def episode_dataset(system, episode, summary: dict, settings: dict):
     for j in range(a.shape[1]):
         data[f"action_{j}" if a.shape[1] > 1 else "action"] = ("step", a[:, j], {"units": system.action_units or "1",
                                                                                "long_name": "action held over the step"})
-    data["score"] = ("step", np.asarray(episode.scores), {"units": "nats",
-                                                          "long_name": "best candidate's expected measure"})
-    ds = xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "step": ("step", t[:-1], {"units": "s",
-                                  "long_name": "start of the decision step"})})
-    ds.attrs.update({"system": system.name, "library": "empowerment", "library_version": emp.__version__,
-                     "settings_json": json.dumps(settings), "summary_json": json.dumps(summary, default=str)})
+    data["score"] = ("step", np.asarray(episode.scores), {"units": "1", "information_unit": "nats",
+                                                          "long_name": "best candidate's expected measure [nats]"})
+    ds = xr.Dataset(data, coords={"time": ("time", t, {"units": "s", "long_name": "time since the episode's start",
+                                                       "axis": "T"}),
+                                  "step": ("step", t[:-1], {"units": "s", "long_name": "start of the decision step"})})
+    ds.attrs.update({**outputs.cf_global_attributes(f"episode of {system.name}"), "system": system.name,
+                     "library": "empowerment", "library_version": emp.__version__,
+                     **outputs.flat_attributes(settings), **outputs.flat_attributes(summary, "summary_")})
     return ds
 
 

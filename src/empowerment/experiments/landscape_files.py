@@ -181,18 +181,20 @@ def _compute(plan: _Plan, spec: MeasureSpec, partial_path, progress, note):
     field = values.reshape(grid)
     ds = xr.Dataset(
         {measure.replace("-", "_"): ((names[0], names[1]), field,
-                                     {"units": units, "long_name": measure, "measure": measure})},
+                                     # CF: information is dimensionless ("1"); its unit is named apart.
+                                     {"units": "1", "information_unit": units, "long_name": f"{measure} [{units}]",
+                                      "measure": measure})},
         coords={n: (n, c, {"units": dsys.state_units[i] or "1", "state_index": i})
                 for n, c, i in zip(names, plan.coords, axes)},
     )
     ds.attrs.update({
-        "title": f"{measure} landscape of {dsys.name}", "system": dsys.name, "measure": measure,
+        **outputs.cf_global_attributes(f"{measure} landscape of {dsys.name}"),
+        "system": dsys.name, "measure": measure,
         "measure_units": units, "library": "empowerment", "library_version": emp.__version__,
         "state_names": ",".join(dsys.state_names), "state_units": ",".join(dsys.state_units),
         "slice_axes": list(axes), "base_state": base.tolist(), "grid": list(grid),
         "params": plan.params, "wall_s": wall, "chunks": len(starts), "resumed_chunks": resumed_chunks,
-        "settings_json": json.dumps(settings),
-        **{k: (json.dumps(v) if isinstance(v, list) else v) for k, v in settings.items() if k not in ("measure", "units")},
+        **outputs.flat_attributes({k: v for k, v in settings.items() if k not in ("measure", "units")}),
     })
     return ds
 
