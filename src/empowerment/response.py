@@ -41,6 +41,18 @@ UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-cont
 #: controlled-Lyapunov value at T = 40 takes 0.7 s with 1, 1.8 s with 5 and 3.9 s with 10 (its
 #: gradient 2.3, 6.5 and 13.5 s). Results do not depend on it (tests/test_response.py).
 UNROLL_STEPS = 5
+#: ... but only for steps of at most this many operations (the pendulum's RK4 step has 105, the
+#: cart-pole's 245): XLA's compile time grows faster than the unrolled program, and a step of ten
+#: RK4 sub-steps (1050) unrolled 5 times took 60 s to compile against 5 s rolled.
+UNROLL_MAX_OPERATIONS = 300
+
+
+def _unroll(system, x, n: int) -> int:
+    """Time steps per scan iteration for `system`'s step: UNROLL_STEPS when the step is small."""
+    zeros_a, zeros_w = jnp.zeros(system.action_dim, x.dtype), jnp.zeros(system.noise_dim, x.dtype)
+    jaxpr = jax.make_jaxpr(lambda y: system.step(y, zeros_a, zeros_w, system.params))(
+        jax.ShapeDtypeStruct(x.shape, x.dtype))
+    return min(UNROLL_STEPS, n) if len(jaxpr.jaxpr.eqns) <= UNROLL_MAX_OPERATIONS else 1
 
 
 def _sizes(system, lin: Linearization | None) -> tuple[int, int]:
@@ -68,7 +80,7 @@ def _march(system, x, k0: int, n: int, carry, update, with_noise: bool, lin: Lin
             return (tuple(xn[i] for i in range(d)), update(inner, k, A, B, W)), None
 
         (xt, carry), _ = jax.lax.scan(body, (tuple(x[i] for i in range(d)), carry), ks,
-                                      unroll=min(UNROLL_STEPS, n))
+                                      unroll=_unroll(system, x, n))
         return jnp.stack(xt), carry
 
     def body(inner, kABW):
