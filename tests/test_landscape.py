@@ -4,6 +4,7 @@ import os
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import empowerment as emp
 
@@ -30,3 +31,11 @@ def test_use_cpu_cores_gives_that_many_devices_only_before_jax_starts():
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
     assert out.stdout.split() == ["True", "3", "False", "3"], out.stderr
+
+
+@pytest.mark.parametrize("chunk", [0, -3, 2.5])
+def test_a_chunk_size_that_is_not_a_positive_integer_is_refused(chunk):
+    from empowerment.experiments.landscape_files import compute_landscape
+
+    with pytest.raises(emp.EmpowermentError, match="chunk_size"):
+        compute_landscape(emp.systems.pendulum(), emp.MeasureSpec(dt=0.1), grid=(3, 3), chunk_size=chunk)

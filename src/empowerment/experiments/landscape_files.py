@@ -22,6 +22,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .. import outputs
+from .. import _checks
 from .._checks import EmpowermentError
 from ..measure_spec import MeasureSpec
 from ..progress import Progress
@@ -80,7 +81,7 @@ def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201
     coords = [np.linspace(lo, hi, n) for (lo, hi), n in zip(ranges, grid)]
     states = emp.state_grid({axes[0]: coords[0], axes[1]: coords[1]}, base)
     flat = states.reshape(-1, d)
-    chunk_size = max(1, min(int(chunk_size), flat.shape[0]))
+    chunk_size = min(_checks.step_count("chunk_size", chunk_size, 1), flat.shape[0])
 
     host = isinstance(dsys, BlackBoxSystem)  # stepped on the host: one state at a time
     params = repr(dsys.params) if not host else dsys.description
