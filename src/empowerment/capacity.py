@@ -21,6 +21,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError
 
@@ -28,14 +29,20 @@ LN2 = float(np.log(2.0))
 UNITS = ("nats", "bits")
 
 
-def to_units(nats, units: str):
+def to_units(nats: ArrayLike, units: str) -> ArrayLike:
     """Convert an information value from nats to the requested units.
 
     **Arguments:**
 
-    - `nats`: the value (scalar or array) in nats.
+    - `nats`: the value (scalar or array) [nats].
     - `units`: "nats" (returned unchanged) or "bits" (divided by ln 2); anything else raises
       `EmpowermentError`.
+
+    **Returns:** the value in `units`, of the same shape (and, for "nats", the same object).
+
+    **Example:**
+
+        emp.to_units(np.log(2.0), "bits")    # 1.0: ln 2 nats is one bit
     """
     if units == "nats":
         return nats
@@ -55,10 +62,26 @@ class WaterFilling(NamedTuple):
     active: jax.Array
 
 
-def water_filling(gains, power) -> WaterFilling:
+def water_filling(gains: ArrayLike, power: ArrayLike) -> WaterFilling:
     r"""Exact water-filling over channel `gains` $\rho_i \ge 0$ (1-D) with total `power` P ≥ 0.
 
     Differentiable in both (the active set is piecewise constant); zero gains are never active.
+
+    **Arguments:**
+
+    - `gains`: the 1-D channel gains $\rho_i \ge 0$, in any order (signal-to-noise ratio per
+      unit input power: [1/P]).
+    - `power`: the total power budget P ≥ 0 (the units of the input power the gains are per).
+
+    **Returns:** a `WaterFilling`: the capacity $C$ [nats], the powers $\sigma_i$ in the order of
+    `gains` (summing to P), the water level $\nu$ and the number of active channels.
+
+    **Example:**
+
+        wf = emp.water_filling(jnp.array([4.0, 0.25]), 1.0)
+        wf.level         # 1.25 = P + 1/4: below 1/0.25 = 4, so the weak channel stays dry
+        wf.powers        # [1.0, 0.0]
+        wf.capacity      # ½ ln(1 + 4·1) ≈ 0.805 nats
     """
     gains = jnp.asarray(gains)
     if gains.ndim != 1:
@@ -101,7 +124,7 @@ def water_filling(gains, power) -> WaterFilling:
     return WaterFilling(capacity, powers, level, n_active)
 
 
-def capacity_from_gains(gains, power, units: str = "nats"):
+def capacity_from_gains(gains: ArrayLike, power: ArrayLike, units: str = "nats") -> jax.Array:
     """Water-filling capacity $\\tfrac12\\sum\\ln(1+\\rho_i\\sigma_i)$ for `gains` and `power`.
 
     **Arguments:**
@@ -109,30 +132,54 @@ def capacity_from_gains(gains, power, units: str = "nats"):
     - `gains`: the 1-D channel gains $\\rho_i \\ge 0$ (see `water_filling`).
     - `power`: the total power budget P ≥ 0.
     - `units`: "nats" (default) or "bits".
+
+    **Returns:** the capacity (a scalar) in `units`.
+
+    **Example:**
+
+        emp.capacity_from_gains(jnp.array([4.0, 0.25]), 1.0, units="bits")   # ½ log₂ 5 ≈ 1.16 bits
     """
     return to_units(water_filling(gains, power).capacity, units)
 
 
-def whitened_gains(F, noise_cov):
+def whitened_gains(F: ArrayLike, noise_cov: ArrayLike) -> jax.Array:
     r"""Gains $\rho_i$ = squared singular values of $L^{-1}F$, $N = LL^\top$ (Cholesky).
 
-    `F` is (n_out, n_in); `noise_cov` (n_out, n_out) positive definite. Returns
-    min(n_out, n_in) gains, largest first."""
+    **Arguments:**
+
+    - `F`: the (n_out, n_in) channel matrix of $y = F\tilde a + n$.
+    - `noise_cov`: N, the (n_out, n_out) noise covariance, positive definite (the units of
+      $y$ squared).
+
+    **Returns:** the min(n_out, n_in) gains (eigenvalues of $F^\top N^{-1}F$), largest first.
+
+    **Example:**
+
+        F = jnp.array([[2.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+        emp.whitened_gains(F, 0.5 * jnp.eye(3))     # [8.0, 2.0]: s_i² / 0.5
+    """
     L = jnp.linalg.cholesky(noise_cov)
     Fw = jax.scipy.linalg.solve_triangular(L, F, lower=True)
     s = jnp.linalg.svd(Fw, compute_uv=False)
     return s**2
 
 
-def gaussian_channel_capacity(F, power, noise_cov=None, units: str = "nats"):
+def gaussian_channel_capacity(F: ArrayLike, power: ArrayLike, noise_cov: ArrayLike | None = None,
+                              units: str = "nats") -> jax.Array:
     r"""Capacity of $y = F\tilde a + n$, $n\sim\mathcal N(0, N)$, $\mathbb E|\tilde a|^2\le P$.
 
     **Arguments:**
 
     - `F`: (n_out, n_in) channel matrix.
-    - `power`: the budget P ≥ 0.
+    - `power`: the budget P ≥ 0 (the units of $|\tilde a|^2$).
     - `noise_cov`: N, (n_out, n_out) positive definite; `None` for the identity.
     - `units`: "nats" (default) or "bits".
+
+    **Returns:** the capacity (a scalar) in `units`: water-filling over `whitened_gains`.
+
+    **Example:**
+
+        emp.gaussian_channel_capacity(jnp.eye(2), power=2.0)    # ln 2 ≈ 0.693 nats: ½ ln 2 per channel
     """
     F = jnp.asarray(F)
     N = jnp.eye(F.shape[0], dtype=F.dtype) if noise_cov is None else jnp.asarray(noise_cov)

@@ -38,13 +38,15 @@ of the level set, where the clipped LQR may transiently raise $V$.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, is_concrete, positive_float
+from .controller import Controller
 from .discretize import discretize
 from .systems import ControlSystem, Task, require_task
 
@@ -53,9 +55,12 @@ from .systems import ControlSystem, Task, require_task
 class LQRCatch:
     """The optional LQR catch as a controller part: `Controller(catch=LQRCatch())`.
 
-    - `level`: c of the region V < c; None: the calibrated level of the system's task (refused
-      outside its calibration: another decision step, bound or parameters).
-    - `release`: the latch lets go when V > `release` × c (≥ 1)."""
+    **Arguments:**
+
+    - `level`: c of the region V < c (dimensionless, V = δxᵀSδx); None (default): the
+      calibrated level of the system's task (refused outside its calibration: another decision
+      step, bound or parameters).
+    - `release`: the latch lets go when V > `release` × c (≥ 1; default 10)."""
 
     level: float | None = None
     release: float = 10.0
@@ -73,14 +78,15 @@ class LQRCatch:
 
 
 class BoundCatch(NamedTuple):
-    """`action(x)` (the clipped LQR), `value(x)` = δxᵀSδx, the level c and the release factor."""
+    """The catch bound to a system: `action(x)` (the clipped LQR, (d_a,) [action unit]),
+    `value(x)` = δxᵀSδx (dimensionless), the `level` c and the `release` factor."""
 
     action: Callable
     value: Callable
     level: float
     release: float
 
-    def update(self, caught, x):
+    def update(self, caught: ArrayLike, x: jax.Array) -> jax.Array:
         """The latch after seeing state `x` (see `latch`)."""
         return latch(caught, self.value(x), self.level, self.release)
 
@@ -117,7 +123,7 @@ class LQR(NamedTuple):
     Bd: jax.Array
 
 
-def solve_dare(A, B, Q, R, iterations: int = 40):
+def solve_dare(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, iterations: int = 40) -> jax.Array:
     r"""The stabilizing solution $S$ of the discrete algebraic Riccati equation
     $S = Q + A^\top S A - A^\top S B (R + B^\top S B)^{-1} B^\top S A$.
 
@@ -127,6 +133,16 @@ def solve_dare(A, B, Q, R, iterations: int = 40):
     $H_{k+1} = H_k + A_k^\top H_k W A_k$; $H_k \to S$ quadratically ($k$ doublings cover
     $2^k$ Riccati steps). Needs $(A, B)$ stabilizable and $(A, Q^{1/2})$ detectable. Pure JAX, a
     fixed number of `iterations` (40 covers 10¹² Riccati steps), so it traces, vmaps and differentiates.
+
+    **Arguments:**
+
+    - `A`: the (n, n) discrete state matrix.
+    - `B`: the (n, m) discrete input matrix.
+    - `Q`: the (n, n) state cost, symmetric positive semi-definite.
+    - `R`: the (m, m) input cost, symmetric positive definite.
+    - `iterations`: the number of doublings (default 40).
+
+    **Returns:** $S$, (n, n), symmetric: the cost-to-go $\delta x^\top S\,\delta x$.
     """
     A, B, Q, R = (jnp.asarray(m, dtype=jnp.result_type(float)) for m in (A, B, Q, R))
     n = A.shape[0]
@@ -145,18 +161,37 @@ def solve_dare(A, B, Q, R, iterations: int = 40):
     return S
 
 
-def discretize_linear(A, B, dt: float):
-    r"""$A_d = e^{A\Delta t}$, $B_d = \int_0^{\Delta t} e^{As}ds\,B$ (the action held over the step)."""
+def discretize_linear(A: ArrayLike, B: ArrayLike, dt: float) -> tuple[jax.Array, jax.Array]:
+    r"""$A_d = e^{A\Delta t}$, $B_d = \int_0^{\Delta t} e^{As}ds\,B$ (the action held over the step).
+
+    **Arguments:**
+
+    - `A`: the (n, n) continuous state matrix [1/s].
+    - `B`: the (n, m) continuous input matrix.
+    - `dt`: the step $\Delta t$ [s].
+
+    **Returns:** `(A_d, B_d)`, (n, n) and (n, m), by one matrix exponential."""
     n, m = B.shape
     M = jnp.zeros((n + m, n + m), dtype=jnp.result_type(float)).at[:n, :n].set(A).at[:n, n:].set(B)
     E = jax.scipy.linalg.expm(M * dt)
     return E[:n, :n], E[:n, n:]
 
 
-def lqr(system: ControlSystem, dt: float, Q=None, R=None, task: Task | None = None) -> LQR:
+def lqr(system: ControlSystem, dt: float, Q: ArrayLike | None = None, R: ArrayLike | None = None,
+        task: Task | None = None) -> LQR:
     """The discrete LQR of `system` about its task's goal equilibrium, for actions held over
-    `dt` seconds (see the module docstring). `Q` (d_r × d_r, reduced coordinates) and `R`
-    (d_a × d_a) default to identities; `task` defaults to `system.task`."""
+    `dt` seconds (see the module docstring).
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem`.
+    - `dt`: the decision step the action is held over [s].
+    - `Q`: the state cost, (d_r, d_r) in the reduced coordinates (free ones dropped); None
+      (default) for the identity.
+    - `R`: the action cost, (d_a, d_a); None (default) for the identity.
+    - `task`: the `Task` whose goal is the equilibrium; None (default) for `system.task`.
+
+    **Returns:** an `LQR` (gain, cost-to-go and the linearization)."""
     task = require_task(system, "the LQR catch") if task is None else task
     kept = task.kept
     x_star = jnp.asarray(task.goal, dtype=jnp.result_type(float))
@@ -170,9 +205,20 @@ def lqr(system: ControlSystem, dt: float, Q=None, R=None, task: Task | None = No
     return LQR(K, S, A, B, Ad, Bd)
 
 
-def make_catch(system: ControlSystem, dt: float, level: float | None = None):
-    """The catch as pure functions: `(action(x), value(x), level)` with
-    `action(x) = clip(-K δx, -b, b)`, `value(x) = δxᵀ S δx`, and the level c of the region."""
+def make_catch(system: ControlSystem, dt: float,
+               level: float | None = None) -> tuple[Callable[[jax.Array], jax.Array], Callable[[jax.Array], jax.Array],
+                                                    float]:
+    """The catch as pure functions.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` (with a `Task`).
+    - `dt`: the decision step [s].
+    - `level`: c; None (default) for the task's calibrated level (refused outside its
+      calibration).
+
+    **Returns:** `(action, value, level)`: `action(x) = clip(-K δx, -b, b)` (d_a,) [action
+    unit], `value(x) = δxᵀ S δx` (dimensionless) and the level c of the region."""
     task = require_task(system, "the LQR catch")
     if level is None:
         level = _calibrated_level(system, dt)
@@ -189,15 +235,31 @@ def make_catch(system: ControlSystem, dt: float, level: float | None = None):
     return action, value, float(level)
 
 
-def latch(caught, value, level: float, release: float):
-    """The hysteresis switch: engage when `value < level`, let go when `value > release * level`."""
+def latch(caught: ArrayLike, value: ArrayLike, level: float, release: float) -> jax.Array:
+    """The hysteresis switch: engage when `value < level`, let go when `value > release * level`.
+
+    **Arguments:**
+
+    - `caught`: whether the catch was engaged (a boolean).
+    - `value`: V at the current state.
+    - `level`: c.
+    - `release`: the release factor (≥ 1).
+
+    **Returns:** whether the catch is engaged now (a boolean array)."""
     return jnp.where(caught, value <= release * level, value < level)
 
 
-def catch_mask(system: ControlSystem, controller, states):
-    """Replays the latch of `controller.catch` over an episode's `states` (n+1, d_x): True where
-    the decision at that state was the catch's (the last state's entry is where the next
-    decision would be); a controller without a catch replays the default `LQRCatch()`."""
+def catch_mask(system: ControlSystem, controller: Controller, states: ArrayLike) -> jax.Array:
+    """Replays the latch of `controller.catch` over an episode's `states`.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` the episode ran on.
+    - `controller`: its `Controller`; one without a catch replays the default `LQRCatch()`.
+    - `states`: the episode's states, (n+1, d_x).
+
+    **Returns:** a boolean array (n+1,): True where the decision at that state was the
+    catch's (the last state's entry is where the next decision would be)."""
     bound = (controller.catch or LQRCatch()).bind(system, controller.decision_dt)
 
     def body(caught, x):
@@ -209,12 +271,24 @@ def catch_mask(system: ControlSystem, controller, states):
 
 # ------------------------------------------------------------------------------- region
 
-def simulate_lqr(system: ControlSystem, x0s, dt: float = 0.01, duration: float = 10.0, sim_integrator: str = "rk4",
-                 sim_substeps: int = 10, angle_limit: float = 1.0):
-    """Clipped LQR alone from each state in `x0s` (k, d_x) on the true plant. Returns
-    `(held (k,), max_value_ratio (k,))`: held = after `duration`, $|\\delta x|_\\infty < 10^{-3}$
-    and no angle ever beyond `angle_limit` of upright (no fall, no full turn); the ratio is
-    max_t V(x_t) / V(x_0)."""
+def simulate_lqr(system: ControlSystem, x0s: ArrayLike, dt: float = 0.01, duration: float = 10.0,
+                 sim_integrator: str = "rk4", sim_substeps: int = 10,
+                 angle_limit: float = 1.0) -> tuple[jax.Array, jax.Array]:
+    """Clipped LQR alone from each state in `x0s` on the true plant.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` (with a `Task`).
+    - `x0s`: the initial states, (k, d_x).
+    - `dt`: the decision step [s] (default 0.01).
+    - `duration`: the time simulated [s] (default 10).
+    - `sim_integrator`: "rk4" (default) or "euler".
+    - `sim_substeps`: integration steps per decision step (default 10).
+    - `angle_limit`: the largest angle from upright a held run may reach [rad] (default 1).
+
+    **Returns:** `(held (k,), max_value_ratio (k,))`: held = after `duration`,
+    $|\\delta x|_\\infty < 10^{-3}$ and no angle ever beyond `angle_limit` of upright (no fall, no
+    full turn); the ratio is max_t V(x_t) / V(x_0)."""
     n = int(round(duration / dt))
     return _simulate_jit(system, jnp.asarray(x0s, dtype=float), dt=float(dt), n=n, sim_integrator=sim_integrator,
                          sim_substeps=int(sim_substeps), angle_limit=float(angle_limit))
@@ -247,9 +321,18 @@ def _simulate(system, x0s, *, dt, n, sim_integrator, sim_substeps, angle_limit):
 _simulate_jit = jax.jit(_simulate, static_argnames=("dt", "n", "sim_integrator", "sim_substeps", "angle_limit"))
 
 
-def ray_states(system: ControlSystem, dt: float, n_directions: int, seed: int = 0):
-    """`n_directions` deviations uniform in direction on the ellipsoid δxᵀSδx = 1, as full states
-    (free coordinates at the equilibrium's value)."""
+def ray_states(system: ControlSystem, dt: float, n_directions: int, seed: int = 0) -> np.ndarray:
+    """`n_directions` deviations uniform in direction on the ellipsoid δxᵀSδx = 1, as full states.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` (with a `Task`).
+    - `dt`: the decision step of the LQR design [s].
+    - `n_directions`: the number of rays.
+    - `seed`: the NumPy random seed (default 0).
+
+    **Returns:** the states (n_directions, d_x), the free coordinates at the equilibrium's
+    value."""
     task = require_task(system, "the LQR catch")
     S = np.asarray(lqr(system, dt, task=task).S)
     u = np.random.default_rng(seed).normal(size=(n_directions, S.shape[0]))
@@ -260,13 +343,27 @@ def ray_states(system: ControlSystem, dt: float, n_directions: int, seed: int = 
     return x
 
 
-def estimate_level(system: ControlSystem, dt: float = 0.01, n_directions: int = 64, levels=None,
+def estimate_level(system: ControlSystem, dt: float = 0.01, n_directions: int = 64, levels: ArrayLike | None = None,
                    duration: float = 10.0, safety: float = 0.8, seed: int = 0, angle_limit: float = 1.0,
-                   **sim):
+                   **sim: Any) -> tuple[float, dict[str, Any]]:
     """The level c of the catch region V < c (see the module docstring): `safety` × the smallest
-    level, over `n_directions` rays, at which the clipped LQR first fails to hold. `levels` is
-    the increasing grid of levels tried on every ray (default: 2^(k/4), k = -24..40). Returns
-    `(c, info)` with `info` = dict(first_fail (per ray), max_value_ratio among held runs)."""
+    level, over `n_directions` rays, at which the clipped LQR first fails to hold.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` (with a `Task`).
+    - `dt`: the decision step [s] (default 0.01).
+    - `n_directions`: the number of rays (default 64).
+    - `levels`: the increasing grid of levels tried on every ray (default: 2^(k/4),
+      k = -24..40).
+    - `duration`: the time each run is simulated [s] (default 10).
+    - `safety`: the factor on the smallest failing level (default 0.8).
+    - `seed`: the seed of the rays' directions (default 0).
+    - `angle_limit`: the largest angle from upright a held run may reach [rad] (default 1).
+    - `**sim`: `sim_integrator`, `sim_substeps` of `simulate_lqr`.
+
+    **Returns:** `(c, info)` with `info` = dict(first_fail (per ray), max_value_ratio among held
+    runs)."""
     levels = np.exp2(np.arange(-24, 41) / 4.0) if levels is None else np.asarray(levels, dtype=float)
     x_star = np.asarray(require_task(system, "the LQR catch").goal, dtype=float)
     rays = ray_states(system, dt, n_directions, seed) - x_star

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Callable
+from typing import Any, Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError
@@ -60,7 +61,9 @@ def episode_unroll(state_dim: int) -> int:
     return EPISODE_UNROLL if state_dim <= 2 else 1
 
 
-def make_candidate_score(system: ControlSystem, controller: Controller, score=None):
+def make_candidate_score(system: ControlSystem, controller: Controller,
+                         score: Callable[[jax.Array], jax.Array] | None = None
+                         ) -> Callable[[jax.Array, jax.Array, jax.Array], jax.Array]:
     r"""The expected score of holding a candidate action, `value(x, a, key)` [nats] (pure JAX).
 
     The candidate $a$ (d_a,) is held for the lookahead $\Delta t'$ with RK4 steps of
@@ -69,8 +72,15 @@ def make_candidate_score(system: ControlSystem, controller: Controller, score=No
     `controller.measure` bound to `system`; any smooth $x \mapsto$ scalar, e.g. a closed form in
     a test).
 
-    **Arguments:** `system` the JAX model (a `ControlSystem`); `controller` the `Controller`
-    (its `decision` gives the lookahead and noise); `score` as above."""
+    **Arguments:**
+
+    - `system`: the JAX model (a `ControlSystem`).
+    - `controller`: the `Controller` (its `decision` gives the lookahead [s], its step [s] and
+      the noise).
+    - `score`: the state function scored [nats], as above; None for the controller's measure.
+
+    **Returns:** the pure function `value(x, a, key)`: the state (d_x,), the candidate action
+    (d_a,) [action unit] and a `jax.random` key give the expected score (a scalar) [nats]."""
     if not isinstance(system, ControlSystem):
         raise EmpowermentError("the controller needs a continuous-time ControlSystem (it discretizes it twice: "
                                "for the measure and for the lookahead)")
@@ -105,7 +115,8 @@ def make_candidate_score(system: ControlSystem, controller: Controller, score=No
     return value
 
 
-def make_policy(system: ControlSystem, controller: Controller, score=None):
+def make_policy(system: ControlSystem, controller: Controller, score: Callable[[jax.Array], jax.Array] | None = None
+                ) -> Callable[[jax.Array, jax.Array], tuple[jax.Array, jax.Array]]:
     r"""The decision rule of `controller` on the JAX model `system` as a pure function
     `policy(x, key) -> (action, score)`.
 
@@ -114,8 +125,16 @@ def make_policy(system: ControlSystem, controller: Controller, score=None):
     action; "gradient" then ascends the score by autodiff. Rule "plan" keeps a plan from one
     decision to the next, so it is not a function of the state alone: see `make_decider`.
 
-    **Arguments:** `system` the JAX model; `controller` the `Controller`; `score` the state
-    function the candidates are scored by (default: the controller's measure)."""
+    **Arguments:**
+
+    - `system`: the JAX model (a `ControlSystem`).
+    - `controller`: the `Controller` (rule "grid", "parabola" or "gradient").
+    - `score`: the state function the candidates are scored by [nats] (default: the
+      controller's measure).
+
+    **Returns:** the pure function `policy(x, key) -> (action, score)`: the action (d_a,)
+    [action unit] and its expected score [nats] at the state `x` (d_x,), with the lookahead
+    noise drawn from the `jax.random` key `key`."""
     d = controller.decision
     if d.rule == "plan":
         raise EmpowermentError("rule='plan' keeps its plan between decisions and runs in compiled episodes on a "
@@ -144,7 +163,8 @@ def make_policy(system: ControlSystem, controller: Controller, score=None):
     return policy
 
 
-def make_decider(system: ControlSystem, controller: Controller):
+def make_decider(system: ControlSystem, controller: Controller) -> tuple[
+        Callable[[jax.Array], Any], Callable[[jax.Array, jax.Array, Any], tuple[jax.Array, jax.Array, Any]]]:
     r"""The decision rule of `controller` on `system` with its memory, as two pure functions
     `(init(x0) -> memory, decide(x, key, memory) -> (action, score, memory))`.
 
@@ -152,7 +172,14 @@ def make_decider(system: ControlSystem, controller: Controller):
     `decide` refines and shifts it; the score is the plan's objective $J$ [nats], see
     `empowerment.planner`); for the paper's rules it is empty and `decide` is `make_policy`.
 
-    **Arguments:** `system` the JAX model (a `ControlSystem`); `controller` the `Controller`."""
+    **Arguments:**
+
+    - `system`: the JAX model (a `ControlSystem`).
+    - `controller`: the `Controller`.
+
+    **Returns:** `(init, decide)`, both pure JAX: `init(x0)` gives the first memory, and
+    `decide(x, key, memory)` the action (d_a,) [action unit], its score [nats] and the next
+    memory."""
     if controller.decision.rule == "plan":
         if not isinstance(system, ControlSystem):
             raise EmpowermentError("rule='plan' needs a continuous-time ControlSystem to roll its plans out")
@@ -177,12 +204,21 @@ def _key(seed):
     return jax.random.PRNGKey(_checks.seed("seed", seed))
 
 
-def run_episode(system: ControlSystem, x0=None, controller: Controller | None = None, duration: float = 30.0,
-                seed: int | jax.Array = 0) -> Episode:
-    """Simulate one episode of `system` for `duration` seconds from `x0` (default: the task's
-    start), compiled as one `lax.scan`, with `controller` (default: `default_controller(system)`).
+def run_episode(system: ControlSystem, x0: ArrayLike | None = None, controller: Controller | None = None,
+                duration: float = 30.0, seed: int | jax.Array = 0) -> Episode:
+    """Simulate one episode of `system`, compiled as one `lax.scan`.
 
-    `seed` seeds both the expectation's noise samples and the true plant's noise."""
+    **Arguments:**
+
+    - `system`: the `ControlSystem`: the model the controller scores on and the plant.
+    - `x0`: the initial state (d_x,) in the system's units (default: the task's start).
+    - `controller`: the `Controller` (default: `default_controller(system)`).
+    - `duration`: the episode's length [s], a whole number of decision steps (default 30).
+    - `seed`: an integer in [0, 2³² − 1] or a `jax.random` key; it seeds both the
+      expectation's noise samples and the true plant's noise.
+
+    **Returns:** the `Episode`: times (n+1,) [s], states (n+1, d_x), actions (n, d_a) and
+    scores (n,) [nats]."""
     controller = default_controller(system) if controller is None else controller
     x0 = _start(system, x0)
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
@@ -190,11 +226,21 @@ def run_episode(system: ControlSystem, x0=None, controller: Controller | None = 
     return _episode_jit(system, x0, _key(seed), controller=controller, n=n)
 
 
-def run_episodes(system: ControlSystem, x0s, seeds, controller: Controller | None = None,
+def run_episodes(system: ControlSystem, x0s: ArrayLike, seeds: ArrayLike, controller: Controller | None = None,
                  duration: float = 30.0) -> Episode:
-    """Many episodes of `system` in one compiled call: vmap over initial states `x0s` (k, d_x)
-    and `seeds` (k,), each `duration` seconds with `controller` (default: the system's
-    default), split over the devices `devices.devices_for` allows."""
+    """Many episodes of `system` in one compiled call (vmapped), split over the devices
+    `devices.devices_for` allows.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem`.
+    - `x0s`: the initial states, (k, d_x).
+    - `seeds`: one integer seed in [0, 2³² − 1] per episode, (k,).
+    - `controller`: the `Controller` (default: `default_controller(system)`).
+    - `duration`: each episode's length [s] (default 30).
+
+    **Returns:** an `Episode` whose arrays have a leading axis of k: times (k, n+1) [s],
+    states (k, n+1, d_x), actions (k, n, d_a), scores (k, n) [nats]."""
     controller = default_controller(system) if controller is None else controller
     x0s = jnp.asarray(x0s, dtype=float)
     if x0s.ndim != 2 or x0s.shape[1] != system.state_dim:
@@ -291,6 +337,8 @@ class HostPlant:
     r"""A plant that steps itself on the host, as `run` needs it (built by
     `adapters.gym.host_plant`, `adapters.mujoco.host_plant`, or by hand).
 
+    **Arguments:**
+
     - `system`: the plant's state coordinates (names, units) and `Task` (start, goal).
     - `policy`: the decision rule `policy(x, key) -> (a, score)` (e.g. `make_policy(model,
       controller)` jitted, or `host_control.host_policy(black_box, controller)`).
@@ -343,12 +391,23 @@ def _host_controller(plant: HostPlant, controller: Controller | None) -> Control
     return controller
 
 
-def run(plant, controller: Controller | None = None, *, x0=None, duration: float = 30.0, seed: int = 0):
-    """Run one episode of `controller` (default: `default_controller` of the plant's system)
-    on `plant`, a `ControlSystem` (compiled) or a `HostPlant`, for `duration` seconds from
-    `x0` (default: the task's start), with `seed` for the noise samples and a noisy plant.
-    Returns `(episode, summary)`: `summarize`'s metrics plus `system`, `x0`, `duration_s`, `seed`, `wall_s` (the whole call, compilation included), `settings`, and a
-    host plant's `compile_s` (its policy's first call), `info` and own metrics."""
+def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, *, x0: ArrayLike | None = None,
+        duration: float = 30.0, seed: int = 0) -> tuple[Episode, dict[str, Any]]:
+    """Run one episode of `controller` on `plant`.
+
+    **Arguments:**
+
+    - `plant`: a `ControlSystem` (the episode is compiled) or a `HostPlant`.
+    - `controller`: the `Controller` (default: the host plant's own, else `default_controller`
+      of the plant's system).
+    - `x0`: the initial state (d_x,) (default: the task's start, or a host plant's `start`).
+    - `duration`: the episode's length [s] (default 30).
+    - `seed`: seeds the noise samples and a noisy plant (an integer in [0, 2³² − 1]).
+
+    **Returns:** `(episode, summary)`: the `Episode` and a dict of `summarize`'s metrics plus
+    `system`, `x0`, `duration_s`, `seed`, `wall_s` (the whole call, compilation included),
+    `settings`, `version`, and a host plant's `compile_s` (its policy's first call), `info` and
+    own metrics."""
     import empowerment
 
     host = isinstance(plant, HostPlant)

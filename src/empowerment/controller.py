@@ -29,17 +29,20 @@ the measure summed along a plan of K segments (no reward) and decides once per s
 from __future__ import annotations
 
 import dataclasses
+from types import ModuleType
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError
 from .discretize import INTEGRATORS
 from .measure_spec import MeasureSpec
 from .planner import check_plan_decision
+from .systems import ControlSystem, DiscreteBase
 
 RULES = ("grid", "parabola", "gradient", "plan")
 PLAN_OBJECTIVES = ("sum", "end")
@@ -49,10 +52,13 @@ PLAN_OBJECTIVES = ("sum", "end")
 class Decision:
     r"""How candidate actions are proposed, scored and chosen.
 
+    **Arguments:**
+
     - `rule`: "grid", "parabola" (exactly 3 candidates, $d_a = 1$), "gradient" (the paper's
       rule and its variants) or "plan" (the receding-horizon planner of `empowerment.planner`,
       an extension: it maximizes the measure summed along a plan, with no reward).
-    - `n_candidates`: candidates per action axis, evenly over $[-b, b]$ (grid and gradient start).
+    - `n_candidates`: candidates per action axis, evenly over $[-b, b]$ (grid and gradient
+      start).
     - `gradient_steps`: projected, normalized ascent steps of "gradient" (step halving).
     - `lookahead`: $\Delta t'$ [s], how long a candidate is held before its state is scored
       (0: the current state, and every candidate scores the same).
@@ -61,7 +67,8 @@ class Decision:
       for every candidate: common random numbers).
     - `lookahead_noise`: Wiener intensity of the noise η in the lookahead rollouts
       [(action unit)²/s]; 0: deterministic rollouts (M is moot).
-    - `plan_horizon`: the planner's horizon $K\tau$ [s]; the segment $\tau$ is the decision step.
+    - `plan_horizon`: the planner's horizon $K\tau$ [s]; the segment $\tau$ is the decision
+      step.
     - `plan_segments`: K, the plan's piecewise-constant action segments.
     - `plan_objective`: "sum" (the measure summed over the segment ends) or "end" (the last only).
     - `plan_iterations`: projected Newton iterations per decision (from the shifted plan).
@@ -122,7 +129,12 @@ class SimulatedPlant:
     `decision_dt` seconds, the chosen action held over it, with Wiener process noise of
     intensity `sim_noise` [(action unit)²/s] entering like the action (0: deterministic).
 
-    **Arguments:** `decision_dt` [s], `sim_integrator`, `sim_substeps`, `sim_noise`, as above."""
+    **Arguments:**
+
+    - `decision_dt`: the decision step [s] (default 0.01): how long each chosen action is held.
+    - `sim_integrator`: "rk4" (default) or "euler".
+    - `sim_substeps`: equal integration steps per decision step (default 10).
+    - `sim_noise`: the plant's Wiener noise intensity [(action unit)²/s] (default 0)."""
 
     decision_dt: float = 0.01
     sim_integrator: str = "rk4"
@@ -156,9 +168,15 @@ _PARTS = {"measure": MeasureSpec, "decision": Decision, "plant": SimulatedPlant}
 class Controller:
     """A controller, composed of small frozen parts (see the module docstring).
 
-    **Arguments:** `measure` the `MeasureSpec` scored (its `dt` must be set); `decision` the
-    `Decision` rule; `plant` the `SimulatedPlant` of compiled episodes; `catch` None (the
-    paper's rule alone) or an optional catch such as `catch.LQRCatch()`.
+    **Arguments:**
+
+    - `measure`: the `MeasureSpec` the candidates are scored by (its `dt` must be set; default
+      `DEFAULT_MEASURE`).
+    - `decision`: the `Decision` rule (default `Decision()`).
+    - `plant`: the `SimulatedPlant` of compiled episodes (default `SimulatedPlant()`).
+    - `catch`: None (default: the paper's rule alone) or an optional catch such as
+      `catch.LQRCatch()`.
+
     `with_settings` changes fields by their flat names."""
 
     measure: MeasureSpec = DEFAULT_MEASURE
@@ -179,11 +197,11 @@ class Controller:
             check_plan_decision(self.decision, self.plant.decision_dt)
 
     @classmethod
-    def from_settings(cls, **settings) -> "Controller":
+    def from_settings(cls, **settings: Any) -> Controller:
         """`Controller().with_settings(**settings)`."""
         return cls().with_settings(**settings)
 
-    def with_settings(self, **settings) -> "Controller":
+    def with_settings(self, **settings: Any) -> Controller:
         """A copy with fields changed by their flat names: any field of `MeasureSpec`
         (`measure="kicked-cef"`, `horizon`, `dt`, `power`, ...), of `Decision` (`lookahead`,
         `rule`, ...) or of `SimulatedPlant` (`decision_dt`, `sim_noise`, ...), or a whole part
@@ -223,7 +241,7 @@ class Controller:
         """The time between decisions [s] (the simulated plant's step)."""
         return self.plant.decision_dt
 
-    def settings(self) -> dict:
+    def settings(self) -> dict[str, Any]:
         """Every setting as a plain nested dict (for JSON output)."""
         out = {name: dataclasses.asdict(getattr(self, name)) for name in _PARTS}
         catch = self.catch
@@ -232,10 +250,18 @@ class Controller:
         return out
 
 
-def default_controller(system=None, **changes) -> Controller:
+def default_controller(system: ControlSystem | DiscreteBase | None = None, **changes: Any) -> Controller:
     """The controller that works for `system`: its task's `controller` settings over the
-    library's defaults (the defaults alone for None or a system without a task), then
-    `changes` (flat names, as `Controller.with_settings`)."""
+    library's defaults, then `changes`.
+
+    **Arguments:**
+
+    - `system`: any system, or None; its `task.controller` settings are used (none for None or
+      a system without a task: the library's defaults alone).
+    - `**changes`: flat `Controller.with_settings` names and values, e.g. `horizon=1.0` [s],
+      `rule="grid"`, applied last.
+
+    **Returns:** the `Controller`."""
     task = getattr(system, "task", None)
     base = {} if task is None else task.controller_settings
     return Controller().with_settings(**{**base, **changes})
@@ -243,25 +269,41 @@ def default_controller(system=None, **changes) -> Controller:
 
 # ------------------------------------------------------------------------------- selection
 
-def candidate_grid(bound: float, n: int, action_dim: int):
-    """The candidate actions: `n` evenly spaced values per axis over $[-b, b]^{d_a}$, with
-    `bound` $= b$ and `action_dim` $= d_a$. Returns shape (n^{d_a}, d_a)."""
+def candidate_grid(bound: float, n: int, action_dim: int) -> jax.Array:
+    """The candidate actions: `n` evenly spaced values per axis over $[-b, b]^{d_a}$.
+
+    **Arguments:**
+
+    - `bound`: $b$, the action bound [action unit].
+    - `n`: the number of values per axis (≥ 2 for a grid that reaches both bounds).
+    - `action_dim`: $d_a$, the number of action axes.
+
+    **Returns:** the candidates, shape (n^{d_a}, d_a) [action unit], the last axis varying
+    fastest."""
     axis = jnp.linspace(-bound, bound, n)
     mesh = jnp.meshgrid(*([axis] * action_dim), indexing="ij")
     return jnp.stack([m.ravel() for m in mesh], axis=-1)
 
 
-def select(rule: str, candidates, scores, bound: float, xp=jnp):
+def select(rule: str, candidates: ArrayLike, scores: ArrayLike, bound: float,
+           xp: ModuleType = jnp) -> tuple[ArrayLike, ArrayLike]:
     r"""The action and its score from the candidates' scores (pure; compiled and host episodes).
-
-    **Arguments:** `rule` ("grid", "parabola", "gradient"); `candidates` (k, d_a) from
-    `candidate_grid`; `scores` (k,) their expected measures [nats]; `bound` $b$; `xp` the
-    array namespace (`jax.numpy` in compiled episodes, `numpy` on the host, where the
-    arithmetic then stays in the scores' own precision).
 
     "grid" and "gradient" (its starting point) take the best candidate; "parabola" the vertex
     $a = b\,(s_- - s_+)/(2(s_- - 2s_0 + s_+))$ of the parabola through the scores of $-b, 0, b$,
-    clipped to $[-b, b]$, or the best of the three when the parabola is not concave."""
+    clipped to $[-b, b]$, or the best of the three when the parabola is not concave.
+
+    **Arguments:**
+
+    - `rule`: "grid", "parabola" or "gradient".
+    - `candidates`: (k, d_a) from `candidate_grid` [action unit].
+    - `scores`: (k,) their expected measures [nats].
+    - `bound`: $b$ [action unit].
+    - `xp`: the array namespace (`jax.numpy` in compiled episodes, `numpy` on the host, where
+      the arithmetic then stays in the scores' own precision).
+
+    **Returns:** `(action, score)`: the action (d_a,) [action unit] and the best candidate's
+    score [nats], as arrays of `xp`."""
     best = xp.argmax(scores)
     if rule != "parabola":
         return candidates[best], scores[best]
@@ -272,8 +314,14 @@ def select(rule: str, candidates, scores, bound: float, xp=jnp):
     return xp.reshape(a, (1,)), scores[best]
 
 
-def require_bound(system) -> float:
-    """`system.action_bound` $b$, or an error: the candidates span $[-b, b]^{d_a}$."""
+def require_bound(system: ControlSystem | DiscreteBase) -> float:
+    """`system.action_bound` $b$, or an error: the candidates span $[-b, b]^{d_a}$.
+
+    **Arguments:**
+
+    - `system`: any system; its `action_bound` is read.
+
+    **Returns:** $b$ as a float [action unit]; raises `EmpowermentError` when it is None."""
     if system.action_bound is None:
         raise EmpowermentError(f"system {system.name!r} has no action_bound; the controller needs a bounded "
                                "action box")
@@ -294,7 +342,7 @@ class Episode(NamedTuple):
     scores: jax.Array
 
 
-def episode_metrics(episode: Episode, in_goal, dt: float, last_s: float = 5.0) -> dict:
+def episode_metrics(episode: Episode, in_goal: ArrayLike, dt: float, last_s: float = 5.0) -> dict[str, float | None]:
     """Metrics of one episode as plain numbers.
 
     - `reached_at_s`: the time from which the state stays in the goal for good (None if it is
@@ -303,8 +351,15 @@ def episode_metrics(episode: Episode, in_goal, dt: float, last_s: float = 5.0) -
     - `mean_abs_action_last_5s`: mean |a| over the last `last_s` seconds;
     - `action_energy`: $\\int|a|^2dt$ over the episode.
 
-    **Arguments:** `episode` an `Episode`; `in_goal` a boolean array over its states; `dt` the
-    decision step [s]; `last_s` the final window of the mean |a| [s]."""
+    **Arguments:**
+
+    - `episode`: an `Episode`.
+    - `in_goal`: a boolean array over its states (n+1,).
+    - `dt`: the decision step [s].
+    - `last_s`: the final window of the mean |a| [s] (default 5).
+
+    **Returns:** the dict of the four metrics above (times in s, actions in the action unit,
+    the energy in (action unit)² s)."""
     inside = np.asarray(in_goal, dtype=bool)
     actions = np.asarray(episode.actions)
     times = np.asarray(episode.times)
@@ -327,11 +382,20 @@ def episode_metrics(episode: Episode, in_goal, dt: float, last_s: float = 5.0) -
     }
 
 
-def summarize(system, episode: Episode, controller: Controller) -> dict:
-    """`episode_metrics` of `episode` (run with `controller`, whose decision step it uses) with
-    the goal region of the task of `system` (distance from the goal below its tolerance), the closest
-    approach to the goal [rad] and when, and the task's excursions; for a system without a
-    task, the metrics with no goal (`goal` None, never reached)."""
+def summarize(system: ControlSystem | DiscreteBase, episode: Episode, controller: Controller) -> dict[str, Any]:
+    """`episode_metrics` of `episode` with the goal region of the task of `system` (distance
+    from the goal below its tolerance), the closest approach to the goal [rad] and when, and
+    the task's excursions.
+
+    **Arguments:**
+
+    - `system`: the system the episode ran on; its `task` (or None) gives the goal.
+    - `episode`: the `Episode`.
+    - `controller`: the `Controller` it ran with (its decision step [s] is used).
+
+    **Returns:** a dict of plain numbers: the `episode_metrics`, `goal` (a description, or None
+    for a system without a task: never reached), `closest_to_upright_rad`, `closest_at_s` and
+    each of the task's excursions (the largest |x_i| over the episode, in the state's units)."""
     task = getattr(system, "task", None)
     states = np.asarray(episode.states)
     if task is None:

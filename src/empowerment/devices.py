@@ -20,8 +20,21 @@ import jax.numpy as jnp
 def use_cpu_cores(n: int | None = None) -> bool:
     """Ask XLA for `n` host devices (default: one per core) so batched work uses every core.
 
-    Works only before JAX runs its first operation; returns True if the setting took effect,
-    False if the backend had already started (or `XLA_FLAGS` already sets a device count)."""
+    Works only before JAX runs its first operation.
+
+    **Arguments:**
+
+    - `n`: the number of host (CPU) devices; `None` (default) for `os.cpu_count()`.
+
+    **Returns:** True if the setting took effect, False if the backend had already started (or
+    `XLA_FLAGS` already sets a device count).
+
+    **Example:**
+
+        # First thing in a script, before any JAX computation:
+        emp.use_cpu_cores()        # True in a fresh process; False once JAX has started
+        len(jax.devices())         # one device per core, when it took effect
+    """
     n = (os.cpu_count() or 1) if n is None else int(n)
     if "xla_force_host_platform_device_count" in os.environ.get("XLA_FLAGS", ""):
         return False

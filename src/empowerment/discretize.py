@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Callable
 
 import jax
+from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, choice, positive_float
 from .systems._base import ControlSystem, DiscreteSystem, check_shapes
@@ -19,7 +20,7 @@ from .systems._base import ControlSystem, DiscreteSystem, check_shapes
 INTEGRATORS = ("euler", "rk4")
 
 
-def euler_step(vf: Callable, x, h: float):
+def euler_step(vf: Callable[[ArrayLike], jax.Array], x: ArrayLike, h: float) -> jax.Array:
     """One explicit Euler step, $x + h\\,v(x)$.
 
     **Arguments:**
@@ -29,11 +30,15 @@ def euler_step(vf: Callable, x, h: float):
     - `h`: the step length in seconds.
 
     **Returns:** the state after the step.
+
+    **Example:**
+
+        emp.euler_step(lambda x: -x, jnp.array([1.0]), 0.1)     # [0.9]
     """
     return x + h * vf(x)
 
 
-def rk4_step(vf: Callable, x, h: float):
+def rk4_step(vf: Callable[[ArrayLike], jax.Array], x: ArrayLike, h: float) -> jax.Array:
     """The classical Runge–Kutta step of order 4 for $\\dot x = v(x)$.
 
     **Arguments:**
@@ -43,6 +48,10 @@ def rk4_step(vf: Callable, x, h: float):
     - `h`: the step length in seconds.
 
     **Returns:** the state after the step.
+
+    **Example:**
+
+        emp.rk4_step(lambda x: -x, jnp.array([1.0]), 0.1)       # [0.9048375] ≈ e^{-0.1}
     """
     k1 = vf(x)
     k2 = vf(x + 0.5 * h * k1)
@@ -69,6 +78,16 @@ def discretize(system: ControlSystem, dt: float, method: str = "rk4", substeps: 
       action sequence, and fixes the power normalization (energy $|a|^2\\Delta t$ per step).
     - `method`: "rk4" (default) or "euler" (the paper's eq. discretized-dynamics).
     - `substeps`: integrate each step with this many equal sub-steps (default 1).
+
+    **Returns:** a `DiscreteSystem` with steps of `dt` seconds (the same parameters, observation,
+    bound, names, units and `task`; `integrator` "rk4", "euler", or e.g. "rk4x10" with
+    substeps), whose noise enters like the action when the system's does (h = g).
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.01, method="rk4")
+        pend.steps(0.5)                    # 50 steps in 0.5 s
+        pend(jnp.array([0.1, 0.0]))        # one step from a tilt of 0.1 rad, no action
     """
     if not isinstance(system, ControlSystem):
         raise EmpowermentError(f"discretize expects a ControlSystem, got {type(system).__name__}")

@@ -18,6 +18,7 @@ from typing import Callable
 
 import jax
 import numpy as np
+from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError, NonFiniteDynamicsError
@@ -25,21 +26,29 @@ from .controller import Controller, Episode, candidate_grid, require_bound, sele
 from .systems import BlackBoxSystem
 
 
-def run_host_episode(step: Callable, policy: Callable, x0, *, decision_dt: float, duration: float,
-                     seed: int = 0, to_model: Callable | None = None) -> Episode:
+def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
+                     policy: Callable[[np.ndarray, jax.Array], tuple[ArrayLike, ArrayLike]], x0: ArrayLike, *,
+                     decision_dt: float, duration: float, seed: int = 0,
+                     to_model: Callable[[np.ndarray], ArrayLike] | None = None) -> Episode:
     r"""Run `duration` seconds of the loop "observe, decide, step" on the host.
 
-    - `step(x, a) -> x'`: advances the true plant by one decision step of `decision_dt`
-      seconds (it may keep its own internal state, e.g. an environment; `x'` is what it
-      reports).
-    - `policy(x_model, key) -> (a, score)`: the decision rule (a JAX PRNG key per decision,
-      split from `seed`).
-    - `to_model(x) -> x_model`: maps the plant's state into the coordinates the policy
-      expects (default: the same).
+    **Arguments:**
 
-    Returns an `Episode` with the plant's states (n+1, d_x), the applied actions (n, d_a) and
-    the scores (n,). Raises `NonFiniteDynamicsError` naming the step where the plant returned
-    a non-finite state.
+    - `step`: `step(x, a) -> x'` advances the true plant by one decision step of
+      `decision_dt` seconds (it may keep its own internal state, e.g. an environment; `x'` is
+      what it reports).
+    - `policy`: `policy(x_model, key) -> (a, score)`, the decision rule (a JAX PRNG key per
+      decision, split from `seed`).
+    - `x0`: the plant's state (d_x,) at the start.
+    - `decision_dt`: the decision step [s].
+    - `duration`: the episode's length [s], a whole number of decision steps.
+    - `seed`: the seed of the policy's keys (default 0).
+    - `to_model`: `to_model(x) -> x_model` maps the plant's state into the coordinates the
+      policy expects (default None: the same).
+
+    **Returns:** an `Episode` with the times (n+1,) [s], the plant's states (n+1, d_x), the
+    applied actions (n, d_a) and the scores (n,) [nats], as NumPy arrays. Raises
+    `NonFiniteDynamicsError` naming the step where the plant returned a non-finite state.
     """
     decision_dt = _checks.positive_float("decision_dt", decision_dt)
     n = _checks.steps_from_seconds("duration", duration, decision_dt)
@@ -62,7 +71,8 @@ def run_host_episode(step: Callable, policy: Callable, x0, *, decision_dt: float
                    scores=np.asarray(scores))
 
 
-def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBoxSystem | None = None) -> Callable:
+def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBoxSystem | None = None
+                ) -> Callable[[ArrayLike, jax.Array], tuple[np.ndarray, float]]:
     r"""The controller's decision rule scored on a black box: `policy(x, key) -> (a, score)`.
 
     The same selection as `control.make_policy` (`empowerment.controller.select`, here on
@@ -79,6 +89,16 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
     (d_y, tangent_dim) matrix. With `lookahead_noise` > 0 the rollout holds $a + w_k$,
     $w_k \sim \mathcal N(0, \text{lookahead\_noise}/\Delta t)$ per step, averaged over
     `noise_samples` draws from `key` (the same draws for every candidate).
+
+    **Arguments:**
+
+    - `system`: the `BlackBoxSystem` the measure is computed on (its `dt` is the measure's Δt).
+    - `controller`: the `Controller` (rule "grid" or "parabola").
+    - `rollout`: the `BlackBoxSystem` whose steps hold each candidate for the lookahead
+      (default None: `system` itself).
+
+    **Returns:** `policy(x, key) -> (a, score)`: the action (d_a,) [action unit] as a NumPy
+    array and its score [nats] as a float.
     """
     if not isinstance(system, BlackBoxSystem):
         raise EmpowermentError(f"host_policy needs a BlackBoxSystem, got {type(system).__name__} "

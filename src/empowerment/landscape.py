@@ -10,20 +10,36 @@ call `devices.use_cpu_cores()` for one per core.
 from __future__ import annotations
 
 import functools
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError
 from .devices import devices_for
 
 
-def state_grid(axes: Mapping[int, np.ndarray], base_state) -> np.ndarray:
+def state_grid(axes: Mapping[int, ArrayLike], base_state: ArrayLike) -> np.ndarray:
     """States on a grid: `axes` maps a state index to its 1-D values; the other components are
-    taken from `base_state`. Returns shape (len(axes[i0]), len(axes[i1]), ..., d_x) in the
-    order the axes are given (`indexing="ij"`)."""
+    taken from `base_state`.
+
+    **Arguments:**
+
+    - `axes`: `{state index: 1-D values}` (in the state's units), one entry per grid axis, in
+      the order the grid's axes should have.
+    - `base_state`: the full state (d_x,) that supplies the components not on an axis.
+
+    **Returns:** a NumPy array of shape (len(axes[i0]), len(axes[i1]), ..., d_x), in the order
+    the axes are given (`indexing="ij"`).
+
+    **Example:**
+
+        grid = emp.state_grid({0: np.linspace(-np.pi, np.pi, 5), 1: np.linspace(-2, 2, 3)},
+                              base_state=[0.0, 0.0])
+        grid.shape                  # (5, 3, 2): θ along axis 0, θ̇ along axis 1
+    """
     base = np.asarray(base_state, dtype=float)
     if base.ndim != 1:
         raise EmpowermentError(f"base_state must be 1-D, got shape {base.shape}")
@@ -51,8 +67,9 @@ def _devices(batched, state_dim: int, dtype) -> tuple:
     return tuple(devices_for(batched, np.zeros((2, state_dim), dtype)))
 
 
-def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
-              progress: Callable[[int, int], None] | None = None, host: bool = False) -> np.ndarray:
+def landscape(fn: Callable[[jax.Array], ArrayLike], states: ArrayLike, *, chunk_size: int = 65536,
+              devices: Sequence[jax.Device] | None = None, progress: Callable[[int, int], None] | None = None,
+              host: bool = False) -> np.ndarray:
     """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
 
     States are flattened, cut into chunks of at most `chunk_size`, and each chunk is split
@@ -79,7 +96,15 @@ def landscape(fn: Callable, states, *, chunk_size: int = 65536, devices=None,
       `chunk_size` and `devices` are then unused.
 
     **Returns:** a NumPy float array of shape (...), one value per state; raises
-    `EmpowermentError` if any value is not finite."""
+    `EmpowermentError` if any value is not finite.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        fn = lambda x: emp.empowerment(pend, x, T_e=5)           # keep it to reuse the program
+        grid = emp.state_grid({0: np.linspace(-np.pi, np.pi, 9), 1: np.linspace(-3, 3, 7)}, [0.0, 0.0])
+        values = emp.landscape(fn, grid)                         # (9, 7) [nats]
+    """
     states = np.asarray(states, dtype=float)
     if states.ndim < 1:
         raise EmpowermentError("states must have shape (..., d_x)")

@@ -19,14 +19,15 @@ differences (see `BlackBoxSystem`).
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, NonFiniteDynamicsError, step_count
-from .systems._base import BlackBoxSystem, DiscreteSystem
+from .systems._base import BlackBoxSystem, DiscreteBase, DiscreteSystem
 
 
 class Linearization(NamedTuple):
@@ -47,7 +48,8 @@ class Linearization(NamedTuple):
     W: jax.Array
 
 
-def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
+def step_jacobians(system: DiscreteSystem, x: ArrayLike,
+                   with_noise: bool = True) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array | None]:
     """One step from `x` with zero inputs and its Jacobians: (x_next, A, B̃, W̃).
 
     **Arguments:**
@@ -59,7 +61,14 @@ def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
 
     **Returns:** `x_next` (d_x,), `A` (d_x, d_x), B̃ = ∂step/∂a / √Δt (d_x, d_a) and
     W̃ = ∂step/∂w / √Δt (d_x, d_w). For a system whose noise enters like the action
-    (`noise_like_action`), W̃ is B̃ itself."""
+    (`noise_like_action`), W̃ is B̃ itself.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        x1, A, B, W = emp.step_jacobians(pend, jnp.array([0.0, 0.0]))
+        A.shape, B.shape             # (2, 2), (2, 1); B = ∂x_1/∂a_0 / √Δt
+    """
     d, da, dw = system.state_dim, system.action_dim, system.noise_dim
     params = system.params
     zw = jnp.zeros(dw, dtype=jnp.result_type(x))
@@ -84,7 +93,7 @@ def step_jacobians(system: DiscreteSystem, x, with_noise: bool = True):
     return x_next, A, B, W
 
 
-def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
+def nominal_trajectory(system: DiscreteSystem, x0: ArrayLike, n_steps: int) -> jax.Array:
     """The action-free, noise-free trajectory $\\bar x_0..\\bar x_T$, shape (T+1, d_x).
 
     **Arguments:**
@@ -92,6 +101,14 @@ def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
     - `system`: the `DiscreteSystem` to step (with a = 0 and w = 0).
     - `x0`: the initial state $\\bar x_0$, shape (d_x,).
     - `n_steps`: the number of steps T ≥ 0 (T = 0 returns `x0` alone, shape (1, d_x)).
+
+    **Returns:** the states $\\bar x_0..\\bar x_T$, shape (T+1, d_x), in the system's units.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        xs = emp.nominal_trajectory(pend, jnp.array([0.1, 0.0]), 10)    # 1 s of falling
+        xs.shape                     # (11, 2)
     """
     n_steps = step_count("n_steps", n_steps, 0)
     zero_a = jnp.zeros(system.action_dim)
@@ -105,7 +122,7 @@ def nominal_trajectory(system: DiscreteSystem, x0, n_steps: int):
     return jnp.concatenate([x0[None], xs], axis=0)
 
 
-def linearize(system, x0, n_steps: int) -> Linearization:
+def linearize(system: DiscreteBase, x0: ArrayLike, n_steps: int) -> Linearization:
     """Nominal trajectory and step Jacobians for `n_steps` steps from `x0`.
 
     **Arguments:**
@@ -117,7 +134,14 @@ def linearize(system, x0, n_steps: int) -> Linearization:
 
     **Returns:** a `Linearization`. A black box's `states` are in its own coordinates
     (state_dim) and its A, B, W in its tangent space (tangent_dim); its W is its B (the noise
-    enters like the action)."""
+    enters like the action).
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        lin = emp.linearize(pend, jnp.array([jnp.pi, 0.0]), 5)
+        lin.states.shape, lin.A.shape, lin.B.shape     # (6, 2), (5, 2, 2), (5, 2, 1)
+    """
     n_steps = step_count("n_steps", n_steps, 1)
     if isinstance(system, BlackBoxSystem):
         return _linearize_fd(system, np.asarray(x0, dtype=float), n_steps)
@@ -130,7 +154,7 @@ def linearize(system, x0, n_steps: int) -> Linearization:
     return Linearization(jnp.concatenate([x0[None], xs], axis=0), A, B, W)
 
 
-def finite_difference_jacobian(fun, z: np.ndarray, rel_step: float) -> np.ndarray:
+def finite_difference_jacobian(fun: Callable[[np.ndarray], ArrayLike], z: ArrayLike, rel_step: float) -> np.ndarray:
     """Central-difference Jacobian of `fun` at `z`, step $h_j = $ rel_step·max(1, |z_j|).
 
     **Arguments:**
@@ -139,7 +163,13 @@ def finite_difference_jacobian(fun, z: np.ndarray, rel_step: float) -> np.ndarra
     - `z`: the point (1-D) at which to differentiate.
     - `rel_step`: the relative step; coordinate j is perturbed by ±`rel_step`·max(1, |z_j|).
 
-    **Returns:** the (len(fun(z)), len(z)) Jacobian."""
+    **Returns:** the (len(fun(z)), len(z)) Jacobian, a NumPy array.
+
+    **Example:**
+
+        emp.finite_difference_jacobian(lambda z: np.array([z[0] * z[1], np.sin(z[0])]),
+                                       np.array([1.0, 2.0]), rel_step=1e-6)   # ≈ [[2, 1], [cos 1, 0]]
+    """
     z = np.asarray(z, dtype=float)
     h = rel_step * np.maximum(1.0, np.abs(z))
     cols = []

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 from . import _checks
 from .linearize import step_jacobians
@@ -49,7 +50,7 @@ def _spectrum(system: DiscreteSystem, x0, Q0, n_steps: int, transient: int):
     return jnp.sort(logs / (n_steps * system.dt))[::-1]
 
 
-def lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int = 0):
+def lyapunov_spectrum(system: DiscreteSystem, x0: ArrayLike, n_steps: int, transient: int = 0) -> jax.Array:
     r"""The Lyapunov spectrum (d_x exponents, 1/s, largest first) along the action-free
     trajectory from `x0`, after `transient` discarded steps, averaged over `n_steps` steps.
 
@@ -62,7 +63,13 @@ def lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int =
     - `transient`: steps (≥ 0, default 0) run first and discarded, to reach the attractor.
 
     **Returns:** a (d_x,) array of exponents in 1/s (per unit time, not per step). Raises
-    `NonFiniteDynamicsError` (when not traced) if a value is not finite."""
+    `NonFiniteDynamicsError` (when not traced) if a value is not finite.
+
+    **Example:**
+
+        # The Hénon map (Δt = 1): ≈ (0.42, −1.62) per iteration, summing to ln 0.3.
+        emp.lyapunov_spectrum(emp.systems.henon(), [0.1, 0.1], n_steps=2000, transient=100)
+    """
     n_steps = _checks.step_count("n_steps", n_steps, 1)
     transient = _checks.step_count("transient", transient, 0)
     x0 = _checks.state_vector(x0, system.state_dim)
@@ -70,7 +77,8 @@ def lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int =
     return _finite_or_raise(spec)
 
 
-def controlled_lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, transient: int = 0):
+def controlled_lyapunov_spectrum(system: DiscreteSystem, x0: ArrayLike, n_steps: int,
+                                 transient: int = 0) -> jax.Array:
     r"""The controlled Lyapunov spectrum (eq. LyapExp; d_a exponents, 1/s, largest first): growth
     rates of the response $\Phi(t, 1)\,\tilde B_0$ to one action at the start, with the frame
     initialized from the action gain at the state reached after `transient` steps.
@@ -85,7 +93,14 @@ def controlled_lyapunov_spectrum(system: DiscreteSystem, x0, n_steps: int, trans
       the state they reach.
 
     **Returns:** a (d_a,) array of exponents in 1/s. With g = identity it equals
-    `lyapunov_spectrum`. Raises `NonFiniteDynamicsError` (when not traced) if not finite."""
+    `lyapunov_spectrum`. Raises `NonFiniteDynamicsError` (when not traced) if not finite.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.01)
+        # Upright, the kick grows at the unstable rate: → √(g/ℓ) = 3.13 1/s as n_steps grows.
+        emp.controlled_lyapunov_spectrum(pend, [0.0, 0.0], n_steps=500)
+    """
     n_steps = _checks.step_count("n_steps", n_steps, 1)
     transient = _checks.step_count("transient", transient, 0)
     x0 = _checks.state_vector(x0, system.state_dim)

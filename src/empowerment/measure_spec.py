@@ -21,7 +21,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable
 
+import jax
 import numpy as np
+from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError
@@ -54,6 +56,16 @@ class MeasureSpec:
     - `observation`: None (the system's own), state indices, or a (d_y, d_x) matrix.
     - `units`: "nats" or "bits".
     - `T_a`, `delta_T`: the window of a "generalized" measure [steps].
+
+    Frozen and hashable (arrays are stored as nested tuples); `replace(**changes)` makes a
+    changed copy.
+
+    **Example:**
+
+        spec = emp.MeasureSpec("kicked-cef", horizon=0.5, dt=0.1, power=10.0)
+        spec.window(0.1)                          # (T_e, T_a, ΔT) = (5, 1, 0)
+        fn = spec.bind(emp.systems.pendulum())    # x ↦ C^{5,1,0}(x) [nats]
+        fn(jnp.array([jnp.pi, 0.0]))
     """
 
     measure: str = "empowerment"
@@ -90,12 +102,13 @@ class MeasureSpec:
             raise EmpowermentError(f"T_a and delta_T are for measure='generalized'; {self.measure!r} fixes its "
                                    "own window")
 
-    def replace(self, **changes) -> "MeasureSpec":
+    def replace(self, **changes: Any) -> MeasureSpec:
+        """A copy with the fields in `changes` changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ binding to a system
 
-    def model(self, system) -> DiscreteBase:
+    def model(self, system: ControlSystem | DiscreteBase) -> DiscreteBase:
         """The discrete system the measure is computed on: `system` with this spec's observation,
         discretized at `dt` with `integrator` if it is continuous."""
         if self.observation is not None:
@@ -119,7 +132,7 @@ class MeasureSpec:
             return check_window(T_e, self.T_a, self.delta_T)
         return (T_e, *named_window(self.measure, T_e))
 
-    def bind(self, system) -> Callable:
+    def bind(self, system: ControlSystem | DiscreteBase) -> Callable[[ArrayLike], jax.Array]:
         r"""The one-state function $x \mapsto \mathcal C^{T_e,T_a,\Delta T}(x)$ of `system`.
 
         Pure JAX for a continuous or discrete system (jit, vmap and grad apply); host code for
@@ -142,7 +155,7 @@ class MeasureSpec:
         memo[self] = measure
         return measure
 
-    def settings(self, system) -> dict:
+    def settings(self, system: ControlSystem | DiscreteBase) -> dict[str, Any]:
         """Every setting as bound to `system`, for JSON and netCDF attributes (window in steps,
         Δt and integrator as used, the power's units)."""
         model = self.model(system)
@@ -156,7 +169,7 @@ class MeasureSpec:
                 "observation": np.asarray(model.observation).tolist()}
 
 
-def from_script_units(*, power_sum, noise_variance, dt) -> tuple[float, float]:
+def from_script_units(*, power_sum: float, noise_variance: float, dt: float) -> tuple[float, float]:
     r"""The power P and process-noise intensity Q, in the library's units, of a channel given in
     the units of the authors' pendulum script.
 
@@ -183,6 +196,11 @@ def from_script_units(*, power_sum, noise_variance, dt) -> tuple[float, float]:
 
     **Returns:** `(power, process_noise)`: P [(action unit)² s] and Q [(action unit)²/s], the
     `MeasureSpec` fields of the same channel.
+
+    **Example:**
+
+        power, process_noise = emp.from_script_units(power_sum=40.0, noise_variance=1.0, dt=0.1)
+        power, process_noise        # (4.0, 0.1): controller.SCRIPT_MEASURE's P and Q
     """
     power_sum = _checks.nonnegative_float("power_sum", power_sum)
     noise_variance = _checks.nonnegative_float("noise_variance", noise_variance)

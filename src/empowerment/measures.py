@@ -22,9 +22,12 @@ Set `jax.config.update("jax_enable_x64", True)` for float64 (the CLI and tests d
 
 from __future__ import annotations
 
+from typing import Callable
+
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError, NonFiniteDynamicsError
@@ -57,13 +60,19 @@ def named_window(measure: str, T_e: int) -> tuple[int, int]:
     - `measure`: "empowerment" (T_e, 0), "kicked-cef" (1, 0) or "controlled-lyapunov"
       (1, T_e − 1).
     - `T_e`: the horizon in steps (≥ 1).
+
+    **Returns:** `(T_a, delta_T)` [steps].
+
+    **Example:**
+
+        emp.named_window("controlled-lyapunov", 5)    # (1, 4): one kick, the state at T_e observed
     """
     _checks.choice("measure", measure, MEASURES)
     T_e = _checks.step_count("T_e", T_e, 1)
     return {"empowerment": (T_e, 0), "kicked-cef": (1, 0), "controlled-lyapunov": (1, T_e - 1)}[measure]
 
 
-def check_window(T_e, T_a, delta_T) -> tuple[int, int, int]:
+def check_window(T_e: int, T_a: int, delta_T: int) -> tuple[int, int, int]:
     """Validate a window: 1 ≤ T_a ≤ T_e, ΔT ≥ 0, T_a + ΔT ≤ T_e.
 
     **Arguments:**
@@ -73,6 +82,10 @@ def check_window(T_e, T_a, delta_T) -> tuple[int, int, int]:
     - `delta_T`: the gap ΔT in steps between the last action and the first observed state (≥ 0).
 
     **Returns:** `(T_e, T_a, delta_T)` as Python ints; raises `EmpowermentError` otherwise.
+
+    **Example:**
+
+        emp.check_window(5, 2, 1)      # (5, 2, 1): actions at steps 0, 1; states 3..5 observed
     """
     T_e = _checks.step_count("T_e", T_e, 1)
     T_a = _checks.step_count("T_a", T_a, 1)
@@ -114,8 +127,8 @@ def _choose_method(method, system, T_e, T_a, delta_T):
     return method
 
 
-def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise=1.0,
-                  process_noise=0.0, method: str = "auto"):
+def channel_gains(system: DiscreteBase, x0: ArrayLike, *, T_e: int, T_a: int, delta_T: int = 0,
+                  obs_noise: ArrayLike = 1.0, process_noise: ArrayLike = 0.0, method: str = "auto") -> jax.Array:
     r"""The gains $\rho_i$ of the whitened linear-response channel for window (T_e, T_a, ΔT).
 
     **Arguments:**
@@ -125,17 +138,24 @@ def channel_gains(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, obs_noise
     - `x0`: the state, shape (d_x,) (a black box's own coordinates, `state_dim`).
     - `T_e`, `T_a`, `delta_T`: the window in steps (see module docstring).
     - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I) or a (d_y, d_y)
-      covariance R, at every observed step; must be positive definite.
+      covariance R, at every observed step; must be positive definite [(state unit)²].
     - `process_noise`: Wiener intensity Q of dW (scalar or (d_w, d_w)), per unit time; 0 for
-      none. It enters through the noise gain h (= g by default).
+      none [(action unit)²/s]. It enters through the noise gain h (= g by default).
     - `method`: "auto", "gramian", "response", "information" or "dense" (the explicit big
       matrix; eager only, for reference).
-
-    Returns a 1-D array of gains (any order; zeros for unused channels).
 
     A `DiscreteSystem` is linearized inside the compiled recursion; a black box is linearized
     on the host first and its `Linearization` handed to the same compiled function (so a
     black box's measure cannot run under jit/vmap/grad).
+
+    **Returns:** a 1-D array of gains $\rho_i$ [1/(action unit)² s], in any order, zeros for
+    unused channels; `capacity_from_gains(gains, P)` is the measure.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        gains = emp.channel_gains(pend, [0.0, 0.0], T_e=5, T_a=5)
+        emp.capacity_from_gains(gains, 1.0)     # = emp.empowerment(pend, [0.0, 0.0], T_e=5)
     """
     _check_system(system)
     T_e, T_a, delta_T = check_window(T_e, T_a, delta_T)
@@ -194,9 +214,9 @@ def _dense_gains(lin, C, R, Q, *, T_e, T_a, delta_T):
 _capacity_jit = jax.jit(capacity_from_gains, static_argnames=("units",))
 
 
-def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0, power=1.0,
-                            obs_noise=1.0, process_noise=0.0, units: str = "nats",
-                            method: str = "auto"):
+def generalized_empowerment(system: DiscreteBase, x0: ArrayLike, *, T_e: int, T_a: int, delta_T: int = 0,
+                            power: ArrayLike = 1.0, obs_noise: ArrayLike = 1.0, process_noise: ArrayLike = 0.0,
+                            units: str = "nats", method: str = "auto") -> jax.Array:
     r"""Generalized empowerment $\mathcal C^{T_e,T_a,\Delta T}(x_0)$, the capacity of the channel
     from the actions at steps $0..T_a-1$ to the observations at steps $T_a+\Delta T..T_e$.
 
@@ -212,15 +232,22 @@ def generalized_empowerment(system, x0, *, T_e: int, T_a: int, delta_T: int = 0,
     - `power`: the budget P ≥ 0 (default 1): the total action energy
       $\int|a|^2dt = \sum_k|a_k|^2\Delta t$ over the action window (units of action² · s).
     - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
-      (d_y, d_y) covariance R, at every observed step; must be positive definite.
+      (d_y, d_y) covariance R, at every observed step; must be positive definite
+      [(state unit)²].
     - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
-      0 (default) for none.
+      0 (default) for none [(action unit)²/s].
     - `units`: "nats" (default) or "bits".
     - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
       `channel_gains`).
 
     **Returns:** the capacity (a scalar) in `units`. Differentiable in `x0` and
     `system.params` for a `DiscreteSystem`.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)     # RK4 steps of 0.1 s
+        # Actions at steps 0, 1; the states at steps 3, 4, 5 observed (T_e = 5: 0.5 s).
+        emp.generalized_empowerment(pend, [jnp.pi, 0.0], T_e=5, T_a=2, delta_T=1, power=1.0)
     """
     _checks.choice("units", units, UNITS)
     power = _checks.nonnegative_scalar("power", power)
@@ -256,9 +283,10 @@ _NAMED_ARGUMENTS = """**Arguments:**
     - `T_e`: the horizon in steps (time T_e·Δt).
     - `power`: POWER
     - `obs_noise`: observation-noise variance σ² (scalar, meaning σ²·I; default 1) or a
-      (d_y, d_y) covariance R, at every observed step; must be positive definite.
+      (d_y, d_y) covariance R, at every observed step; must be positive definite
+      [(state unit)²].
     - `process_noise`: Wiener intensity Q (scalar or (d_w, d_w)), covariance Q·Δt per step;
-      0 (default) for none.
+      0 (default) for none [(action unit)²/s].
     - `units`: "nats" (default) or "bits".
     - `method`: "auto" (default), "gramian", "response", "information" or "dense" (see
       `channel_gains`).
@@ -277,11 +305,19 @@ def _named_measure_arguments(power: str):
 @_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
                                 "      $\\int|a|^2dt = \\sum_k|a_k|^2\\Delta t$ over the action window (units of "
                                 "action² · s).")
-def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
-                units: str = "nats", method: str = "auto"):
+def empowerment(system: DiscreteBase, x0: ArrayLike, *, T_e: int, power: ArrayLike = 1.0,
+                obs_noise: ArrayLike = 1.0, process_noise: ArrayLike = 0.0, units: str = "nats",
+                method: str = "auto") -> jax.Array:
     r"""Empowerment $\mathcal C^{T_e,T_e,0}$: actions at every step, the final state observed.
 
     ARGUMENTS
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        emp.empowerment(pend, [0.0, 0.0], T_e=5, power=1.0)      # upright, t_e = 0.5 s [nats]
+        # Differentiable in the state: the gradient of empowerment at a tilt of 1 rad.
+        jax.grad(lambda x: emp.empowerment(pend, x, T_e=5))(jnp.array([1.0, 0.0]))
     """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=T_e, delta_T=0, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
@@ -290,12 +326,18 @@ def empowerment(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise
 
 @_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
                                 "      $|a_0|^2\\Delta t$ of the single kick at step 0 (units of action² · s).")
-def kicked_cef(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
-               units: str = "nats", method: str = "auto"):
+def kicked_cef(system: DiscreteBase, x0: ArrayLike, *, T_e: int, power: ArrayLike = 1.0,
+               obs_noise: ArrayLike = 1.0, process_noise: ArrayLike = 0.0, units: str = "nats",
+               method: str = "auto") -> jax.Array:
     r"""Kicked causal entropic forcing $\mathcal C^{T_e,1,0}$: one action at step 0, the whole
     trajectory $x_1..x_{T_e}$ observed.
 
     ARGUMENTS
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        emp.kicked_cef(pend, [jnp.pi, 0.0], T_e=5, power=1.0, process_noise=0.1)   # hanging [nats]
     """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=0, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
@@ -304,19 +346,26 @@ def kicked_cef(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=
 
 @_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
                                 "      $|a_0|^2\\Delta t$ of the single kick at step 0 (units of action² · s).")
-def controlled_lyapunov(system, x0, *, T_e: int, power=1.0, obs_noise=1.0, process_noise=0.0,
-                        units: str = "nats", method: str = "auto"):
+def controlled_lyapunov(system: DiscreteBase, x0: ArrayLike, *, T_e: int, power: ArrayLike = 1.0,
+                        obs_noise: ArrayLike = 1.0, process_noise: ArrayLike = 0.0, units: str = "nats",
+                        method: str = "auto") -> jax.Array:
     r"""Controlled Lyapunov measure $\mathcal C^{T_e,1,T_e-1}$: one action at step 0, the state at
     $T_e$ observed (the finite-horizon form of eq. LyapExp).
 
     ARGUMENTS
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        # Observe the angle only: C = (1, 0).
+        emp.controlled_lyapunov(pend.replace(observation=(0,)), [0.0, 0.0], T_e=5, units="bits")
     """
     return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=T_e - 1, power=power,
                                    obs_noise=obs_noise, process_noise=process_noise,
                                    units=units, method=method)
 
 
-def measure(name: str):
+def measure(name: str) -> Callable[..., jax.Array]:
     """The measure function for a CLI-style name ("empowerment", "kicked-cef", "controlled-lyapunov").
 
     **Arguments:**
@@ -324,6 +373,10 @@ def measure(name: str):
     - `name`: "empowerment", "kicked-cef" or "controlled-lyapunov".
 
     **Returns:** `empowerment`, `kicked_cef` or `controlled_lyapunov`.
+
+    **Example:**
+
+        emp.measure("kicked-cef") is emp.kicked_cef       # True
     """
     _checks.choice("measure", name, MEASURES)
     return {"empowerment": empowerment, "kicked-cef": kicked_cef,

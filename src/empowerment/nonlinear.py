@@ -51,19 +51,20 @@ Values are in nats unless the spec says bits.
 from __future__ import annotations
 
 import time
-from typing import NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.scipy.linalg import solve_triangular
+from jax.typing import ArrayLike
 from jax.scipy.special import logsumexp
 
 from . import _checks
 from ._checks import EmpowermentError
 from .capacity import to_units, water_filling
 from .measure_spec import MeasureSpec
-from .systems._base import BlackBoxSystem, DiscreteSystem
+from .systems._base import BlackBoxSystem, ControlSystem, DiscreteSystem
 
 #: Defaults of `nonlinear_channel`: 4096 input samples in 8 independent batches of 512.
 DEFAULT_SAMPLES = 4096
@@ -98,13 +99,15 @@ class ChannelCheck(NamedTuple):
     units: str
     wall_s: float
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict (for JSON)."""
         return self._asdict()
 
 
 # ------------------------------------------------------------------------------ the pieces
 
-def observation_map(model: DiscreteSystem, T_e: int, T_a: int, delta_T: int):
+def observation_map(model: DiscreteSystem, T_e: int, T_a: int,
+                    delta_T: int) -> Callable[[jax.Array, jax.Array, jax.Array], jax.Array]:
     r"""The nonlinear map $(x_0, \tilde a, \tilde w) \mapsto (C x_s)_{s = T_a+\Delta T}^{T_e}$.
 
     **Arguments:**
@@ -139,14 +142,14 @@ def _whiten_blocks(L_R, v):
     return jnp.einsum("ij,...sj->...si", jnp.linalg.inv(L_R), v)
 
 
-def optimal_input(F, Sigma, power):
+def optimal_input(F: ArrayLike, Sigma: ArrayLike, power: ArrayLike) -> tuple[jax.Array, jax.Array, jax.Array]:
     r"""The linear channel's capacity-achieving Gaussian input.
 
     **Arguments:**
 
     - `F`: (D, n_in) the sensitivity matrix ($y = F\tilde a + \eta$).
     - `Sigma`: (D, D) the noise covariance of $\eta$, positive definite.
-    - `power`: the budget P.
+    - `power`: the budget P [(action unit)² s].
 
     **Returns:** `(capacity, directions, scales)`: the capacity in nats, the right singular
     vectors $V$ of $L^{-1}F$ as rows (r, n_in), and $\sqrt{\sigma_i}$ (r,), so that
@@ -165,8 +168,9 @@ def _log_mean_exp(v, axis, mask=None):
     return logsumexp(jnp.where(mask, v, -jnp.inf), axis=axis) - jnp.log(count)
 
 
-def channel_estimate(model: DiscreteSystem, x0, key, *, T_e: int, T_a: int, delta_T: int, power, R, Q=None,
-                     per_batch: int, batches: int, noise_paths: int = 1):
+def channel_estimate(model: DiscreteSystem, x0: ArrayLike, key: jax.Array, *, T_e: int, T_a: int, delta_T: int,
+                     power: ArrayLike, R: ArrayLike, Q: ArrayLike | None = None, per_batch: int, batches: int,
+                     noise_paths: int = 1) -> tuple[jax.Array, jax.Array, jax.Array]:
     r"""The linear capacity and the nonlinear estimates at one state, in nats: a pure function
     (jit, vmap over `x0` and `key`).
 
@@ -176,10 +180,13 @@ def channel_estimate(model: DiscreteSystem, x0, key, *, T_e: int, T_a: int, delt
     - `x0`: the state (d_x,).
     - `key`: a `jax.random` key.
     - `T_e`, `T_a`, `delta_T`: the window in steps (static).
-    - `power`: P.
-    - `R`: (d_y, d_y) observation-noise covariance, positive definite.
-    - `Q`: (d_w, d_w) process-noise Wiener intensity, or None for none (static).
-    - `per_batch`: n ≥ 2, inputs per batch; `batches` ≥ 2; `noise_paths`: K (with Q).
+    - `power`: P [(action unit)² s].
+    - `R`: (d_y, d_y) observation-noise covariance, positive definite [(observation unit)²].
+    - `Q`: (d_w, d_w) process-noise Wiener intensity [(action unit)²/s], or None for none
+      (static).
+    - `per_batch`: n ≥ 2, inputs per batch (static).
+    - `batches`: the number of independent batches, ≥ 2 (static).
+    - `noise_paths`: K, process-noise paths per input in $p(y\mid a)$ (with Q; static).
 
     **Returns:** `(linear, upper, lower)`: $C_{\rm lin}$ and the per-batch $\hat I_\uparrow$ and
     $\hat I_\downarrow$, shape (batches,)."""
@@ -276,9 +283,9 @@ def _noises(model, spec: MeasureSpec):
     return jnp.asarray(R, float), None if q_zero else jnp.asarray(Q, float)
 
 
-def nonlinear_channel(system, x, spec: MeasureSpec | None = None, *, samples: int = DEFAULT_SAMPLES,
-                      batches: int = DEFAULT_BATCHES, noise_paths: int = DEFAULT_NOISE_PATHS,
-                      seed: int = 0) -> ChannelCheck:
+def nonlinear_channel(system: ControlSystem | DiscreteSystem, x: ArrayLike, spec: MeasureSpec | None = None, *,
+                      samples: int = DEFAULT_SAMPLES, batches: int = DEFAULT_BATCHES,
+                      noise_paths: int = DEFAULT_NOISE_PATHS, seed: int = 0) -> ChannelCheck:
     r"""The measure's linear-response value beside the nonlinear channel's, at one state.
 
     **Arguments:**
@@ -288,8 +295,10 @@ def nonlinear_channel(system, x, spec: MeasureSpec | None = None, *, samples: in
     - `spec`: the `MeasureSpec` (measure, window, Δt, integrator, P, noises, observation, units);
       default `MeasureSpec()`.
     - `samples`: N, the input sequences drawn in all (default 4096), split into `batches`
-      independent batches (default 8) of n = N/batches; each input's $p(y)$ is averaged over
-      the n − 1 others of its batch.
+      independent batches of n = N/batches; each input's $p(y)$ is averaged over the n − 1
+      others of its batch.
+    - `batches`: the number of independent batches (default 8, ≥ 2); their spread gives the
+      standard error.
     - `noise_paths`: K, process-noise paths averaged in $p(y\mid a)$ when the spec has process
       noise (default 16; unused without).
     - `seed`: the random seed, an integer in [0, 2³² − 1].
@@ -298,9 +307,9 @@ def nonlinear_channel(system, x, spec: MeasureSpec | None = None, *, samples: in
 
     **Example:**
 
-        spec = emp.MeasureSpec(horizon=0.5, dt=0.001, integrator="euler", power=10.0)
-        check = emp.nonlinear_channel(emp.systems.pendulum(), [0.0, 0.0], spec)
-        check.linear, check.nonlinear, check.stderr
+        spec = emp.MeasureSpec(horizon=0.3, dt=0.1, integrator="euler", power=10.0)
+        check = emp.nonlinear_channel(emp.systems.pendulum(), [0.0, 0.0], spec, samples=256, batches=4)
+        check.linear, check.nonlinear, check.stderr      # [nats]; close: the linear response holds
     """
     start = time.perf_counter()
     spec = MeasureSpec() if spec is None else spec
@@ -330,8 +339,9 @@ def nonlinear_channel(system, x, spec: MeasureSpec | None = None, *, samples: in
         wall_s=time.perf_counter() - start)
 
 
-def relative_gap_function(system, spec: MeasureSpec, *, samples: int = 512, batches: int = 4,
-                          noise_paths: int = DEFAULT_NOISE_PATHS, seed: int = 0):
+def relative_gap_function(system: ControlSystem | DiscreteSystem, spec: MeasureSpec, *, samples: int = 512,
+                          batches: int = 4, noise_paths: int = DEFAULT_NOISE_PATHS,
+                          seed: int = 0) -> Callable[[jax.Array], jax.Array]:
     r"""$x \mapsto (\hat I_\uparrow - C_{\rm lin})/C_{\rm lin}$ as one pure, vmappable function,
     for `landscape` (every state uses the same random numbers: common random numbers make
     neighbouring states' gaps comparable).
@@ -340,12 +350,20 @@ def relative_gap_function(system, spec: MeasureSpec, *, samples: int = 512, batc
 
     - `system`: a `ControlSystem` or `DiscreteSystem` (JAX).
     - `spec`: the `MeasureSpec`; its `power` must be > 0.
-    - `samples`, `batches`: input sequences per state and the batches they are split into
-      (default 512 in 4: a grid of states at modest cost).
+    - `samples`: input sequences per state (default 512: a grid of states at modest cost).
+    - `batches`: the batches they are split into (default 4).
     - `noise_paths`: K, process-noise paths in $p(y\mid a)$ (with process noise).
     - `seed`: the random seed, an integer in [0, 2³² − 1], shared by every state.
 
-    **Returns:** a function of one state (d_x,) giving the relative gap (a scalar)."""
+    **Returns:** a function of one state (d_x,) giving the relative gap (a scalar,
+    dimensionless: 0 where the linear response is exact).
+
+    **Example:**
+
+        spec = emp.MeasureSpec(horizon=0.3, dt=0.1, power=10.0)
+        gap = emp.relative_gap_function(emp.systems.pendulum(), spec, samples=64, batches=2)
+        emp.landscape(gap, emp.state_grid({0: np.linspace(-np.pi, np.pi, 3)}, [0.0, 0.0]))  # (3,)
+    """
     if spec.power <= 0:
         raise EmpowermentError("power must be > 0 for the nonlinear check (at P = 0 both channels carry nothing)")
     model, (T_e, T_a, delta_T) = _model_and_window(system, spec)

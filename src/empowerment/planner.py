@@ -37,14 +37,19 @@ offered: near upright the objective is flat to the fifth digit and sampling cann
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError
 from .discretize import discretize
+from .systems import ControlSystem, DiscreteSystem
+
+if TYPE_CHECKING:  # `controller` imports this module: its classes are for type checkers only
+    from .controller import Controller, Decision
 
 __all__ = ["Planner", "check_plan_decision", "gradient_and_curvature", "held_at_bound", "make_planner",
            "segment_ends"]
@@ -89,18 +94,33 @@ class Planner(NamedTuple):
     segment_s: float
 
 
-def held_at_bound(u, g, bound, margin=0.0):
+def held_at_bound(u: ArrayLike, g: ArrayLike, bound: ArrayLike, margin: ArrayLike = 0.0) -> jax.Array:
     r"""Which components of a box-constrained maximizer are held: within `margin` of the bound
     $\pm b$ with the gradient `g` pointing out of the box.
 
-    **Arguments:** `u` the point (n,); `g` the objective's gradient there (n,); `bound` $b$;
-    `margin` the ε of an ε-active set (0: exactly at the bound)."""
+    **Arguments:**
+
+    - `u`: the point (n,) [action unit].
+    - `g`: the objective's gradient there (n,).
+    - `bound`: $b$ [action unit].
+    - `margin`: the ε of an ε-active set [action unit] (0, the default: exactly at the bound).
+
+    **Returns:** a boolean array (n,), True where the component is held."""
     return ((u >= bound - margin) & (g > 0)) | ((u <= -bound + margin) & (g < 0))
 
 
-def segment_ends(rollout, x, plan, steps_per_segment: int):
-    r"""The states $x_1..x_K$ (K, d_x) reached from `x` by holding each row of `plan` (K, d_a)
-    for `steps_per_segment` steps of the discrete `rollout` (no noise)."""
+def segment_ends(rollout: DiscreteSystem, x: jax.Array, plan: jax.Array, steps_per_segment: int) -> jax.Array:
+    r"""The states $x_1..x_K$ reached from `x` by holding each row of `plan` for
+    `steps_per_segment` steps of the discrete `rollout` (no noise).
+
+    **Arguments:**
+
+    - `rollout`: the `DiscreteSystem` stepped.
+    - `x`: the state (d_x,) the plan starts from.
+    - `plan`: (K, d_a) actions [action unit], one row per segment.
+    - `steps_per_segment`: steps of `rollout.dt` seconds per segment.
+
+    **Returns:** the states at the segment ends, (K, d_x)."""
     noise = jnp.zeros(rollout.noise_dim, dtype=jnp.result_type(x, float))
 
     def segment(y, a):
@@ -111,15 +131,20 @@ def segment_ends(rollout, x, plan, steps_per_segment: int):
     return jax.lax.scan(segment, x, plan)[1]
 
 
-def gradient_and_curvature(score, step: float = CURVATURE_STEP):
+def gradient_and_curvature(score: Callable[[jax.Array], jax.Array],
+                           step: float = CURVATURE_STEP) -> Callable[[jax.Array], tuple[jax.Array, jax.Array]]:
     r"""$x \mapsto (\nabla s(x), \widehat{\nabla^2 s}(x))$: the exact gradient (forward mode) and
     the Hessian by central differences of it, $(\nabla s(x + h e_j) - \nabla s(x - h e_j))/2h$,
     symmetrized. The curvature is only the Newton metric (the optimum is where the exact
     gradient vanishes), and differencing compiles in a fraction of the time of second-order
     autodiff through the measure's eigenvalues (7 s against 30 s for the double pendulum).
 
-    **Arguments:** `score` a scalar function of a state (d_x,); `step` $h$, the difference
-    step in state units."""
+    **Arguments:**
+
+    - `score`: a scalar function of a state (d_x,).
+    - `step`: $h$, the difference step [state units] (default `CURVATURE_STEP`).
+
+    **Returns:** the function `x -> (gradient (d_x,), Hessian (d_x, d_x))`, pure JAX."""
     grad = jax.jacfwd(score)
 
     def both(x):
@@ -132,16 +157,20 @@ def gradient_and_curvature(score, step: float = CURVATURE_STEP):
     return both
 
 
-def make_planner(system, controller, score=None) -> Planner:
+def make_planner(system: ControlSystem, controller: Controller,
+                 score: Callable[[jax.Array], jax.Array] | None = None) -> Planner:
     r"""The planner of `controller` (its `decision.rule` must be "plan") on the JAX model
     `system` (a `ControlSystem`).
 
-    **Arguments:** `system` the model the plans are rolled out on; `controller` a `Controller`
-    whose decision gives K (`plan_segments`), the horizon (`plan_horizon` [s]), the objective
-    (`plan_objective`), the iterations (`plan_iterations` per decision, `plan_start_iterations`
-    at the first) and the rollout step (`lookahead_dt` [s]); `score` the state function
-    maximized (default: `controller.measure` bound to `system`; any smooth $x \mapsto$ scalar
-    for tests).
+    **Arguments:**
+
+    - `system`: the model the plans are rolled out on.
+    - `controller`: a `Controller` whose decision gives K (`plan_segments`), the horizon
+      (`plan_horizon` [s]), the objective (`plan_objective`), the iterations (`plan_iterations`
+      per decision, `plan_start_iterations` at the first) and the rollout step (`lookahead_dt`
+      [s]).
+    - `score`: the state function maximized [nats] (default: `controller.measure` bound to
+      `system`; any smooth $x \mapsto$ scalar for tests).
 
     **Returns:** a `Planner`."""
     from .controller import require_bound
@@ -225,11 +254,16 @@ def make_planner(system, controller, score=None) -> Planner:
     return Planner(initial, decide, objective, solve, derivatives, K, tau)
 
 
-def check_plan_decision(decision, decision_dt: float) -> None:
+def check_plan_decision(decision: Decision, decision_dt: float) -> None:
     """Refuse a planner whose segment τ differs from the decision step.
 
-    **Arguments:** `decision` a `Decision` with rule "plan"; `decision_dt` the controller's
-    decision step [s], which must equal τ = `plan_horizon/plan_segments`."""
+    **Arguments:**
+
+    - `decision`: a `Decision` with rule "plan".
+    - `decision_dt`: the controller's decision step [s], which must equal
+      τ = `plan_horizon/plan_segments`.
+
+    Raises `EmpowermentError` when it does not."""
     tau = decision.plan_horizon / decision.plan_segments
     if not np.isclose(tau, decision_dt, rtol=1e-9, atol=0):
         raise EmpowermentError(

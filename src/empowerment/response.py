@@ -30,8 +30,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .linearize import Linearization, step_jacobians
+from .systems._base import DiscreteSystem
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
 #: Time steps per loop iteration of the fused scan: a trade of compile time for speed where few
@@ -151,8 +153,9 @@ def _sym_ops(d: int):
 
 # ---------------------------------------------------------------- fast paths
 
-def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None,
-                         q_isotropic: bool = False):
+def final_state_gramians(system: DiscreteSystem | None, x0: ArrayLike, T_e: int, T_a: int, Q: ArrayLike | None = None,
+                         lin: Linearization | None = None,
+                         q_isotropic: bool = False) -> tuple[jax.Array, jax.Array | None]:
     r"""Controllability and process-noise Gramians of the state at step T_e.
 
     $G_a = \sum_{r<T_a}\Phi(T_e, r+1)\tilde B_r\tilde B_r^\top\Phi(T_e, r+1)^\top$ and
@@ -176,7 +179,14 @@ def final_state_gramians(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
       instead of linearizing `system`; `None` (default) to linearize on the fly.
     - `q_isotropic`: promise that Q = q·I (enables the shortcut above when `lin` is None).
 
-    **Returns:** `(G_a, G_w)`, each (d_x, d_x); `G_w` is None without `Q`.
+    **Returns:** `(G_a, G_w)`, each (d_x, d_x) [(state unit)² per (action unit)² s for $G_a$];
+    `G_w` is None without `Q`.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        G_a, G_w = emp.final_state_gramians(pend, jnp.zeros(2), T_e=5, T_a=5, Q=0.1 * jnp.eye(1))
+        G_a.shape, G_w.shape       # (2, 2), (2, 2)
     """
     if Q is not None and q_isotropic and lin is None and system.noise_like_action:
         return _gramians_noise_like_action(system, x0, T_e, T_a, Q[0, 0])
@@ -222,7 +232,9 @@ def _gramians_noise_like_action(system, x0, T_e, T_a, q):
     return ops.full(Ga), q * ops.full(Gall)
 
 
-def final_state_response(system, x0, T_e: int, T_a: int, Q=None, lin: Linearization | None = None):
+def final_state_response(system: DiscreteSystem | None, x0: ArrayLike, T_e: int, T_a: int,
+                         Q: ArrayLike | None = None,
+                         lin: Linearization | None = None) -> tuple[jax.Array, jax.Array | None]:
     r"""The block row $[\Phi(T_e,1)\tilde B_0, \dots, \Phi(T_e,T_a)\tilde B_{T_a-1}]$ (d_x, d_a T_a),
     in forward action order, and the process-noise Gramian at T_e (None without `Q`).
 
@@ -242,8 +254,15 @@ def final_state_response(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
     - `lin`: a precomputed `Linearization` of at least T_e steps (e.g. a black box's), used
       instead of linearizing `system`; `None` (default) to linearize on the fly.
 
-    **Returns:** `(M, G_w)`: the (d_x, d_a T_a) response and the (d_x, d_x) noise Gramian (or
-    None)."""
+    **Returns:** `(M, G_w)`: the (d_x, d_a T_a) response [state unit per (action unit · √s)] and
+    the (d_x, d_x) noise Gramian (or None).
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        M, G_w = emp.final_state_response(pend, jnp.zeros(2), T_e=5, T_a=1)
+        M.shape, G_w          # (2, 1): the response of x_5 to the kick at step 0; None
+    """
     d, da = _sizes(system, lin)
     dtype = jnp.result_type(x0, float)
     with_noise = Q is not None
@@ -265,8 +284,9 @@ def final_state_response(system, x0, T_e: int, T_a: int, Q=None, lin: Linearizat
     return carry
 
 
-def information_matrix(system, x0, T_e: int, T_a: int, delta_T: int, C, R, Q=None,
-                       lin: Linearization | None = None):
+def information_matrix(system: DiscreteSystem | None, x0: ArrayLike, T_e: int, T_a: int, delta_T: int,
+                       C: ArrayLike, R: ArrayLike, Q: ArrayLike | None = None,
+                       lin: Linearization | None = None) -> jax.Array:
     r"""Fisher information $J = \mathcal F^\top \Sigma^{-1}\mathcal F$ (m × m, m = d_a T_a) of the
     actions $\tilde a_0..\tilde a_{T_a-1}$ (forward order) about the observations
     $y_s = C x_s + v_s$, $v_s\sim\mathcal N(0,R)$, $s = T_a+\Delta T..T_e$.
@@ -295,6 +315,13 @@ def information_matrix(system, x0, T_e: int, T_a: int, delta_T: int, C, R, Q=Non
 
     **Returns:** the symmetric (m, m) information matrix J; its eigenvalues are the channel
     gains.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        J = emp.information_matrix(pend, jnp.zeros(2), 5, 2, 1, C=jnp.eye(2), R=jnp.eye(2))
+        J.shape                            # (2, 2): m = d_a T_a
+        emp.capacity_from_gains(jnp.linalg.eigvalsh(J), 1.0)   # the measure C^{5,2,1}
     """
     d, da = _sizes(system, lin)
     m = da * T_a
@@ -343,7 +370,7 @@ def transition(A, s: int, r: int):
     return out
 
 
-def sensitivity_matrix(lin: Linearization, T_e: int, T_a: int, delta_T: int):
+def sensitivity_matrix(lin: Linearization, T_e: int, T_a: int, delta_T: int) -> np.ndarray:
     r"""The explicit sensitivity matrix $\mathcal F^{s_1, s_2}_{r_1, r_2}$ of eq. (LinRespMat).
 
     Rows: observed steps $s = s_2 = T_e$ down to $s_1 = T_a+\Delta T$ (reverse time order, as the
@@ -359,6 +386,12 @@ def sensitivity_matrix(lin: Linearization, T_e: int, T_a: int, delta_T: int):
     - `delta_T`: the gap ΔT ≥ 0 in steps; the first observed step is $s_1 = T_a+\Delta T$.
 
     **Returns:** a NumPy array of shape ((T_e − s_1 + 1)·d_x, T_a·d_a).
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        lin = emp.linearize(pend, jnp.zeros(2), 5)
+        emp.sensitivity_matrix(lin, T_e=5, T_a=2, delta_T=1).shape   # (6, 2): steps 5, 4, 3
     """
     A, B = np.asarray(lin.A), np.asarray(lin.B)
     d, da = B.shape[1], B.shape[2]
@@ -375,7 +408,8 @@ def sensitivity_matrix(lin: Linearization, T_e: int, T_a: int, delta_T: int):
     return np.concatenate(rows, axis=0)
 
 
-def observed_noise_covariance(lin: Linearization, T_e: int, s1: int, C, R, Q=None):
+def observed_noise_covariance(lin: Linearization, T_e: int, s1: int, C: ArrayLike, R: ArrayLike,
+                              Q: ArrayLike | None = None) -> np.ndarray:
     r"""Covariance of the stacked observation noise for steps $T_e$ down to $s_1$:
     $\mathrm{Cov}(C\delta x_s, C\delta x_{s'}) + R\,\delta_{ss'}$ with the process noise
     $\delta x_s = \sum_{k<s}\Phi(s, k+1)\tilde W_k\tilde w_k$, $\tilde w_k\sim\mathcal N(0,Q)$.
@@ -392,7 +426,15 @@ def observed_noise_covariance(lin: Linearization, T_e: int, s1: int, C, R, Q=Non
       leaves the block-diagonal I ⊗ R.
 
     **Returns:** a NumPy array of shape ((T_e − s_1 + 1)·d_y, (T_e − s_1 + 1)·d_y), blocks in
-    the same reverse step order as `sensitivity_matrix`."""
+    the same reverse step order as `sensitivity_matrix`.
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        lin = emp.linearize(pend, jnp.zeros(2), 5)
+        Sigma = emp.observed_noise_covariance(lin, 5, 3, C=np.eye(2), R=np.eye(2), Q=0.1 * np.eye(1))
+        Sigma.shape                        # (6, 6)
+    """
     A, W = np.asarray(lin.A), np.asarray(lin.W)
     C, R = np.asarray(C), np.asarray(R)
     steps = list(range(T_e, s1 - 1, -1))

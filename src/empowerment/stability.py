@@ -40,11 +40,12 @@ decay, $\rho_{\mathrm{coupled}} < 1$.
 from __future__ import annotations
 
 import itertools
-from typing import NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError
@@ -109,7 +110,7 @@ class Stability(NamedTuple):
         or decay (< 0)."""
         return float(np.log(self.coupled_spectral_radius) / self.decision_dt)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The report as plain JSON-able numbers (complex eigenvalues as [re, im] pairs)."""
         def pairs(z):
             return [[float(v.real), float(v.imag)] for v in np.asarray(z)]
@@ -124,14 +125,19 @@ class Stability(NamedTuple):
                 "holds": self.holds, "growth_per_s": self.growth_per_s}
 
 
-def feedback(system: ControlSystem, controller: Controller, score=None):
+def feedback(system: ControlSystem, controller: Controller, score: Callable[[jax.Array], jax.Array] | None = None
+             ) -> tuple[Callable[[jax.Array], jax.Array], Callable[[jax.Array], jax.Array]]:
     r"""The controller's smooth feedback $x \mapsto a(x)$ and its gain function $x \mapsto K(x)$.
 
-    **Arguments:** `system` the JAX model; `controller` its `Controller` (rule "parabola",
-    "gradient" or "plan"); `score` the state function the rule maximizes (default: the
-    controller's measure bound to `system`).
+    **Arguments:**
 
-    **Returns:** `(action, gain)`: `action(x)` (d_a,) and `gain(x)` (d_a, d_x), pure JAX."""
+    - `system`: the JAX model (a `ControlSystem`).
+    - `controller`: its `Controller` (rule "parabola", "gradient" or "plan"; "grid" is refused).
+    - `score`: the state function the rule maximizes [nats] (default: the controller's measure
+      bound to `system`).
+
+    **Returns:** `(action, gain)`: `action(x)` (d_a,) [action unit] and `gain(x)` (d_a, d_x)
+    $= \partial a/\partial x$ [action unit per state unit], pure JAX."""
     from . import control
 
     rule = controller.decision.rule
@@ -194,11 +200,17 @@ def _implicit_gain(g, H_uu, H_ux, u, bound):
     return jnp.where(free[:, None], -jnp.linalg.solve(M, jnp.where(free[:, None], H_ux, 0.0)), 0.0)
 
 
-def plant_step(system: ControlSystem, controller: Controller):
+def plant_step(system: ControlSystem, controller: Controller) -> Callable[[jax.Array, jax.Array], jax.Array]:
     """The true plant's noise-free step over one decision step, `step(x, a) -> x'`.
 
-    **Arguments:** `system` the `ControlSystem`; `controller` the `Controller` whose `plant`
-    (decision step, integrator, substeps) it integrates."""
+    **Arguments:**
+
+    - `system`: the `ControlSystem`.
+    - `controller`: the `Controller` whose `plant` (decision step [s], integrator, substeps) it
+      integrates.
+
+    **Returns:** the pure JAX function `step(x, a) -> x'`: the state after one decision step of
+    `controller.decision_dt` seconds with the action `a` (d_a,) held."""
     p = controller.plant
     # One sub-step, looped: the same arithmetic as the episodes' unrolled sub-steps, but its
     # Jacobian compiles in a second rather than ~20 s (the cart-pole's 10 unrolled RK4 steps).
@@ -211,8 +223,8 @@ def plant_step(system: ControlSystem, controller: Controller):
     return step
 
 
-def closed_loop_stability(system: ControlSystem, controller: Controller | None = None, at=None,
-                          score=None) -> Stability:
+def closed_loop_stability(system: ControlSystem, controller: Controller | None = None, at: ArrayLike | None = None,
+                          score: Callable[[jax.Array], jax.Array] | None = None) -> Stability:
     r"""The linearized closed loop of `controller` on `system` at the equilibrium `at`.
 
     **Arguments:**
@@ -220,17 +232,23 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
     - `system`: a `ControlSystem` (the JAX model, which is also the plant).
     - `controller`: the `Controller` (default: `default_controller(system)`); rule
       "parabola", "gradient" or "plan".
-    - `at`: the equilibrium $x^\star$ (d_x,) (default: the task's goal, upright).
-    - `score`: the state function the rule maximizes (default: the controller's measure; a
-      test may give a closed-form one).
+    - `at`: the equilibrium $x^\star$ (d_x,) in the system's units (default: the task's goal,
+      upright).
+    - `score`: the state function the rule maximizes [nats] (default: the controller's measure;
+      a test may give a closed-form one).
 
     **Returns:** a `Stability` report (`.to_dict()` for JSON).
 
     **Example:**
 
-        >>> r = closed_loop_stability(empowerment.systems.pendulum())
-        >>> r.spectral_radius < 1 < r.open_loop_spectral_radius   # holds upright; open loop falls
-        True
+        from empowerment.control import default_controller
+
+        pend = emp.systems.pendulum()
+        # The default controller with a short lookahead and coarse steps (quick to compile).
+        controller = default_controller(pend, horizon=0.2, lookahead=0.1, lookahead_dt=0.1, decision_dt=0.1,
+                                        sim_substeps=1)
+        r = emp.closed_loop_stability(pend, controller)
+        r.spectral_radius < 1 < r.open_loop_spectral_radius     # True: it holds upright; open loop falls
     """
     if not isinstance(system, ControlSystem):
         raise EmpowermentError("the stability analysis needs a continuous-time ControlSystem (a JAX model)")
@@ -259,15 +277,36 @@ def _linearized(step, action, gain_fn, x):
     return a, K, A, B, residual
 
 
-def stability_sweep(system: ControlSystem, controller: Controller | None = None, at=None, **grid) -> list[dict]:
-    """`closed_loop_stability` over every combination of controller settings in `grid`
-    (flat `Controller.with_settings` names mapped to lists of values, e.g.
-    `horizon=[0.5, 1.0], power=[1, 40]`), from `controller` (default: the system's), for the
-    `ControlSystem` `system` at the equilibrium `at` (default: its task's goal).
+def stability_sweep(system: ControlSystem, controller: Controller | None = None, at: ArrayLike | None = None,
+                    **grid: Any) -> list[dict[str, Any]]:
+    r"""`closed_loop_stability` over every combination of controller settings in `grid`.
 
     Each structural setting is its own compiled program, so the combinations run one after the
-    other. **Returns:** one dict per combination: the settings, `spectral_radius`,
-    `open_loop_spectral_radius`, `holds` and `growth_per_s`."""
+    other.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` (the JAX model, which is also the plant).
+    - `controller`: the `Controller` the settings change (default: `default_controller(system)`).
+    - `at`: the equilibrium $x^\star$ (d_x,) (default: the task's goal, upright).
+    - `**grid`: flat `Controller.with_settings` names mapped to lists of values (a single value
+      is a list of one), e.g. `horizon=[0.5, 1.0], power=[1, 40]` [each setting's own units:
+      s, (action unit)² s, ...]; at least one.
+
+    **Returns:** one dict per combination, in `itertools.product` order: the settings,
+    `spectral_radius`, `coupled_spectral_radius`, `open_loop_spectral_radius` (per decision
+    step), `holds` and `growth_per_s` [1/s].
+
+    **Example:**
+
+        from empowerment.control import default_controller
+
+        pend = emp.systems.pendulum()
+        controller = default_controller(pend, horizon=0.2, lookahead=0.1, lookahead_dt=0.1, decision_dt=0.1,
+                                        sim_substeps=1)
+        rows = emp.stability_sweep(pend, controller, power=[10.0, 40.0])
+        [(row["power"], row["holds"]) for row in rows]
+    """
     controller = default_controller(system) if controller is None else controller
     if not grid:
         raise EmpowermentError("stability_sweep needs at least one setting to sweep, e.g. horizon=[0.5, 1.0]")

@@ -50,12 +50,15 @@ are created on first access, and `register_envs()` registers the intrinsic-rewar
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._checks import EmpowermentError
-from ..control import Controller, HostPlant, default_controller, make_policy, run
+from ..control import Controller, Episode, HostPlant, default_controller, make_policy, run
 from ..measure_spec import MeasureSpec
 from ..systems import ControlSystem, DoublePendulumParams, double_pendulum, pendulum
 from ..systems.double_pendulum import drift as book_drift
@@ -87,9 +90,16 @@ def _gym():
     return require("gymnasium", "gym")
 
 
-def env_id_of(env) -> str:
-    """The env id of a Gymnasium env (wrapped or not) or an id string (with or without the
-    `gym:` prefix); refuses unsupported ones."""
+def env_id_of(env: Any) -> str:
+    """The env id of a Gymnasium env; refuses unsupported ones.
+
+    **Arguments:**
+
+    - `env`: a Gymnasium env (wrapped or not) or an id string (with or without the `gym:`
+      prefix).
+
+    **Returns:** the id, one of `SUPPORTED_ENVS` ("Pendulum-v1", "Acrobot-v1"); raises
+    `EmpowermentError` for another env."""
     if isinstance(env, str):
         env_id = env
     else:
@@ -119,9 +129,17 @@ def _acrobot_links(x, params=None):
     return book_links(np.asarray(x) - _SHIFT["Acrobot-v1"], params)
 
 
-def matching_model(env) -> ControlSystem:
-    """The continuous-time model of `env` (a Gymnasium env or an env id) in the env's own state
-    coordinates, with the env's parameters and its `Task` (see the module docstring)."""
+def matching_model(env: Any) -> ControlSystem:
+    """The continuous-time model of `env` in the env's own state coordinates, with the env's
+    parameters and its `Task` (see the module docstring).
+
+    **Arguments:**
+
+    - `env`: a Gymnasium env (its parameters are read) or an env id (made with its defaults).
+
+    **Returns:** the `ControlSystem`: for Pendulum-v1 the built-in pendulum with the equivalent
+    point-mass parameters, for Acrobot-v1 the book double pendulum at θ₁ − π; torque actions
+    [N·m] bounded by the env's."""
     if isinstance(env, str):
         gym = _gym()
         made = gym.make(env_id_of(env))
@@ -160,14 +178,29 @@ def matching_model(env) -> ControlSystem:
     )
 
 
-def to_builtin(env_id: str, states) -> np.ndarray:
+def to_builtin(env_id: str, states: ArrayLike) -> np.ndarray:
     """States in the env's coordinates → the coordinates of the matching built-in system
-    (the pendulum, the double pendulum): θ₁ − π for Acrobot-v1, unchanged for Pendulum-v1."""
+    (the pendulum, the double pendulum).
+
+    **Arguments:**
+
+    - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
+    - `states`: states (..., d_x) in the env's coordinates [rad, rad/s].
+
+    **Returns:** the states in the built-in's coordinates, same shape: θ₁ − π for Acrobot-v1,
+    unchanged for Pendulum-v1."""
     return np.asarray(states, dtype=float) - _SHIFT[env_id_of(env_id)]
 
 
-def torque_index(torques, a: float) -> int:
-    """The index of the available torque nearest to `a` (Acrobot's discrete actions)."""
+def torque_index(torques: ArrayLike, a: float) -> int:
+    """The index of the available torque nearest to `a` (Acrobot's discrete actions).
+
+    **Arguments:**
+
+    - `torques`: the available torques [N·m] (Acrobot-v1's `AVAIL_TORQUE`).
+    - `a`: the continuous action [N·m].
+
+    **Returns:** the index into `torques` (the first of two equally near)."""
     return int(np.argmin(np.abs(np.asarray(torques, dtype=float) - float(a))))
 
 
@@ -189,7 +222,15 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
     `make_policy(matching_model(env), controller)` scores candidates on the model and the
     action is applied by `env.unwrapped.step` (no time limit; Acrobot keeps going after
     `terminated`; its continuous action is applied as the nearest available torque, and that
-    torque is what the episode records)."""
+    torque is what the episode records).
+
+    **Arguments:**
+
+    - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
+    - `controller`: the `Controller`; its `decision_dt` must be the env's `dt` [s], with no
+      catch and `sim_noise` 0 (the env is the plant).
+
+    **Returns:** the `HostPlant` (it closes the env when `run` is done with it)."""
     gym = _gym()
     env_id = env_id_of(env_id)
     if controller.catch is not None:
@@ -232,17 +273,27 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
                      info={"env_id": env_id}, close=env.close, controller=controller)
 
 
-def run_controller(env_id: str, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0,
-                   x0=None):
+def run_controller(env_id: str, *, changes: dict[str, Any] | None = None, duration: float = 30.0, seed: int = 0,
+                   x0: ArrayLike | None = None) -> tuple[Episode, dict[str, Any]]:
     """Run the greedy empowerment controller on the Gymnasium environment `env_id` itself:
-    `control.run(host_plant(env_id, controller), controller, ...)` with the matching model's
-    default controller and `changes` (flat `Controller.with_settings` names). Returns
-    `(episode, summary)`; the episode holds the env's states."""
+    `control.run(host_plant(env_id, controller), ...)` with the matching model's default
+    controller and `changes`.
+
+    **Arguments:**
+
+    - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
+    - `changes`: flat `Controller.with_settings` names and values (default None: none).
+    - `duration`: the episode's length [s] (default 30).
+    - `seed`: the env's reset seed and the noise samples' (default 0).
+    - `x0`: the initial state in the env's coordinates (default: the task's start, hanging at
+      rest).
+
+    **Returns:** `(episode, summary)` as `control.run`; the episode holds the env's states."""
     controller = default_controller(matching_model(env_id), **(changes or {}))
     return run(host_plant(env_id, controller), x0=x0, duration=duration, seed=seed)
 
 
-def state_from_observation(env_id: str, obs) -> np.ndarray:
+def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
     r"""The env's state from its observation, for the envs whose observation determines it:
     Pendulum-v1's $(\cos\theta, \sin\theta, \dot\theta)$ and Acrobot-v1's
     $(\cos\theta_1, \sin\theta_1, \cos\theta_2, \sin\theta_2, \dot\theta_1, \dot\theta_2)$.
@@ -265,10 +316,18 @@ def state_from_observation(env_id: str, obs) -> np.ndarray:
                     axis=-1)
 
 
-def measure_function(env, spec: MeasureSpec | None = None, **changes):
-    """The jitted `x -> measure [nats]` of `spec` (default: the measure of the env's default
-    controller, with `changes` as `MeasureSpec` fields) on `matching_model(env)`, x in the
-    env's coordinates."""
+def measure_function(env: Any, spec: MeasureSpec | None = None, **changes: Any) -> Callable[[ArrayLike], jax.Array]:
+    """The jitted `x -> measure [nats]` of `spec` on `matching_model(env)`, x in the env's
+    coordinates.
+
+    **Arguments:**
+
+    - `env`: a Gymnasium env or an env id (see `matching_model`).
+    - `spec`: the `MeasureSpec` (default None: the measure of the env's default controller).
+    - `**changes`: `MeasureSpec` fields changed on it (e.g. `measure="kicked-cef"`).
+
+    **Returns:** the jitted one-state function, (d_x,) → the measure (a scalar) in the spec's
+    units."""
     model = matching_model(env)
     spec = default_controller(model).measure if spec is None else spec
     return jax.jit(spec.replace(**changes).bind(model))

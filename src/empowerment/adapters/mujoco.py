@@ -59,13 +59,15 @@ when a function here is called.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from jax.typing import ArrayLike
 
 from .. import _checks
 from .._checks import EmpowermentError, NonFiniteDynamicsError
-from ..control import HostPlant
-from ..systems import BlackBoxSystem, cart_pole, double_pendulum, pendulum
+from ..control import Controller, Episode, HostPlant
+from ..systems import BlackBoxSystem, ControlSystem, Task, cart_pole, double_pendulum, pendulum
 from . import require
 
 #: Shipped models: name -> (file in empowerment/models, the built-in system it matches, as the
@@ -83,7 +85,15 @@ def _mujoco():
 # ------------------------------------------------------------------------------ models
 
 def shipped_model_path(name: str) -> Path:
-    """The packaged MJCF file of a shipped model ("pendulum", "acrobot", "cart-pole")."""
+    """The packaged MJCF file of a shipped model.
+
+    **Arguments:**
+
+    - `name`: "pendulum", "acrobot" or "cart-pole" (or an alias: "double-pendulum",
+      "cartpole").
+
+    **Returns:** the path of the file in `empowerment/models/`; raises `EmpowermentError` for
+    another name."""
     from importlib import resources
 
     key = ALIASES.get(name, name)
@@ -92,8 +102,15 @@ def shipped_model_path(name: str) -> Path:
     return Path(str(resources.files("empowerment") / "models" / SHIPPED[key][0]))
 
 
-def model_path(spec) -> Path:
-    """A shipped model's name, or a path to an MJCF (.xml) or compiled (.mjb) model file."""
+def model_path(spec: str | Path) -> Path:
+    """The model file of a shipped model's name, or of a path.
+
+    **Arguments:**
+
+    - `spec`: a shipped model's name, or a path to an MJCF (.xml) or compiled (.mjb) model
+      file.
+
+    **Returns:** the file's path; raises `EmpowermentError` if there is no such file."""
     text = str(spec)
     if ALIASES.get(text, text) in SHIPPED:
         return shipped_model_path(text)
@@ -104,8 +121,14 @@ def model_path(spec) -> Path:
     return path
 
 
-def builtin(spec):
-    """The built-in system a shipped model matches (by name or by its packaged file), else None."""
+def builtin(spec: Any) -> ControlSystem | None:
+    """The built-in system a shipped model matches (by name or by its packaged file), else None.
+
+    **Arguments:**
+
+    - `spec`: a shipped model's name, a path, or anything else (an `MjModel`: None).
+
+    **Returns:** a fresh built-in `ControlSystem` (default parameters), or None."""
     if isinstance(spec, (str, Path)):
         text = str(spec)
         key = ALIASES.get(text, text)
@@ -121,14 +144,28 @@ def builtin(spec):
     return None
 
 
-def builtin_name(spec) -> str | None:
-    """The name of the built-in system a shipped model matches, else None."""
+def builtin_name(spec: Any) -> str | None:
+    """The name of the built-in system a shipped model matches, else None.
+
+    **Arguments:**
+
+    - `spec`: as `builtin`.
+
+    **Returns:** "pendulum", "double-pendulum", "cart-pole" or None."""
     system = builtin(spec)
     return None if system is None else system.name
 
 
-def load_model(spec):
-    """(MjModel, path or None) from an `MjModel`, a path, or a shipped model's name."""
+def load_model(spec: Any) -> tuple[Any, Path | None]:
+    """Load a MuJoCo model.
+
+    **Arguments:**
+
+    - `spec`: an `MjModel` (returned as it is), a path to an .xml or .mjb file, or a shipped
+      model's name.
+
+    **Returns:** `(model, path)`: the `mujoco.MjModel` and its file (None for a given
+    `MjModel`); raises `EmpowermentError` with MuJoCo's compiler message if it cannot load."""
     mujoco = _mujoco()
     if isinstance(spec, mujoco.MjModel):
         return spec, None
@@ -141,12 +178,20 @@ def load_model(spec):
         raise EmpowermentError(f"MuJoCo could not load {str(path)!r}: {exc}") from None
 
 
-def load(spec, **options) -> BlackBoxSystem:
-    """`mujoco_system` of a shipped model's name ("pendulum", "acrobot", "cart-pole") or a
-    model file path: what `empowerment ... mujoco:SPEC` uses. `options` as `mujoco_system`.
+def load(spec: Any, **options: Any) -> BlackBoxSystem:
+    """`mujoco_system` of a shipped model's name or a model file path: what
+    `empowerment ... mujoco:SPEC` uses.
 
     A shipped model carries the `Task` of the built-in it matches (their coordinates are the
-    same): start, goal, tolerance, controller defaults, drawing."""
+    same): start, goal, tolerance, controller defaults, drawing.
+
+    **Arguments:**
+
+    - `spec`: "pendulum", "acrobot", "cart-pole", a model file path, or an `MjModel`.
+    - `**options`: keywords of `mujoco_system` (`frame_skip`, `observation`, ...); `name` and
+      `task` default to the model's.
+
+    **Returns:** the `BlackBoxSystem`."""
     model, path = load_model(spec)
     if "name" not in options:
         options["name"] = _name(spec, path)
@@ -160,9 +205,15 @@ def _name(spec, path) -> str:
     return f"mujoco:{ALIASES.get(stem, stem)}"
 
 
-def builtin_task(spec):
+def builtin_task(spec: Any) -> Task | None:
     """The task of the built-in system a shipped model matches, without the LQR catch (which
-    runs in compiled episodes only); None for other models."""
+    runs in compiled episodes only).
+
+    **Arguments:**
+
+    - `spec`: as `builtin`.
+
+    **Returns:** the `Task`, or None for other models."""
     system = builtin(spec)
     return None if system is None else system.task.replace(catch=None)
 
@@ -348,8 +399,16 @@ class _Stepper:
         return x_next, A, B
 
 
-def resolve_derivatives(model, derivatives: str = "auto") -> str:
-    """"fd" or "transitionFD" for `derivatives` on `model` ("auto": "fd" for RK4 models)."""
+def resolve_derivatives(model: Any, derivatives: str = "auto") -> str:
+    """"fd" or "transitionFD" for `derivatives` on `model`.
+
+    **Arguments:**
+
+    - `model`: the `mujoco.MjModel`.
+    - `derivatives`: "auto" (default: "fd" for RK4 models, else "transitionFD"),
+      "transitionFD" (refused for RK4) or "fd".
+
+    **Returns:** "fd" or "transitionFD"."""
     mujoco = _mujoco()
     _checks.choice("derivatives", derivatives, DERIVATIVES)
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
@@ -361,28 +420,34 @@ def resolve_derivatives(model, derivatives: str = "auto") -> str:
     return derivatives
 
 
-def mujoco_system(model_or_path, *, frame_skip: int = 1, observation=None, action_bound="ctrlrange",
-                  eps: float = 1e-6, centered: bool = True, derivatives: str = "auto", name: str | None = None,
-                  task=None, path=None) -> BlackBoxSystem:
+def mujoco_system(model_or_path: Any, *, frame_skip: int = 1, observation: tuple[int, ...] | ArrayLike | None = None,
+                  action_bound: float | str | None = "ctrlrange", eps: float = 1e-6, centered: bool = True,
+                  derivatives: str = "auto", name: str | None = None, task: Task | None = None,
+                  path: Path | None = None) -> BlackBoxSystem:
     """A MuJoCo model (an `MjModel`, or a path to an MJCF file) as a `BlackBoxSystem`.
 
     **Arguments:**
 
+    - `model_or_path`: a `mujoco.MjModel`, a path to a model file, or a shipped model's name.
     - `frame_skip`: `mj_step` calls per step; `dt = frame_skip * model.opt.timestep`.
     - `observation`: None (the whole tangent space), tangent-space indices, or a matrix
       (d_y × (2nv + na)); see the module docstring for the tangent-space order.
-    - `action_bound`: |a_i| ≤ this for controllers; default from the actuators' `ctrlrange`
-      (the largest symmetric box inside every range; None if some actuator is unlimited).
-      MuJoCo itself clamps `ctrl` to `ctrlrange`.
-    - `eps`, `centered`: the finite-difference step and scheme of the derivatives (absolute
-      step, as MuJoCo's `mjd_transitionFD`; Jacobian error ≈ 1e-10, see the module docstring).
+    - `action_bound`: |a_i| ≤ this for controllers [ctrl units]; default "ctrlrange": from the
+      actuators' `ctrlrange` (the largest symmetric box inside every range; None if some
+      actuator is unlimited). MuJoCo itself clamps `ctrl` to `ctrlrange`.
+    - `eps`: the absolute finite-difference step of the derivatives (as MuJoCo's
+      `mjd_transitionFD`; default 1e-6: Jacobian error ≈ 1e-10, see the module docstring).
+    - `centered`: centered (default) or forward differences.
     - `derivatives`: "auto", "transitionFD" or "fd" (see the module docstring).
     - `name`: the system's name (default "mujoco:<file stem>").
     - `task`: the system's `Task` (start, goal, controller defaults), or None.
     - `path`: the model's file, for the description, when `model_or_path` is an `MjModel`.
 
     The state is (qpos, qvel, act) of size nq + nv + na; the Jacobians are in the tangent
-    space of size 2nv + na (`tangent_dim`)."""
+    space of size 2nv + na (`tangent_dim`).
+
+    **Returns:** the `BlackBoxSystem` (`dt` = `frame_skip` × `model.opt.timestep` [s]), with
+    MuJoCo's own derivatives as its `jacobians`."""
     mujoco = _mujoco()
     if isinstance(model_or_path, mujoco.MjModel):
         model = model_or_path
@@ -424,11 +489,10 @@ def _frame_skip(name: str, seconds: float, timestep: float) -> int:
     return int(n)
 
 
-def host_plant(spec, controller, *, measure_substeps: int | None = None) -> HostPlant:
+def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | None = None) -> HostPlant:
     """A MuJoCo model as the plant of `control.run`, in MuJoCo's physics.
 
-    `spec`: a shipped model ("pendulum", "acrobot", "cart-pole") or a model file. Three black
-    boxes of the model mirror `control.make_policy`:
+    Three black boxes of the model mirror `control.make_policy`:
 
     - the **measure**'s, with steps of the measure's `dt` made of `measure_substeps` MuJoCo
       steps (the model's timestep set to dt / measure_substeps). Default: 1 for the shipped
@@ -443,7 +507,17 @@ def host_plant(spec, controller, *, measure_substeps: int | None = None) -> Host
       episode's seed (MuJoCo then clamps it to `ctrlrange`).
 
     The plant's system is `load(spec)`: a shipped model's task is its built-in's (start hanging
-    at rest); another model has none, and its episodes start from `qpos0` at rest."""
+    at rest); another model has none, and its episodes start from `qpos0` at rest.
+
+    **Arguments:**
+
+    - `spec`: a shipped model ("pendulum", "acrobot", "cart-pole"), a model file, or an
+      `MjModel`.
+    - `controller`: the `Controller` (no catch; its time steps must be whole numbers of the
+      model's timestep).
+    - `measure_substeps`: MuJoCo steps per measure step, as above (default None).
+
+    **Returns:** the `HostPlant`."""
     import copy
 
     from ..host_control import host_policy
@@ -494,16 +568,28 @@ def host_plant(spec, controller, *, measure_substeps: int | None = None) -> Host
                      start=None if task is not None else at_rest)
 
 
-def run_controller(spec, *, changes: dict | None = None, duration: float = 30.0, seed: int = 0, x0=None,
-                   measure_substeps: int | None = None):
+def run_controller(spec: Any, *, changes: dict[str, Any] | None = None, duration: float = 30.0, seed: int = 0,
+                   x0: ArrayLike | None = None,
+                   measure_substeps: int | None = None) -> tuple[Episode, dict[str, Any]]:
     """The greedy empowerment-maximizing controller on a MuJoCo model, in MuJoCo's physics:
     what `empowerment control mujoco:SPEC` runs, `control.run(host_plant(spec, controller), ...)`.
 
     The controller is the model's task's default (a shipped model's built-in's; the library's
     defaults for other models) with `changes` (flat `Controller.with_settings` names). `x0`:
     default the task's start (hanging at rest) for the shipped models, else the model's
-    `qpos0` at rest. Returns `(Episode, summary)`; the summary's `info` names the time steps
-    used (see `host_plant`)."""
+    `qpos0` at rest.
+
+    **Arguments:**
+
+    - `spec`: a shipped model's name, a model file, or an `MjModel` (as `host_plant`).
+    - `changes`: flat `Controller.with_settings` names and values (default None: none).
+    - `duration`: the episode's length [s] (default 30).
+    - `seed`: the seed of the noise samples and of a noisy plant (default 0).
+    - `x0`: the initial state (qpos, qvel, act) (default as above).
+    - `measure_substeps`: as `host_plant`.
+
+    **Returns:** `(Episode, summary)` as `control.run`; the summary's `info` names the time
+    steps used (see `host_plant`)."""
     from ..control import default_controller, run
 
     controller = default_controller(load(spec), **(changes or {}))

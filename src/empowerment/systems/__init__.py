@@ -28,11 +28,15 @@ _REGISTRY: dict[str, Callable] = {
 
 
 def names() -> list[str]:
-    """Names of the built-in systems."""
+    """Names of the built-in systems.
+
+    **Returns:** the names `get` accepts, sorted: "cart-pole", "double-pendulum", "henon",
+    "lorenz", "pendulum".
+    """
     return sorted(_REGISTRY)
 
 
-def get(name: str):
+def get(name: str) -> ControlSystem | DiscreteSystem:
     """A built-in system by name, with its default parameters.
 
     **Arguments:**

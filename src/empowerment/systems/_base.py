@@ -27,6 +27,7 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._checks import EmpowermentError, positive_float, steps_from_seconds
 from .task import Task
@@ -167,6 +168,16 @@ class ControlSystem(_System):
 
     `drift`, `gain`, `params`, `state_dim`, `action_dim`, `noise_gain`, `noise_dim` may be
     given in that order; the rest are keywords.
+
+    **Example:**
+
+        # A damped oscillator pushed by a force: x = (position [m], velocity [m/s]).
+        osc = emp.ControlSystem(
+            drift=lambda x, p: jnp.stack([x[1], -p["k"] * x[0] - p["c"] * x[1]]),
+            gain=lambda x, p: jnp.array([[0.0], [1.0]]),
+            params={"k": 4.0, "c": 0.5}, state_dim=2, action_dim=1, name="oscillator",
+            state_units=("m", "m/s"), action_units="N/kg")
+        emp.empowerment(emp.discretize(osc, dt=0.1), [0.0, 0.0], T_e=5)
     """
 
     drift: Callable[[jax.Array, PyTree], jax.Array]
@@ -185,8 +196,9 @@ class ControlSystem(_System):
             shape = jax.eval_shape(self.noise_gain, jnp.zeros(self.state_dim), self.params).shape
             object.__setattr__(self, "noise_dim", int(shape[1]))
 
-    def vector_field(self, x, a, w, params=None):
-        r"""$\dot x = f(x) + g(x)a + h(x)w$ with the inputs held constant."""
+    def vector_field(self, x: jax.Array, a: jax.Array, w: jax.Array, params: PyTree = None) -> jax.Array:
+        r"""$\dot x = f(x) + g(x)a + h(x)w$ with the inputs held constant (`params` None: the
+        system's own)."""
         p = self.params if params is None else params
         # g a as multiply-and-sum: XLA fuses it with the drift (a tiny `dot` is a separate kernel).
         if self.noise_gain is None:
@@ -231,6 +243,14 @@ class DiscreteSystem(DiscreteBase):
 
     `step`, `params`, `state_dim`, `action_dim`, `dt`, `noise_dim` may be given in that order;
     the rest are keywords.
+
+    **Example:**
+
+        # x' = x + a + w in one dimension, one step per second.
+        walk = emp.DiscreteSystem(step=lambda x, a, w, p: x + a + w, params=None, state_dim=1,
+                                  action_dim=1, dt=1.0, noise_like_action=True)
+        walk(jnp.array([0.0]), jnp.array([0.5]))       # [0.5]
+        emp.empowerment(walk, [0.0], T_e=4, power=4.0)  # ½ ln(1 + 4·4) = ½ ln 17 nats
     """
 
     step: Callable[[jax.Array, jax.Array, jax.Array, PyTree], jax.Array]
@@ -248,7 +268,7 @@ class DiscreteSystem(DiscreteBase):
         if self.noise_dim is None:
             object.__setattr__(self, "noise_dim", self.action_dim)
 
-    def __call__(self, x, a=None, w=None):
+    def __call__(self, x: ArrayLike, a: ArrayLike | None = None, w: ArrayLike | None = None) -> jax.Array:
         """One step with the system's own parameters; `a` and `w` default to zero."""
         a = jnp.zeros(self.action_dim) if a is None else a
         w = jnp.zeros(self.noise_dim) if w is None else w
@@ -305,16 +325,16 @@ def check_shapes(system) -> None:
 
 
 def discrete_map(
-    F: Callable,
-    G: Callable,
+    F: Callable[[jax.Array, PyTree], jax.Array],
+    G: Callable[[jax.Array, PyTree], jax.Array],
     params: PyTree = None,
     *,
     state_dim: int,
     action_dim: int,
-    H: Callable | None = None,
+    H: Callable[[jax.Array, PyTree], jax.Array] | None = None,
     noise_dim: int | None = None,
     dt: float = 1.0,
-    **info,
+    **info: Any,
 ) -> DiscreteSystem:
     r"""A discrete-time control-affine map $x' = F(x) + G(x)a + H(x)w$ ($H = G$ by default).
 
@@ -333,6 +353,14 @@ def discrete_map(
       `state_names`, `state_units`, `action_units`, `description`, `task`).
 
     **Returns:** a `DiscreteSystem` with `integrator="map"`.
+
+    **Example:**
+
+        # The logistic map x' = r x (1 - x) + a, pushed additively.
+        logistic = emp.discrete_map(lambda x, p: p * x * (1 - x), lambda x, p: jnp.eye(1), 3.5,
+                                    state_dim=1, action_dim=1, name="logistic")
+        logistic(jnp.array([0.5]))                 # [0.875]
+        emp.lyapunov_spectrum(logistic, [0.3], n_steps=1000, transient=100)   # < 0: a stable cycle
     """
     Hn = G if H is None else H
     if H is not None and noise_dim is None:
@@ -400,6 +428,15 @@ class BlackBoxSystem(DiscreteBase):
     - `task`: the swing-up `Task`, or None; it travels with `replace`.
 
     `step`, `state_dim`, `action_dim`, `dt` may be given in that order; the rest are keywords.
+
+    **Example:**
+
+        # A NumPy Euler step of the pendulum (θ from upright), 0.01 s per step.
+        def step(x, a):
+            return x + 0.01 * np.array([x[1], 9.81 * np.sin(x[0]) + a[0]])
+
+        box = emp.BlackBoxSystem(step, state_dim=2, action_dim=1, dt=0.01)
+        emp.empowerment(box, [np.pi, 0.0], T_e=10)   # linearized by finite differences [nats]
     """
 
     step: Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -464,7 +501,15 @@ def as_black_box(system: DiscreteSystem, fd_step: float | None = None) -> BlackB
 
     **Returns:** a `BlackBoxSystem` with the same `dt`, `observation`, `action_bound`, `name`,
     names, units, description and `task` (no `jacobians`: it is linearized by finite
-    differences)."""
+    differences).
+
+    **Example:**
+
+        pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
+        box = emp.as_black_box(pend)
+        # By finite differences: emp.empowerment(pend, ...) (autodiff) to about 1e-7.
+        emp.empowerment(box, [1.0, 0.0], T_e=5)
+    """
     if system.noise_dim != system.action_dim:
         raise EmpowermentError(
             f"as_black_box needs noise entering like the action (noise_dim {system.noise_dim} "

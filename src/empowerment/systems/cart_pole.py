@@ -53,12 +53,17 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._base import ControlSystem
 from .task import CatchCalibration, Task
 
 
 class CartPoleParams(NamedTuple):
+    """The cart-pole's parameters (`ControlSystem.params`): `M` the cart's mass [kg], `m` the
+    pole's point mass [kg], `l` the pole's length, pivot to its mass [m], `g` the
+    gravitational acceleration [m/s²]."""
+
     M: float = 1.0  #: cart mass [kg]
     m: float = 0.1  #: pole mass (a point mass at the end of the rod) [kg]
     l: float = 0.5  #: pole length, pivot to the pole's mass [m]
@@ -83,7 +88,7 @@ def _gain(x, p):
     return jnp.stack([zero, zero, 1.0 / den, jnp.cos(th) / (p.l * den)])[:, None]
 
 
-def links(x, params=None) -> np.ndarray:
+def links(x: ArrayLike, params: CartPoleParams | None = None) -> np.ndarray:
     """Cart and pole-mass positions (2, 2) [m] at state x (θ from upright, y up)."""
     l = float(getattr(params, "l", 0.5))
     c = np.array([x[0], 0.0])
@@ -107,7 +112,7 @@ TASK = Task(
 
 
 def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, g: float = 9.81,
-              action_bound: float = 1.0, observation=None) -> ControlSystem:
+              action_bound: float = 1.0, observation: tuple[int, ...] | ArrayLike | None = None) -> ControlSystem:
     """The paper's cart-pole (θ from upright, force on the cart); see the module docstring.
 
     **Arguments:**

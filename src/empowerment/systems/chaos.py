@@ -21,6 +21,8 @@ from ._base import ControlSystem, DiscreteSystem, discrete_map
 
 
 class LorenzParams(NamedTuple):
+    """The Lorenz-63 parameters: `sigma` σ [1/s], `rho` ρ (dimensionless), `beta` β [1/s]."""
+
     sigma: float = 10.0
     rho: float = 28.0
     beta: float = 8.0 / 3.0
@@ -59,6 +61,8 @@ def lorenz(sigma: float = 10.0, rho: float = 28.0, beta: float = 8.0 / 3.0) -> C
 
 
 class HenonParams(NamedTuple):
+    """The Hénon map's parameters `a` and `b` (dimensionless)."""
+
     a: float = 1.4
     b: float = 0.3
 

@@ -63,12 +63,18 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._base import ControlSystem
 from .task import CatchCalibration, Task
 
 
 class DoublePendulumParams(NamedTuple):
+    """The double pendulum's parameters (`ControlSystem.params`): `m1`, `m2` the links' masses
+    [kg]; `l1`, `l2` their lengths [m] (`l2` only for drawing); `lc1`, `lc2` the distances from
+    each link's joint to its centre of mass [m]; `I1`, `I2` the links' moments of inertia about
+    their centres of mass [kg m²]; `g` the gravitational acceleration [m/s²]."""
+
     m1: float = 1.0  #: mass of link 1 [kg]
     m2: float = 1.0  #: mass of link 2 [kg]
     l1: float = 1.0  #: length of link 1 [m]
@@ -108,7 +114,7 @@ def gain(x, p):
     return jnp.stack([zero, zero, -d2 / det, d1 / det])[:, None]
 
 
-def links(x, params=None) -> np.ndarray:
+def links(x: ArrayLike, params: DoublePendulumParams | None = None) -> np.ndarray:
     """Shoulder, elbow and tip positions (3, 2) [m] at state x (θ₁ from upright, y up)."""
     l1 = float(getattr(params, "l1", 1.0))
     l2 = float(getattr(params, "l2", 1.0))
@@ -135,7 +141,8 @@ TASK = Task(
 
 def double_pendulum(m1: float = 1.0, m2: float = 1.0, l1: float = 1.0, l2: float = 1.0,
                     lc1: float = 0.5, lc2: float = 0.5, I1: float = 1.0, I2: float = 1.0,
-                    g: float = 9.8, action_bound: float = 1.0, observation=None) -> ControlSystem:
+                    g: float = 9.8, action_bound: float = 1.0,
+                    observation: tuple[int, ...] | ArrayLike | None = None) -> ControlSystem:
     """The book acrobot (θ₁ from upright, torque at the middle joint); see the module docstring.
 
     **Arguments:**

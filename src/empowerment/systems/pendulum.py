@@ -19,12 +19,16 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._base import ControlSystem
 from .task import CatchCalibration, Task
 
 
 class PendulumParams(NamedTuple):
+    """The pendulum's parameters (`ControlSystem.params`): `m` the bob's mass [kg], `l` the
+    rod's length [m], `g` the gravitational acceleration [m/s²]."""
+
     m: float = 1.0  #: mass [kg]
     l: float = 1.0  #: length [m]
     g: float = 9.81  #: gravitational acceleration [m/s²]
@@ -40,7 +44,7 @@ def _gain(x, p):
     return jnp.stack([jnp.zeros_like(x[:1]), jnp.ones_like(x[:1]) / (p.m * p.l**2)])
 
 
-def links(x, params=None) -> np.ndarray:
+def links(x: ArrayLike, params: PendulumParams | None = None) -> np.ndarray:
     """Pivot and bob positions (2, 2) [m] at state x (θ from upright, y up), for drawing."""
     l = float(getattr(params, "l", 1.0))
     return np.array([[0.0, 0.0], [l * np.sin(x[0]), l * np.cos(x[0])]])
@@ -60,7 +64,7 @@ TASK = Task(
 
 
 def pendulum(m: float = 1.0, l: float = 1.0, g: float = 9.81, action_bound: float = 1.0,
-             observation=None) -> ControlSystem:
+             observation: tuple[int, ...] | ArrayLike | None = None) -> ControlSystem:
     """The paper's pendulum (θ from upright); see the module docstring for equations and units.
 
     **Arguments:**

@@ -21,13 +21,15 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable
 
+import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._checks import EmpowermentError, hashable
 
 
-def wrap_angle(theta):
+def wrap_angle(theta: ArrayLike) -> jax.Array:
     r"""Angle wrapped to $(-\pi, \pi]$: $\pi - ((\pi - \theta) \bmod 2\pi)$.
 
     **Arguments:**
@@ -35,6 +37,10 @@ def wrap_angle(theta):
     - `theta`: an angle or array of angles [rad] (any shape; elementwise, differentiable).
 
     **Returns:** the wrapped angles [rad], same shape.
+
+    **Example:**
+
+        emp.systems.wrap_angle(jnp.array([3.5, -np.pi, np.pi]))     # [3.5 − 2π, π, π]
     """
     return jnp.pi - jnp.mod(jnp.pi - theta, 2 * jnp.pi)
 
@@ -45,10 +51,13 @@ class CatchCalibration:
     (`empowerment.catch.estimate_level`): $S$ scales like $1/\Delta t$ and depends on the
     parameters and the bound, so the level is valid only under these conditions.
 
+    **Arguments:**
+
     - `level`: $c$ (dimensionless: $S$ is the LQR cost-to-go with $Q = I$, $R = I$).
     - `decision_dt`: the decision step it was computed for [s].
-    - `action_bound`: the bound $b$ of the clipped LQR.
-    - `params`: the parameter values (as a tuple of floats, in the system's parameter order).
+    - `action_bound`: the bound $b$ of the clipped LQR [action unit].
+    - `params`: the parameter values (as a tuple of floats, in the system's parameter order and
+      units).
     """
 
     level: float
@@ -134,7 +143,7 @@ class Task:
         """The default controller settings as a dict of `Controller.with_settings` keywords."""
         return dict(self.controller)
 
-    def distance(self, states):
+    def distance(self, states: ArrayLike) -> jax.Array:
         r"""Distance from the goal [rad] of `states` (..., d_x): the largest wrapped link angle."""
         s = jnp.asarray(states)
         rows = jnp.asarray(self.link_angles, dtype=s.dtype)
@@ -142,11 +151,11 @@ class Task:
         dev = s - jnp.broadcast_to(goal, s.shape)
         return jnp.max(jnp.abs(wrap_angle(dev @ rows.T)), axis=-1)
 
-    def in_goal(self, states):
+    def in_goal(self, states: ArrayLike) -> jax.Array:
         """Whether each state is in the goal region (distance < `goal_tolerance`)."""
         return self.distance(states) < self.goal_tolerance
 
-    def deviation(self, x):
+    def deviation(self, x: ArrayLike) -> jax.Array:
         r"""$\delta x = x - x^\star$ with the angles wrapped and the free coordinates dropped."""
         x = jnp.asarray(x)
         d = x - jnp.broadcast_to(jnp.asarray(self.goal, dtype=jnp.result_type(x, float)), x.shape)
@@ -160,11 +169,12 @@ class Task:
         """Indices of the coordinates that are not free."""
         return np.array([i for i in range(len(self.goal)) if i not in self.free], dtype=int)
 
-    def replace(self, **changes) -> "Task":
+    def replace(self, **changes: Any) -> Task:
+        """A copy with the fields in `changes` changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
 
-def require_task(system, needed_for: str) -> Task:
+def require_task(system: object, needed_for: str) -> Task:
     """`system.task`, or an error saying what needs it and how to give one.
 
     **Arguments:**
@@ -173,6 +183,10 @@ def require_task(system, needed_for: str) -> Task:
     - `needed_for`: what needs the task, for the error message (e.g. "a swing-up episode").
 
     **Returns:** the system's `Task`; raises `EmpowermentError` if it has none.
+
+    **Example:**
+
+        emp.systems.require_task(emp.systems.pendulum(), "a swing-up").goal     # (0.0, 0.0)
     """
     task = getattr(system, "task", None)
     if task is None:
