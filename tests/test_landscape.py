@@ -39,3 +39,5 @@ def test_a_chunk_size_that_is_not_a_positive_integer_is_refused(chunk):
 
     with pytest.raises(emp.EmpowermentError, match="chunk_size"):
         compute_landscape(emp.systems.pendulum(), emp.MeasureSpec(dt=0.1), grid=(3, 3), chunk_size=chunk)
+    with pytest.raises(emp.EmpowermentError, match="chunk_size"):
+        emp.landscape(lambda x: x @ x, np.zeros((4, 2)), chunk_size=chunk)

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import EmpowermentError
+from ._checks import EmpowermentError, step_count
 from .devices import devices_for
 
 
@@ -108,6 +108,7 @@ def landscape(fn: Callable[[jax.Array], ArrayLike], states: ArrayLike, *, chunk_
     states = np.asarray(states, dtype=float)
     if states.ndim < 1:
         raise EmpowermentError("states must have shape (..., d_x)")
+    chunk_size = step_count("chunk_size", chunk_size, 1)
     shape = states.shape[:-1]
     flat = states.reshape(-1, states.shape[-1])
     if host:
