@@ -6,10 +6,27 @@ the library's linearization, response or capacity code, so comparisons against t
 comparisons against an independent construction.
 """
 
+import os
+import shutil
+import tempfile
+import uuid
+from pathlib import Path
+
 import jax
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")  # implicit broadcasting hides shape bugs
+
+# One compilation cache for this run of the suite, shared by both xdist workers and by the CLI
+# and example subprocesses (they inherit the variable): many tests compile the same programs
+# (the pendulum's measures, episodes). It starts empty every run (a directory named after the
+# run), so a run's time is a cold run's, and it is removed at the end.
+_RUN = os.environ.setdefault("EMPOWERMENT_TEST_RUN", uuid.uuid4().hex)  # set here, inherited by the workers
+COMPILE_CACHE = Path(tempfile.gettempdir()) / f"empowerment-test-compile-cache-{_RUN}"
+os.environ["JAX_COMPILATION_CACHE_DIR"] = str(COMPILE_CACHE)
+os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.3"
+jax.config.update("jax_compilation_cache_dir", str(COMPILE_CACHE))
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.3)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
@@ -126,3 +143,9 @@ def _release_compiled_programs():
     import gc
 
     gc.collect()
+
+
+def pytest_unconfigure(config):
+    """Remove this run's compilation cache (once, in the controlling process)."""
+    if not hasattr(config, "workerinput"):
+        shutil.rmtree(COMPILE_CACHE, ignore_errors=True)
