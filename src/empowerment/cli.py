@@ -342,7 +342,8 @@ def _control_episode(args, system, ctl, x0, key) -> dict:
     else:
         raise UsageError("control needs a continuous-time system (a ControlSystem), gym:ENV or mujoco:MODEL")
     drawn = getattr(plant, "system", plant)
-    episode, result = control.run(plant, ctl, x0=x0, duration=args.duration, seed=args.seed)
+    episode, result = control.run(plant, ctl, x0=x0, duration=args.duration, seed=args.seed,
+                                  progress=_VERBOSITY["level"] >= 0)
     if args.out is not None:
         from .experiments import episode_files
 

@@ -43,6 +43,7 @@ from .devices import devices_for
 from .discretize import discretize
 from .host_control import run_host_episode
 from .planner import make_planner
+from .progress import Progress
 from .systems import ControlSystem, wrap_angle
 
 __all__ = ["RULES", "Controller", "Decision", "Episode", "HostPlant", "SimulatedPlant", "candidate_grid",
@@ -392,7 +393,7 @@ def _host_controller(plant: HostPlant, controller: Controller | None) -> Control
 
 
 def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, *, x0: ArrayLike | None = None,
-        duration: float = 30.0, seed: int = 0) -> tuple[Episode, dict[str, Any]]:
+        duration: float = 30.0, seed: int = 0, progress: bool = False) -> tuple[Episode, dict[str, Any]]:
     """Run one episode of `controller` on `plant`.
 
     **Arguments:**
@@ -403,6 +404,8 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
     - `x0`: the initial state (d_x,) (default: the task's start, or a host plant's `start`).
     - `duration`: the episode's length [s] (default 30).
     - `seed`: seeds the noise samples and a noisy plant (an integer in [0, 2³² − 1]).
+    - `progress`: a bar on stderr over a host plant's decisions (default False); a compiled
+      episode is one program and shows none.
 
     **Returns:** `(episode, summary)`: the `Episode` and a dict of `summarize`'s metrics plus
     `system`, `x0`, `duration_s`, `seed`, `wall_s` (the whole call, compilation included),
@@ -425,8 +428,10 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
             t0 = time.perf_counter()
             jax.block_until_ready(plant.policy(x, jax.random.PRNGKey(0)))
             compile_s = time.perf_counter() - t0
+            bar = Progress(f"{system.name} episode", unit="decision", enabled=progress)
             episode = run_host_episode(plant.step, plant.policy, x, decision_dt=plant.decision_dt,
-                                       duration=duration, seed=seed)
+                                       duration=duration, seed=seed, progress=bar)
+            bar.close()
         finally:
             if plant.close is not None:
                 plant.close()

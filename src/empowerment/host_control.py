@@ -29,7 +29,8 @@ from .systems import BlackBoxSystem
 def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
                      policy: Callable[[np.ndarray, jax.Array], tuple[ArrayLike, ArrayLike]], x0: ArrayLike, *,
                      decision_dt: float, duration: float, seed: int = 0,
-                     to_model: Callable[[np.ndarray], ArrayLike] | None = None) -> Episode:
+                     to_model: Callable[[np.ndarray], ArrayLike] | None = None,
+                     progress: Callable[[int, int], None] | None = None) -> Episode:
     r"""Run `duration` seconds of the loop "observe, decide, step" on the host.
 
     **Arguments:**
@@ -45,6 +46,8 @@ def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
     - `seed`: the seed of the policy's keys (default 0).
     - `to_model`: `to_model(x) -> x_model` maps the plant's state into the coordinates the
       policy expects (default None: the same).
+    - `progress`: `progress(done, total)` after each decision (e.g. a `progress.Progress`), or
+      None (default).
 
     **Returns:** an `Episode` with the times (n+1,) [s], the plant's states (n+1, d_x), the
     applied actions (n, d_a) and the scores (n,) [nats], as NumPy arrays. Raises
@@ -67,6 +70,8 @@ def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
         states.append(x)
         actions.append(a)
         scores.append(float(s))
+        if progress is not None:
+            progress(k + 1, n)
     return Episode(times=np.arange(n + 1) * decision_dt, states=np.stack(states), actions=np.stack(actions),
                    scores=np.asarray(scores))
 
