@@ -672,7 +672,7 @@ def _options() -> dict[str, list[Option]]:
             Option("json", "print JSON", kind="flag", default=False),
         ],
         "reproduce": [
-            Option("quick", "coarse grids and short episodes (under 2 minutes)", kind="flag", default=False),
+            Option("quick", "coarse grids and short episodes (about 2 minutes)", kind="flag", default=False),
             Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", _seed, 0),
             Option("out", "output folder", _folder, required=True, metavar="DIR"),
             Option("wait", "if another run holds the output folder, wait for it instead of stopping", kind="flag",

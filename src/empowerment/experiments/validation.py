@@ -32,10 +32,10 @@ def compute(quick: bool = False, seed: int = 0, *, n_powers: int | None = None, 
     (`grid`² states, `gap_samples` each); the defaults depend on `quick`."""
     pend = systems.pendulum()
     powers = np.logspace(-1, 2, n_powers or (7 if quick else 13))
-    samples = samples or (2048 if quick else 8192)
+    samples = samples or (1024 if quick else 8192)
     sweep = {name: [nonlinear.nonlinear_channel(pend, x, SPEC.replace(power=float(P)), samples=samples, seed=seed)
                     for P in powers] for name, x in STATES.items()}
-    n = grid or (21 if quick else 41)
+    n = grid or (15 if quick else 41)
     theta, theta_dot = np.linspace(-np.pi, np.pi, n), np.linspace(-8.0, 8.0, n)
     states = state_grid({0: theta, 1: theta_dot}, [0.0, 0.0])
     gaps = {}
