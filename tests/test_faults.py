@@ -554,3 +554,14 @@ def test_episode_rerun_completes_an_interrupted_write(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f.name for f in files)
     with pytest.raises(outputs.OutputExistsError):  # complete: refused as before
         episode_files.write_episode(PEND, ep, summary, settings, tmp_path, gif=False)
+
+
+def test_an_interrupted_control_run_completes_under_quiet_or_verbose_too():
+    # How a run reports (--quiet, --verbose, --json) is not part of what it computes: the key of
+    # an interrupted `control --out` is the same, so a rerun with -q completes its files.
+    from empowerment import outputs
+
+    base = {"system": "pendulum", "duration": 1.0, "seed": 0, "quiet": False, "verbose": False, "json": False}
+    assert outputs.command_key("control", base) == outputs.command_key("control", {**base, "quiet": True})
+    assert outputs.command_key("control", base) == outputs.command_key("control", {**base, "verbose": True})
+    assert outputs.command_key("control", base) != outputs.command_key("control", {**base, "seed": 1})

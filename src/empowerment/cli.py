@@ -185,10 +185,10 @@ def _spec(args, system, **overrides):
     """The `MeasureSpec` of the measure flags for `system` (the default horizon depends on its step)."""
     from .measure_spec import MeasureSpec
 
-    spec = MeasureSpec(measure=args.measure, horizon=DEFAULT_HORIZON_S if args.horizon is None else args.horizon,
-                       dt=args.dt,
-                       integrator=args.integrator, power=args.power, obs_noise=args.obs_noise,
-                       process_noise=args.process_noise, units=args.units, **overrides)
+    horizon = DEFAULT_HORIZON_S if args.horizon is None else args.horizon
+    spec = MeasureSpec(measure=args.measure, horizon=horizon, dt=args.dt, integrator=args.integrator,
+                       power=args.power, obs_noise=args.obs_noise, process_noise=args.process_noise,
+                       units=args.units, **overrides)
     if args.horizon is None:
         dt = spec.model(system).dt
         ratio = DEFAULT_HORIZON_S / dt

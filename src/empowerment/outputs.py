@@ -219,7 +219,8 @@ def run_key(obj, *, system=None, inputs: Sequence = ()) -> str:
 
 
 def command_key(command: str, options: dict, *, inputs: Sequence = (),
-                ignore: Iterable[str] = ("out", "force", "wait", "json", "no_progress", "config")) -> str:
+                ignore: Iterable[str] = ("out", "force", "wait", "json", "no_progress", "config", "quiet",
+                                         "verbose")) -> str:
     """`run_key` of a command line: the command's name and its parsed `options` (e.g.
     `vars(args)`), less those in `ignore` (where to write, how to report) and any callables
     (argparse's handlers), with the contents of the files in `inputs`."""
