@@ -498,6 +498,17 @@ def _lock_error(out: Path, info: dict) -> OutputLockedError:
                              "(--wait, or wait=True) or write elsewhere")
 
 
+def _wait_for(out: Path, holder: dict, wait: bool, waiting: bool, say, poll_s: float) -> bool:
+    """One round of waiting for another run's lock: refuse at once unless `wait`, say once
+    whom we wait for, then sleep. Returns that the wait has been announced."""
+    if not wait:
+        raise _lock_error(out, holder) from None
+    if not waiting:
+        say(f"waiting for {out}: in use by {_describe(holder)}")
+    time.sleep(poll_s)
+    return True
+
+
 def _acquire_flock(fcntl, out: Path, info: dict, wait: bool, say, poll_s: float) -> int:
     path = out / LOCK
     waiting = False
@@ -511,12 +522,7 @@ def _acquire_flock(fcntl, out: Path, info: dict, wait: bool, say, poll_s: float)
         except BlockingIOError:
             holder = _holder(_read_fd(fd))
             os.close(fd)
-            if not wait:
-                raise _lock_error(out, holder) from None
-            if not waiting:
-                say(f"waiting for {out}: in use by {_describe(holder)}")
-                waiting = True
-            time.sleep(poll_s)
+            waiting = _wait_for(out, holder, wait, waiting, say, poll_s)
             continue
         except OSError:  # no flock on this file system
             os.close(fd)
@@ -563,12 +569,7 @@ def _acquire_exclusive(out: Path, info: dict, wait: bool, say, poll_s: float) ->
                     os.replace(path, aside)
                     os.remove(aside)
                 continue
-            if not wait:
-                raise _lock_error(out, holder) from None
-            if not waiting:
-                say(f"waiting for {out}: in use by {_describe(holder)}")
-                waiting = True
-            time.sleep(poll_s)
+            waiting = _wait_for(out, holder, wait, waiting, say, poll_s)
             continue
         except OSError as exc:
             raise OutputWriteError(path, _reason(exc), exc.errno) from None
