@@ -14,6 +14,7 @@ import scipy.linalg as sla
 from conftest import explicit_channel, explicit_linearization, make_nonlinear_system
 
 import empowerment as emp
+from empowerment import response
 from empowerment.response import information_matrix
 
 
@@ -301,3 +302,17 @@ def test_unrolling_does_not_change_results(measure, with_grad, monkeypatch):
     assert SHIPPED_UNROLL > 1
     for a, b in zip(one, shipped):
         np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14)
+
+
+def test_only_small_steps_are_unrolled(monkeypatch):
+    # The measure's scan unrolls UNROLL_STEPS steps per iteration for a small step (the
+    # pendulum's RK4: 105 operations) and none for a large one (ten RK4 sub-steps: 1050), whose
+    # unrolled program compiled 10x slower.
+    from conftest import SHIPPED_UNROLL
+
+    monkeypatch.setattr(response, "UNROLL_STEPS", SHIPPED_UNROLL)  # the suite runs with 1
+    pend = emp.systems.pendulum()
+    x = jnp.zeros(2)
+    assert response._unroll(emp.discretize(pend, 0.1), x, 40) == SHIPPED_UNROLL == 5
+    assert response._unroll(emp.discretize(pend, 0.1, substeps=10), x, 40) == 1
+    assert response._unroll(emp.discretize(pend, 0.1), x, 2) == 2  # never more than the steps
