@@ -213,6 +213,8 @@ def parse_outcome(argv, defaults=None):
 @example(["control", "pendulum", "--out", ""])
 @example(["reproduce", "--out", " "])
 @example(["systems", "--json=yes"])
+@example(["value", "pendulum", "--state", "0.0", "--measure=--"])  # argparse gave measure = []
+@example(["value", "pendulum", "--state=--"])
 @example([])
 def test_every_command_line_parses_or_is_one_usage_line(argv):
     parse_outcome(argv)

@@ -758,6 +758,13 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise UsageError(f"{message} (see {self.prog} --help)")
 
+    def _get_values(self, action, arg_strings):
+        # Python 3.11's argparse drops a "--" given as an option's value (`--measure=--`) and
+        # returns [] without its type or choices ever seeing it; refuse it instead.
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one value, got '--'")
+        return super()._get_values(action, arg_strings)
+
 
 def build_parser(defaults: dict[str, dict] | None = None) -> argparse.ArgumentParser:
     """The parser of every command; `defaults` (command → {dest: value}, e.g. from a TOML
