@@ -73,7 +73,7 @@ def cases(tmp: Path) -> dict[str, list[list[str]]]:
         + [["control", "gym:Pendulum-v1", "--seed", "-5"], ["control", "henon"], ["control", "lorenz"],
            ["control", "gym:Pendulum-v1", "--catch", "lqr"]],
         "landscape": [["landscape", "pendulum", "--out", str(tmp / "l"), *a] for a in (
-            ["--grid", "0x0"], ["--grid", "1x1"], ["--grid", "axb"], ["--grid", "100000x100000"],
+            ["--grid", "0x0"], ["--grid", "1x1"], ["--grid", "axb"], ["--grid", "1000000x1000000"],
             ["--grid", "3x3x3"], ["--grid", "-5x5"], ["--slice", "0,0"], ["--slice", "0,5"], ["--slice", "0"],
             ["--range=1,-1,0,1"], ["--range=-inf,1,-1,1"], ["--range=0,1"], ["--range=0,,1,2"], ["--chunk", "0"],
             ["--chunk", "-3"], ["--chunk", "1e9"], ["--trajectory", "-1"], ["--trajectory", "nan"],

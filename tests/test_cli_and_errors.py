@@ -442,11 +442,21 @@ def test_hostile_flags_are_refused_at_parsing(args, needle, capsys):
     assert err.count("\n") == 1 and needle in err and "Traceback" not in err
 
 
-def test_a_grid_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
-    # 10^5 × 10^5 states of the pendulum would need ~370 GiB: refused at once, naming the grid.
-    assert main(["landscape", "pendulum", "--grid", "100000x100000", "--dt", "0.1", "--out", str(tmp_path)]) == 2
+def test_a_grid_too_large_for_the_disk_is_refused_before_anything_is_written(tmp_path, capsys):
+    # Memory holds one block at a time; 10^6 × 10^6 states need ~7300 GiB of values on disk:
+    # refused at once, naming the grid.
+    assert main(["landscape", "pendulum", "--grid", "1000000x1000000", "--dt", "0.1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--grid 100000x100000 needs about" in err and "GiB" in err
+    assert err.count("\n") == 1 and "grid 1000000x1000000 needs about" in err and "GiB on disk" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_block_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
+    # One row of a 3-D grid 10 × 10^5 × 10^5 is 10^10 states: a block cannot be smaller than a row.
+    assert main(["landscape", "cart-pole", "--slice", "0,1,2", "--grid", "10x100000x100000", "--dt", "0.1",
+                 "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "grid 10x100000x100000 (one block of rows) needs about" in err
     assert not any(tmp_path.iterdir())
 
 
@@ -454,7 +464,7 @@ def test_a_trajectory_that_cannot_be_drawn_is_refused_before_the_grid(tmp_path, 
     assert main(["landscape", "lorenz", "--trajectory", "5", "--grid", "3x3", "--dt", "0.01",
                  "--out", str(tmp_path / "l")]) == 2
     assert "has no task" in capsys.readouterr().err
-    assert not (tmp_path / "l" / ".partial.npz").exists()
+    assert not (tmp_path / "l").exists()
 
 
 @pytest.mark.parametrize("text, needle", [

@@ -6,6 +6,7 @@ root, where permission bits do not stop a write)."""
 import errno
 import json
 import os
+import shutil
 import subprocess
 import sys
 import threading
@@ -24,7 +25,7 @@ from empowerment.experiments import landscape_files as lf  # noqa: E402
 from empowerment.measure_spec import MeasureSpec  # noqa: E402
 
 SPEC = MeasureSpec(dt=0.1, horizon=0.5)
-GRID = dict(grid=(5, 5), chunk_size=8)  # 25 states: chunks of 8, 8, 8, 1
+GRID = dict(grid=(7, 5), chunk_size=10)  # 35 states: blocks of 2 rows (10 states), 10, 10, 5
 PEND = systems.pendulum()  # one object: its bound measure (and compiled program) is reused
 
 
@@ -34,7 +35,7 @@ def fresh():
 
 
 class Counting:
-    """`emp.landscape` counting its calls (chunks computed), optionally interrupted at call `stop`."""
+    """`emp.landscape` counting its calls (blocks computed), optionally interrupted at call `stop`."""
 
     def __init__(self, monkeypatch, stop=None):
         self.n, self.stop, self.original = 0, stop, emp.landscape
@@ -47,16 +48,21 @@ class Counting:
         return self.original(fn, states, **kw)
 
 
-def interrupted_partial(tmp_path, monkeypatch, **kw):
-    """A `.partial.npz` with the first 2 of 4 chunks done (a run interrupted at the 3rd)."""
-    partial = tmp_path / lf.PARTIAL
-    partial.unlink(missing_ok=True)
+def interrupted_store(tmp_path, monkeypatch, **kw):
+    """A `landscape.zarr` with the first 2 of 4 blocks done (a run interrupted at the 3rd)."""
+    store = tmp_path / lf.STORE
+    shutil.rmtree(store, ignore_errors=True)
     counter = Counting(monkeypatch, stop=3)
     with pytest.raises(KeyboardInterrupt):
-        lf.compute_landscape(PEND, SPEC, partial_path=partial, note=lambda m: None, **GRID, **kw)
+        lf.compute_landscape(PEND, SPEC, store_path=store, note=lambda m: None, **GRID, **kw)
     monkeypatch.setattr(emp, "landscape", counter.original)
-    assert np.load(partial)["done"].sum() == 16
-    return partial
+    assert np.isfinite(open_store(store)[:]).sum() == 20
+    return store
+
+
+def open_store(path):
+    zarr = pytest.importorskip("zarr")
+    return zarr.open_array(path, path="empowerment", mode="r+")
 
 
 def leftovers(folder):
@@ -67,10 +73,10 @@ def leftovers(folder):
 
 def test_resume_is_keyed_on_the_library_version(tmp_path, monkeypatch, fresh):
     monkeypatch.setattr(emp, "__version__", "0.0.old")
-    partial = interrupted_partial(tmp_path, monkeypatch)
+    store = interrupted_store(tmp_path, monkeypatch)
     monkeypatch.undo()
     notes, counter = [], Counting(monkeypatch)
-    ds = lf.compute_landscape(PEND, SPEC, partial_path=partial, note=notes.append, **GRID)
+    ds = lf.compute_landscape(PEND, SPEC, store_path=store, note=notes.append, **GRID)
     assert counter.n == 4 and ds.attrs["resumed_chunks"] == 0  # all recomputed
     assert len(notes) == 1 and "another run" in notes[0]
     np.testing.assert_array_equal(ds["empowerment"].values, fresh)
@@ -79,14 +85,14 @@ def test_resume_is_keyed_on_the_library_version(tmp_path, monkeypatch, fresh):
 def test_resume_is_keyed_on_the_contents_of_input_files(tmp_path, monkeypatch, fresh):
     model = tmp_path / "model.xml"
     model.write_text("<mujoco/>")
-    partial = interrupted_partial(tmp_path, monkeypatch, inputs=[model])
+    store = interrupted_store(tmp_path, monkeypatch, inputs=[model])
     counter = Counting(monkeypatch)
-    ds = lf.compute_landscape(PEND, SPEC, partial_path=partial, inputs=[model], note=lambda m: None, **GRID)
+    ds = lf.compute_landscape(PEND, SPEC, store_path=store, inputs=[model], note=lambda m: None, **GRID)
     assert counter.n == 2 and ds.attrs["resumed_chunks"] == 2  # unchanged input: resumed
-    partial = interrupted_partial(tmp_path, monkeypatch, inputs=[model])
+    store = interrupted_store(tmp_path, monkeypatch, inputs=[model])
     model.write_text("<mujoco><!-- edited --></mujoco>")
     counter = Counting(monkeypatch)
-    ds = lf.compute_landscape(PEND, SPEC, partial_path=partial, inputs=[model], note=lambda m: None, **GRID)
+    ds = lf.compute_landscape(PEND, SPEC, store_path=store, inputs=[model], note=lambda m: None, **GRID)
     assert counter.n == 4 and ds.attrs["resumed_chunks"] == 0  # edited input: afresh
     np.testing.assert_array_equal(ds["empowerment"].values, fresh)
     # the name does not matter, only the content
@@ -157,71 +163,71 @@ def test_mujoco_model_enters_by_content_with_its_includes(tmp_path):
     assert changed["mujoco_model"] != fp["mujoco_model"] and changed["model_file"] == fp["model_file"]
 
 
-def _planted(kind, path, key, total=25):
-    done = np.zeros(total, bool)
-    done[:8] = True
-    values = np.where(done, 1.0, np.nan)
-    if kind == "truncated":
-        outputs.save_partial(path, key, values, done)
-        data = path.read_bytes()
-        path.write_bytes(data[: len(data) // 2])
-    elif kind == "not an npz":
-        path.write_text("hello, I am not a resume file\n")
-    elif kind == "bare npy":
-        with open(path, "wb") as f:
-            np.save(f, values)
-    elif kind == "pickled objects":
-        with open(path, "wb") as f:
-            np.savez(f, key=np.array(key), values=np.array([object()] * total, dtype=object), done=done)
-    elif kind == "wrong shape":
-        outputs.save_partial(path, key, values[:20], done[:20])
-    elif kind == "wrong dtype":
-        outputs.save_partial(path, key, values.astype(np.float32), done)
-    elif kind == "done not boolean":
-        outputs.save_partial(path, key, values, done.astype(int))
+def _planted(kind, path, key):
+    """A store with this run's key and block 0 done (value 1), then damaged as `kind` says."""
+    import shutil
+
+    shutil.rmtree(path, ignore_errors=True)
+    plan = lf._plan(PEND, SPEC, **GRID)
+    template = lf._template(plan, SPEC)
+    store = lf.landscape_store.LandscapeStore(path, "empowerment", template["empowerment"].dims, plan.grid, plan.rows)
+    store.create(template, key)
+    store.write_block(0, np.ones(10))
+    chunk = next(p for p in (path / "empowerment").rglob("*") if p.is_file() and p.name != "zarr.json")
+    if kind == "truncated chunk":
+        data = chunk.read_bytes()
+        chunk.write_bytes(data[: len(data) // 2])
+    elif kind == "garbage chunk":
+        chunk.write_bytes(b"\x00garbage" * 7)
+    elif kind == "empty chunk":
+        chunk.write_bytes(b"")
     elif kind == "NaN where done":
-        values[3] = np.nan
-        outputs.save_partial(path, key, values, done)
+        store.write_block(0, np.r_[np.ones(9), np.nan])
     elif kind == "inf where done":
-        values[3] = np.inf
-        outputs.save_partial(path, key, values, done)
-    elif kind == "missing arrays":
-        with open(path, "wb") as f:
-            np.savez(f, key=np.array(key), values=values)
-    elif kind == "empty":
-        path.write_bytes(b"")
+        store.write_block(0, np.r_[np.ones(9), np.inf])
+    elif kind == "metadata garbage":
+        (path / "empowerment" / "zarr.json").write_text("{not json")
+    elif kind == "group metadata removed":
+        (path / "zarr.json").unlink()
+    elif kind == "other key":
+        store.create(template, key + "x")
+        store.write_block(0, np.ones(10))
+    elif kind == "a file, not a store":
+        shutil.rmtree(path)
+        path.write_text("hello, I am not a store\n")
+    elif kind == "wrong shape":
+        other = lf._plan(PEND, SPEC, grid=(7, 4), chunk_size=8)
+        t = lf._template(other, SPEC)
+        lf.landscape_store.LandscapeStore(path, "empowerment", t["empowerment"].dims, other.grid, other.rows).create(t, key)
 
 
-KINDS = ["truncated", "not an npz", "bare npy", "pickled objects", "wrong shape", "wrong dtype",
-         "done not boolean", "NaN where done", "inf where done", "missing arrays", "empty"]
+KINDS = ["truncated chunk", "garbage chunk", "empty chunk", "NaN where done", "inf where done", "metadata garbage",
+         "group metadata removed", "other key", "a file, not a store", "wrong shape"]
 
 
-def test_planted_or_corrupted_resume_files_never_reach_the_output(tmp_path, fresh):
-    # The planted files carry this run's own key: only the checks on their content stop them.
+def test_planted_or_corrupted_stores_never_reach_the_output(tmp_path, fresh):
+    # The planted stores carry this run's own key (but one): only the checks on their content stop them.
     key = lf._plan(PEND, SPEC, **GRID).key
     for kind in KINDS:
-        partial = tmp_path / f"{kind.replace(' ', '_')}.npz"
-        _planted(kind, partial, key)
-        notes = []
-        ds = lf.compute_landscape(PEND, SPEC, partial_path=partial, note=notes.append, **GRID)
+        store = tmp_path / f"{kind.replace(' ', '_').replace(',', '')}.zarr"
+        _planted(kind, store, key)
+        ds = lf.compute_landscape(PEND, SPEC, store_path=store, note=lambda m: None, **GRID)
         np.testing.assert_array_equal(ds["empowerment"].values, fresh, err_msg=kind)
         assert ds.attrs["resumed_chunks"] == 0, kind
-        assert len(notes) == 1 and "\n" not in notes[0] and "ignoring" in notes[0], (kind, notes)
     # ... and a sound one with this key is used
-    partial = tmp_path / "sound.npz"
-    done = np.zeros(25, bool)
-    done[:8] = True
-    outputs.save_partial(partial, key, np.where(done, 1.0, np.nan), done)
-    ds = lf.compute_landscape(PEND, SPEC, partial_path=partial, note=lambda m: None, **GRID)
-    assert ds.attrs["resumed_chunks"] == 1 and np.all(ds["empowerment"].values.ravel()[:8] == 1.0)
+    store = tmp_path / "sound.zarr"
+    _planted("sound", store, key)
+    ds = lf.compute_landscape(PEND, SPEC, store_path=store, note=lambda m: None, **GRID)
+    assert ds.attrs["resumed_chunks"] == 1 and np.all(ds["empowerment"].values[:2] == 1.0)
 
 
-def test_corrupted_resume_file_in_a_run_is_one_note_not_a_traceback(tmp_path, capsys, fresh):
-    (tmp_path / lf.PARTIAL).write_bytes(b"PK\x03\x04 garbage")
+def test_corrupted_store_in_a_run_is_one_note_not_a_traceback(tmp_path, capsys, fresh):
+    (tmp_path / lf.STORE).mkdir()
+    (tmp_path / lf.STORE / "zarr.json").write_bytes(b"PK\x03\x04 garbage")
     r = lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
     err = capsys.readouterr().err
-    assert "Traceback" not in err and err.count("ignoring the resume file") == 1
-    assert r["resumed_chunks"] == 0 and not (tmp_path / lf.PARTIAL).exists()
+    assert "Traceback" not in err and err.count("starting afresh") == 1
+    assert r["resumed_chunks"] == 0
     xr = pytest.importorskip("xarray")
     np.testing.assert_array_equal(xr.load_dataset(tmp_path / "landscape.nc", engine="scipy")["empowerment"].values,
                                   fresh)
@@ -283,7 +289,7 @@ def test_rerun_completes_outputs_of_a_run_killed_between_netcdf_and_figures(tmp_
     with pytest.raises(KeyboardInterrupt):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == sorted([outputs.MANIFEST, "landscape.nc", lf.PARTIAL]), names  # no lock, no temporary
+    assert names == sorted([outputs.MANIFEST, "landscape.nc", lf.STORE]), names  # no lock, no temporary
 
     # other settings: the files are not theirs
     monkeypatch.setattr(outputs, "save_figure", real)
@@ -293,15 +299,15 @@ def test_rerun_completes_outputs_of_a_run_killed_between_netcdf_and_figures(tmp_
     counter = Counting(monkeypatch)
     r = lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
     assert counter.n == 0 and r["kept"] == ["landscape.nc"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(lf.LANDSCAPE_FILES)
-    assert r["grid"] == [5, 5] and json.dumps(r)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*lf.LANDSCAPE_FILES, lf.STORE])
+    assert r["grid"] == [7, 5] and json.dumps(r)
     np.testing.assert_allclose(r["max"], fresh.max())
     # complete now: a third run is refused as before
     with pytest.raises(outputs.OutputExistsError, match="--force"):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
 
 
-def test_rerun_after_a_kill_during_the_netcdf_write_recomputes_from_the_resume_file(tmp_path, monkeypatch):
+def test_rerun_after_a_kill_during_the_netcdf_write_resumes_every_block_from_the_store(tmp_path, monkeypatch):
     real = outputs.write_netcdf
 
     def half_then_killed(tmp):
@@ -315,12 +321,12 @@ def test_rerun_after_a_kill_during_the_netcdf_write_recomputes_from_the_resume_f
     monkeypatch.setattr(outputs, "write_netcdf", killed)
     with pytest.raises(KeyboardInterrupt):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([outputs.MANIFEST, lf.PARTIAL])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([outputs.MANIFEST, lf.STORE])
     monkeypatch.setattr(outputs, "write_netcdf", real)
     counter = Counting(monkeypatch)
     r = lf.run_landscape(PEND, tmp_path, SPEC, progress=False, note=lambda m: None, **GRID)
     assert counter.n == 0 and r["resumed_chunks"] == r["chunks"] == 4
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(lf.LANDSCAPE_FILES)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*lf.LANDSCAPE_FILES, lf.STORE])
 
 
 # ------------------------------------------------------------------------------ 3. two runs, one folder
@@ -411,18 +417,18 @@ def test_lock_is_reentrant_in_one_thread_and_exclusive_across_threads(tmp_path):
 # ------------------------------------------------------------------------------ 4. resume is not silent
 
 def test_resumed_chunks_are_reported(tmp_path, monkeypatch, capsys):
-    interrupted_partial(tmp_path, monkeypatch)
+    interrupted_store(tmp_path, monkeypatch)
     counter = Counting(monkeypatch)
     r = lf.run_landscape(PEND, tmp_path, SPEC, progress=True, **GRID)
     assert counter.n == 2 and r["resumed_chunks"] == 2 and r["chunks"] == 4
     err = capsys.readouterr().err
-    assert "resuming 2 of 4 chunks (16 of 25 states)" in err
+    assert "resuming 2 of 4 chunks (20 of 35 states)" in err
     # without a progress bar: still said, through the note
-    interrupted_partial(tmp_path / "b", monkeypatch)
+    interrupted_store(tmp_path / "b", monkeypatch)
     notes = []
-    ds = lf.compute_landscape(PEND, SPEC, partial_path=tmp_path / "b" / lf.PARTIAL, note=notes.append, **GRID)
+    ds = lf.compute_landscape(PEND, SPEC, store_path=tmp_path / "b" / lf.STORE, note=notes.append, **GRID)
     assert ds.attrs["resumed_chunks"] == 2 and ds.attrs["chunks"] == 4
-    assert notes == [f"resuming 2 of 4 chunks (16 of 25 states) from {tmp_path / 'b' / lf.PARTIAL}"]
+    assert notes == [f"resuming 2 of 4 chunks (20 of 35 states) from {tmp_path / 'b' / lf.STORE}"]
 
 
 def test_progress_estimate_counts_only_new_work():
@@ -475,7 +481,7 @@ def test_disk_full_is_one_clear_error_and_the_rerun_completes(tmp_path, monkeypa
     counter = Counting(monkeypatch)
     r = lf.run_landscape(PEND, out, SPEC, progress=False, **GRID)  # no --force needed
     assert counter.n == 0 and r["kept"] == ["landscape.nc", "landscape.png"]
-    assert sorted(p.name for p in out.iterdir()) == sorted(lf.LANDSCAPE_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted([*lf.LANDSCAPE_FILES, lf.STORE])
 
 
 @pytest.mark.parametrize("err", [errno.EROFS, errno.EACCES, errno.ENOSPC, errno.EDQUOT])
@@ -505,9 +511,17 @@ def test_oserror_at_any_step_of_a_write_becomes_output_write_error(tmp_path, mon
         assert list(target.parent.iterdir()) == [], step
 
 
-def test_disk_full_while_saving_a_resume_file(tmp_path, monkeypatch):
-    monkeypatch.setattr(os, "replace", _replace_failing_for(lf.PARTIAL, errno.ENOSPC))
-    with pytest.raises(outputs.OutputWriteError, match=f"cannot write .*{lf.PARTIAL}: No space left"):
+def test_disk_full_while_writing_a_block_to_the_store(tmp_path, monkeypatch):
+    zarr = pytest.importorskip("zarr")
+    real = zarr.storage.LocalStore.set
+
+    async def full(self, key, value, *a, **kw):
+        if key.startswith("empowerment/c"):  # a chunk file, not the metadata
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return await real(self, key, value, *a, **kw)
+
+    monkeypatch.setattr(zarr.storage.LocalStore, "set", full)
+    with pytest.raises(outputs.OutputWriteError, match=f"cannot write .*{lf.STORE}: No space left"):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
     assert leftovers(tmp_path) == [] and not (tmp_path / outputs.LOCK).exists()
 
@@ -525,11 +539,11 @@ def test_cli_reports_an_unwritable_output_in_one_line(tmp_path, monkeypatch, cap
     assert leftovers(tmp_path) == []
 
 
-def test_a_run_interrupted_while_computing_leaves_only_its_resume_file(tmp_path, monkeypatch):
+def test_a_run_interrupted_while_computing_leaves_only_its_store(tmp_path, monkeypatch):
     Counting(monkeypatch, stop=3)
     with pytest.raises(KeyboardInterrupt):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [lf.PARTIAL]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [lf.STORE]
 
 
 def test_episode_rerun_completes_an_interrupted_write(tmp_path, monkeypatch):

@@ -24,8 +24,10 @@ def test_landscape_netcdf_contents_and_attrs(tmp_path, capsys):
     assert run_cli(ARGS + ["--measure", "kicked-cef", "--power", "2", "--out", str(tmp_path)]) == 0
     for name in landscapes.LANDSCAPE_FILES:
         assert (tmp_path / name).stat().st_size > 0
-    assert not (tmp_path / landscapes.PARTIAL).exists()
     ds = xr.open_dataset(tmp_path / "landscape.nc", engine="scipy")
+    store = xr.open_zarr(tmp_path / landscapes.STORE, consolidated=False)  # the streamed store: the same data
+    np.testing.assert_array_equal(store["kicked_cef"].values, ds["kicked_cef"].values)
+    assert store["kicked_cef"].attrs["information_unit"] == "nats" and store.attrs["power"] == 2.0
     field = ds["kicked_cef"]
     assert field.dims == ("theta", "theta_dot") and field.shape == (6, 5)
     # CF: information is dimensionless, units "1", with its unit named apart.
@@ -78,10 +80,10 @@ SPEC = MeasureSpec(measure="empowerment", horizon=0.5, dt=0.05)
 SETTINGS = dict(grid=(7, 6), chunk_size=8)
 
 
-def test_resume_from_partial_gives_same_numbers(tmp_path, monkeypatch):
+def test_resume_from_the_store_gives_same_numbers(tmp_path, monkeypatch):
     pend = systems.pendulum()
     fresh = landscapes.compute_landscape(pend, SPEC, **SETTINGS)["empowerment"].values
-    partial = tmp_path / ".partial.npz"
+    store = tmp_path / landscapes.STORE
     import empowerment as emp
 
     calls = {"n": 0}
@@ -95,22 +97,28 @@ def test_resume_from_partial_gives_same_numbers(tmp_path, monkeypatch):
 
     monkeypatch.setattr(emp, "landscape", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        landscapes.compute_landscape(pend, SPEC, partial_path=partial, **SETTINGS)
-    values, done = np.load(partial)["values"], np.load(partial)["done"]
-    assert done.sum() == 16 and np.isfinite(values[done]).all()
+        landscapes.compute_landscape(pend, SPEC, store_path=store, **SETTINGS)
+    values = xr.open_zarr(store, consolidated=False)["empowerment"].values
+    assert np.isfinite(values).sum() == 12 and np.isfinite(values[:2]).all()  # blocks of one row of 6
 
-    calls["n"] = -100  # no more interruptions; count the chunks actually computed
-    resumed = landscapes.compute_landscape(pend, SPEC, partial_path=partial, **SETTINGS)["empowerment"].values
-    assert calls["n"] == -100 + 6 - 2  # 42 states in chunks of 8: 6 chunks, 2 already done
+    calls["n"] = -100  # no more interruptions; count the blocks actually computed
+    resumed = landscapes.compute_landscape(pend, SPEC, store_path=store, **SETTINGS)["empowerment"].values
+    assert calls["n"] == -100 + 7 - 2  # 7 rows, one block each, 2 already done
     np.testing.assert_array_equal(resumed, fresh)
 
 
-def test_partial_with_other_settings_is_ignored(tmp_path):
+def test_store_of_other_settings_is_ignored(tmp_path):
     pend = systems.pendulum()
-    partial = tmp_path / ".partial.npz"
-    outputs.save_partial(partial, "other run", np.zeros(42), np.ones(42, bool))
-    out = landscapes.compute_landscape(pend, SPEC, partial_path=partial, **SETTINGS)["empowerment"].values
-    assert np.all(out > 0)
+    path = tmp_path / landscapes.STORE
+    plan = landscapes._plan(pend, SPEC, **SETTINGS)
+    template = landscapes._template(plan, SPEC)
+    other = landscapes.landscape_store.LandscapeStore(path, "empowerment", template["empowerment"].dims, plan.grid,
+                                                      plan.rows)
+    other.create(template, "other run")
+    for i in range(len(other.blocks)):
+        other.write_block(i, np.zeros(other.block_states(i)))
+    out = landscapes.compute_landscape(pend, SPEC, store_path=path, note=lambda m: None, **SETTINGS)
+    assert np.all(out["empowerment"].values > 0) and out.attrs["resumed_chunks"] == 0
 
 
 def test_same_command_and_seed_same_numbers(tmp_path):

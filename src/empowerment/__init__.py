@@ -15,7 +15,7 @@ Quick start::
 
 from importlib import metadata as _metadata
 
-from . import systems
+from . import distributed, sharding, systems
 from ._checks import EmpowermentError, NonFiniteDynamicsError
 from .capacity import (
     WaterFilling,
@@ -62,10 +62,10 @@ __all__ = [
     "BlackBoxSystem", "ChannelCheck", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",
     "MEASURES", "MeasureSpec", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
     "channel_gains", "check_window", "closed_loop_stability", "controlled_lyapunov", "controlled_lyapunov_spectrum",
-    "discrete_map", "discretize", "empowerment", "euler_step", "final_state_gramians",
+    "discrete_map", "discretize", "distributed", "empowerment", "euler_step", "final_state_gramians",
     "final_state_response", "finite_difference_jacobian", "from_script_units", "gaussian_channel_capacity",
     "generalized_empowerment", "information_matrix", "kicked_cef", "landscape", "linearize",
     "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory", "nonlinear_channel",
-    "observed_noise_covariance", "relative_gap_function", "rk4_step", "sensitivity_matrix", "Stability", "stability_sweep", "state_grid",
+    "observed_noise_covariance", "relative_gap_function", "rk4_step", "sensitivity_matrix", "sharding", "Stability", "stability_sweep", "state_grid",
     "step_jacobians", "systems", "to_units", "use_cpu_cores", "water_filling", "whitened_gains",
 ]

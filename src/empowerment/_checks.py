@@ -123,6 +123,24 @@ def fits_in_memory(name: str, value, nbytes: int, share: float = 0.5) -> None:
                                f"{share:.0%} of the {free / 2**30:.3g} GiB available; choose a coarser {name}")
 
 
+def fits_on_disk(name: str, value, nbytes: int, folder) -> None:
+    """Refuse `value` of parameter `name` when its output (`nbytes`, uncompressed) would not fit
+    in the free space of the file system that holds `folder` (or its nearest existing parent)."""
+    import shutil
+    from pathlib import Path
+
+    where = Path(folder).absolute()
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    try:
+        free = shutil.disk_usage(where).free
+    except OSError:
+        return
+    if nbytes > free:
+        raise EmpowermentError(f"{name} {value} needs about {nbytes / 2**30:.3g} GiB on disk for its values, more than "
+                               f"the {free / 2**30:.3g} GiB free under {where}; choose a coarser {name}")
+
+
 def steps_from_seconds(name: str, seconds, dt: float) -> int:
     """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio and more
     than `MAX_STEPS` steps."""

@@ -424,26 +424,24 @@ def _format_stability(r: dict) -> str:
             f"{r['open_loop_spectral_radius']:.6f}; gain da/dx = [{gain}]")
 
 
-def _grid(text: str) -> tuple[int, int]:
+def _grid(text: str) -> tuple[int, ...]:
     parts = text.lower().replace("×", "x").replace(",", "x").split("x")
     try:
         sizes = tuple(int(p) for p in parts)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a grid like 201x201, got {text!r}") from None
-    if len(sizes) == 1:
-        sizes = sizes * 2
-    if len(sizes) != 2 or min(sizes) < 2:
-        raise argparse.ArgumentTypeError(f"expected two sizes >= 2 like 201x201, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a grid like 201x201 or 41x41x41x41, got {text!r}") from None
+    if min(sizes) < 2:
+        raise argparse.ArgumentTypeError(f"expected sizes >= 2 like 201x201 or 41x41x41x41, got {text!r}")
     return sizes
 
 
-def _pair(text: str) -> tuple[int, int]:
+def _pair(text: str) -> tuple[int, ...]:
     try:
         vals = tuple(int(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected two state indices like 0,1, got {text!r}") from None
-    if len(vals) != 2:
-        raise argparse.ArgumentTypeError(f"expected two state indices like 0,1, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected two or more state indices like 0,1, got {text!r}") from None
+    if len(vals) < 2:
+        raise argparse.ArgumentTypeError(f"expected two or more state indices like 0,1 or 0,1,2,3, got {text!r}")
     return vals
 
 
@@ -454,31 +452,39 @@ def cmd_landscape(args) -> dict:
     from .systems._base import BlackBoxSystem
 
     system = load_system(args.system, args.frame_skip)
+    axes = args.slice
+    if args.grid is None:
+        grid = (201, 201) if len(axes) == 2 else (41,) * len(axes)
+    else:
+        grid = args.grid * len(axes) if len(args.grid) == 1 else args.grid
+    if len(grid) != len(axes):
+        raise UsageError(f"--grid gives {len(grid)} sizes for the {len(axes)} axes of --slice "
+                         f"{','.join(map(str, axes))}; give one size per axis (e.g. {'x'.join(['41'] * len(axes))})")
     ranges = None
     if args.range is not None:
-        if len(args.range) != 4:
-            raise UsageError(f"--range needs four values lo1,hi1,lo2,hi2, got {len(args.range)}")
-        ranges = (args.range[:2], args.range[2:])
+        if len(args.range) != 2 * len(axes):
+            raise UsageError(f"--range needs {2 * len(axes)} values lo,hi for each of the {len(axes)} axes, got "
+                             f"{len(args.range)}")
+        ranges = [args.range[2 * k:2 * k + 2] for k in range(len(axes))]
     spec = _spec(args, system)
-    model = spec.model(system)
     # Everything that can be refused is refused before the grid is computed.
-    n1, n2 = args.grid
-    _checks.fits_in_memory("--grid", f"{n1}x{n2}", n1 * n2 * (model.state_dim + 3) * 8)
     if args.trajectory > 0:
         if isinstance(system, BlackBoxSystem):
             raise UsageError("--trajectory overlays a JAX episode of a built-in system; for a black box run the "
                              "controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
+        if len(axes) != 2:
+            raise UsageError(f"--trajectory is drawn on a 2-D landscape; --slice names {len(axes)} axes")
         landscape_files.require_task(system, "--trajectory (an episode from the task's start)")
         _checks.steps_from_seconds("--trajectory", args.trajectory, 0.01)
     return landscape_files.run_landscape(
         system, args.out, spec, force=args.force, progress=not args.no_progress and _VERBOSITY["level"] >= 0,
-        trajectory_s=args.trajectory, seed=args.seed, axes=args.slice, ranges=ranges, grid=args.grid,
+        trajectory_s=args.trajectory, seed=args.seed, axes=axes, ranges=ranges, grid=grid,
         base_state=args.base, chunk_size=args.chunk, inputs=input_files(args.system), wait=args.wait, note=note)
 
 
 def _format_landscape(r: dict) -> str:
     at = ", ".join(f"{k}={v:.3g}" for k, v in r["argmax"].items())
-    return (f"{r['measure']} landscape of {r['system']} on {r['grid'][0]}x{r['grid'][1]}: "
+    return (f"{r['measure']} landscape of {r['system']} on {'x'.join(map(str, r['grid']))}: "
             f"max {r['max']:.4g} {r['units']} at ({at}), min {r['min']:.4g} {r['units']} "
             f"[{r['wall_s']:.1f} s]; wrote {', '.join(r['files'])}"
             + (f" ({r['resumed_chunks']} of {r['chunks']} chunks resumed)" if r.get("resumed_chunks") else "")
@@ -655,15 +661,21 @@ def _options() -> dict[str, list[Option]]:
         "landscape": [
             Option("system", system_help + " (or gym:ENV, its matching model)", kind="positional", metavar="SYSTEM"),
             *_measure_options("Δt [s] (default 0.001 for continuous systems)"),
-            Option("grid", "points per axis, e.g. 201x201 (default)", _grid, (201, 201)),
-            Option("slice", "the two state indices spanned (default 0,1)", _pair, (0, 1)),
-            Option("range", "lo1,hi1,lo2,hi2 in state units (default ±π rad, ±8 rad/s, ±2 m, ±4 m/s); "
+            Option("grid", "points per axis, one size per --slice axis (e.g. 41x41x41x41) or one size for all "
+                           "(default 201x201; 41 per axis for three or more)", _grid),
+            Option("slice", "the state indices spanned, two or more (default 0,1; 0,1,2,3 for the whole state "
+                            "of a 4-D system)", _pair, (0, 1)),
+            Option("range", "lo,hi per axis in state units (default ±π rad, ±8 rad/s, ±2 m, ±4 m/s); "
                             "write --range=-1,1,-4,4", _floats),
             Option("base", "the other state components (default 0)", _floats),
             Option("trajectory", "overlay an episode of the system's default controller from its task's start "
                                  "(default: none)", _nonnegative, 0.0, metavar="SECONDS"),
             Option("seed", "seed of the overlaid episode, in [0, 2^32-1] (default 0)", _seed, 0),
-            Option("chunk", "states per compiled call and per saved chunk", _positive_int, 2048),
+            Option("chunk", "about how many states per block: whole rows of the first axis, one compiled call "
+                            "per process and one write to the store", _positive_int, 16384),
+            Option("processes", "run as N local processes on JAX's distributed runtime, the cores shared out "
+                                "(default 1; under SLURM or with EMPOWERMENT_COORDINATOR set, the processes come "
+                                "from there)", _positive_int, 1, metavar="N"),
             Option("no-progress", "no progress bar on stderr", kind="flag", default=False),
             Option("out", "output folder", _folder, required=True, metavar="DIR"),
             Option("wait", "if another run holds the output folder, wait for it instead of stopping", kind="flag",
@@ -729,16 +741,19 @@ COMMANDS = {
                                 "empowerment stability double-pendulum --rule parabola --json",
                                 "empowerment stability double-pendulum --sweep horizon=0.5,1,2 --sweep lookahead=0.1,0.4",
                                 "empowerment stability cart-pole --measure empowerment --rule plan"]),
-    "landscape": dict(run=cmd_landscape, fmt=_format_landscape, help="a measure over a 2-D grid of states (netCDF + figure)",
+    "landscape": dict(run=cmd_landscape, fmt=_format_landscape, help="a measure over a grid of states, 2-D or more (zarr, netCDF + figure)",
                       description="Compute a measure over a 2-D grid of states, or a 2-D slice through a larger state "
                                   "with the other components at --base (default 0), as in the paper's Fig. 4. Writes "
-                                  "DIR/landscape.nc (labelled netCDF), DIR/landscape.png and DIR/landscape.pdf. "
-                                  "Finished chunks are kept in DIR/.partial.npz: an interrupted run, rerun with the "
-                                  "same command, resumes from them.",
+                                  "DIR/landscape.zarr (blocks written as they finish), DIR/landscape.nc (labelled "
+                                  "netCDF, where it fits in memory), DIR/landscape.png and DIR/landscape.pdf (with "
+                                  "three or more axes: each pair of axes' maximum over the others). An interrupted "
+                                  "run, rerun with the same command and any --processes, resumes from the store.",
                       examples=["empowerment landscape pendulum --grid 201x201 --out runs/pend",
                                 "empowerment landscape pendulum --measure kicked-cef --dt 0.1 --power 40 "
                                 "--process-noise 1 --trajectory 20 --out runs/cef",
                                 "empowerment landscape double-pendulum --slice 0,1 --grid 101x101 --dt 0.1 --out runs/dp01",
+                                "empowerment landscape double-pendulum --slice 0,1,2,3 --grid 41x41x41x41 --dt 0.1 "
+                                "--power 40 --processes 2 --out runs/dp4",
                                 "empowerment landscape pendulum --range=-1,1,-4,4 --grid 51x51 --out runs/zoom --force",
                                 "empowerment landscape mujoco:pendulum --frame-skip 10 --grid 21x21 --out runs/mj"]),
     "reproduce": dict(run=cmd_reproduce, fmt=_format_reproduce, help="regenerate the paper's figures and a report",
@@ -933,9 +948,16 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from . import distributed
     from .devices import use_cpu_cores
 
-    use_cpu_cores()
+    try:
+        in_group = distributed.initialize()  # one of several processes (launched, SLURM): joins them
+    except Exception as exc:
+        print(f"empowerment: error: cannot join the distributed run: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_RUNTIME
+    if not in_group:
+        use_cpu_cores()
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -955,6 +977,9 @@ def main(argv: list[str] | None = None) -> int:
         print("empowerment: error: --quiet and --verbose exclude each other", file=sys.stderr)
         return EXIT_USAGE
     start = time.perf_counter()
+    if getattr(args, "processes", 1) > 1 and not in_group:
+        # Launch N copies of this command line; they join one another (distributed.initialize).
+        return distributed.launch(argv, args.processes)
     try:
         result = args.run(args)
     except OutputWriteError as exc:  # the file system refused a write (full, read-only, no permission)
@@ -962,7 +987,8 @@ def main(argv: list[str] | None = None) -> int:
               "outputs", file=sys.stderr)
         return EXIT_RUNTIME
     except (UsageError, EmpowermentError) as exc:
-        print(f"empowerment {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        if jax.process_index() == 0:  # in a distributed run every process has the same input: one reports
+            print(f"empowerment {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:  # the file system refused a read or a write: not the user's input
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
@@ -992,6 +1018,8 @@ def main(argv: list[str] | None = None) -> int:
              f"wall {time.perf_counter() - start:.2f} s", level=1)
         if "settings" in result:
             note(f"{args.command}: settings {json.dumps(result['settings'], default=str)}", level=1)
+    if jax.process_index() != 0:  # the other processes of a distributed run: process 0 reports
+        return 0
     if args.json:
         print(json.dumps(result, indent=2))
     else:

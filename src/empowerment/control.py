@@ -39,6 +39,7 @@ from .controller import (
     select,
     summarize,
 )
+from . import sharding
 from .devices import devices_for
 from .discretize import discretize
 from .host_control import run_host_episode
@@ -228,9 +229,9 @@ def run_episode(system: ControlSystem, x0: ArrayLike | None = None, controller: 
 
 
 def run_episodes(system: ControlSystem, x0s: ArrayLike, seeds: ArrayLike, controller: Controller | None = None,
-                 duration: float = 30.0) -> Episode:
-    """Many episodes of `system` in one compiled call (vmapped), split over the devices
-    `devices.devices_for` allows.
+                 duration: float = 30.0, *, across_processes: bool = False) -> Episode:
+    """Many episodes of `system` in one compiled SPMD call (vmapped), sharded over the devices
+    `devices.devices_for` allows (`sharding.map_rows`).
 
     **Arguments:**
 
@@ -239,6 +240,9 @@ def run_episodes(system: ControlSystem, x0s: ArrayLike, seeds: ArrayLike, contro
     - `seeds`: one integer seed in [0, 2³² − 1] per episode, (k,).
     - `controller`: the `Controller` (default: `default_controller(system)`).
     - `duration`: each episode's length [s] (default 30).
+    - `across_processes`: under JAX's distributed runtime, shard over the devices of every
+      process (`sharding.global_mesh`): each process passes its own starts and seeds (as many
+      in every process) and gets its own episodes (default False: this process's devices).
 
     **Returns:** an `Episode` whose arrays have a leading axis of k: times (k, n+1) [s],
     states (k, n+1, d_x), actions (k, n, d_a), scores (k, n) [nats]."""
@@ -257,14 +261,10 @@ def run_episodes(system: ControlSystem, x0s: ArrayLike, seeds: ArrayLike, contro
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
     _check_catch(system, controller)
     devices = _episode_devices(system, controller, n)
-    parts = np.array_split(np.arange(x0s.shape[0]), min(len(devices), x0s.shape[0]))
-    # Slice on the host: indexing a device array would queue behind the first device's work.
-    x0s_host, keys_host = np.asarray(x0s), np.asarray(keys)
-    outs = [_episodes_jit(system, jax.device_put(x0s_host[idx], dev), jax.device_put(keys_host[idx], dev),
-                          controller=controller, n=n) for idx, dev in zip(parts, devices)]
-    if len(outs) == 1:
-        return outs[0]
-    return jax.tree_util.tree_map(lambda *leaves: jnp.concatenate([np.asarray(v) for v in leaves]), *outs)
+    mesh = sharding.global_mesh(per_process=len(devices)) if across_processes else sharding.local_mesh(devices)
+    # One SPMD program over the mesh (sharding.map_rows); the system is shared, not batched.
+    return sharding.map_rows(_episode, [np.asarray(x0s), np.asarray(keys)], mesh, shared=(system,),
+                             controller=controller, n=n)
 
 
 def _episode_devices(system, controller, n) -> list:

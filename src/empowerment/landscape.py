@@ -2,7 +2,8 @@ r"""A measure over many states: grids, slices, batching over devices.
 
 `landscape(fn, states)` evaluates a one-state function (e.g.
 `lambda x: emp.empowerment(sys, x, T_e=500)`) on an array of states of shape (..., d_x) in
-one compiled, vmapped call per chunk, spread over the devices `devices.devices_for` allows.
+one compiled, vmapped SPMD call per chunk, sharded over a mesh of the devices
+`devices.devices_for` allows (`sharding.map_rows`).
 On CPU, JAX sees one device unless asked for more before it starts: the CLI and the benchmarks
 call `devices.use_cpu_cores()` for one per core.
 """
@@ -18,6 +19,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, step_count
+from . import sharding
 from .devices import devices_for
 
 
@@ -57,24 +59,34 @@ def state_grid(axes: Mapping[int, ArrayLike], base_state: ArrayLike) -> np.ndarr
 
 @functools.lru_cache(maxsize=64)
 def _batched(fn):
-    # One compiled program per function object: calling `landscape` again with the same `fn`
-    # costs no tracing or compilation.
+    # The batched program as `devices_for` inspects it (lowered, never run).
     return jax.jit(jax.vmap(fn))
 
 
 @functools.lru_cache(maxsize=64)
-def _devices(batched, state_dim: int, dtype) -> tuple:
-    return tuple(devices_for(batched, np.zeros((2, state_dim), dtype)))
+def _devices(fn, state_dim: int, dtype) -> tuple:
+    return tuple(devices_for(_batched(fn), np.zeros((2, state_dim), dtype)))
+
+
+def default_mesh(fn: Callable, state_dim: int, *, across_processes: bool = False):
+    """The mesh `landscape` runs `fn` on: this process's devices that `devices.devices_for`
+    allows (all, or the first alone when `fn` calls LAPACK); `across_processes=True` takes as
+    many devices of every process (`sharding.global_mesh`)."""
+    devices = _devices(fn, state_dim, jnp.result_type(float))
+    if across_processes:
+        return sharding.global_mesh(per_process=len(devices))
+    return sharding.local_mesh(devices)
 
 
 def landscape(fn: Callable[[jax.Array], ArrayLike], states: ArrayLike, *, chunk_size: int = 65536,
               devices: Sequence[jax.Device] | None = None, progress: Callable[[int, int], None] | None = None,
-              host: bool = False) -> np.ndarray:
+              host: bool = False, mesh: "jax.sharding.Mesh | None" = None) -> np.ndarray:
     """Evaluate `fn` (one state → scalar) on `states` of shape (..., d_x); returns (...).
 
-    States are flattened, cut into chunks of at most `chunk_size`, and each chunk is split
-    evenly over `devices` (default: `devices.devices_for`, all local devices, or one when
-    `fn` calls LAPACK) and run asynchronously.
+    States are flattened and cut into chunks of at most `chunk_size`; each chunk is one global
+    array sharded over the mesh's devices and evaluated by one compiled SPMD program
+    (`sharding.map_rows`). The default mesh is `default_mesh`: this process's devices, or the
+    first alone when `fn` calls LAPACK (`devices.devices_for`).
     `progress(done, total)` is called after each chunk. A non-finite value is re-evaluated
     eagerly at its state, so the error says which state and why.
 
@@ -89,11 +101,14 @@ def landscape(fn: Callable[[jax.Array], ArrayLike], states: ArrayLike, *, chunk_
       the same function object across calls to reuse its compiled program.
     - `states`: an array of states, shape (..., d_x).
     - `chunk_size`: the most states per compiled call (default 65536).
-    - `devices`: the devices to split each chunk over; `None` (default) for
-      `devices.devices_for`.
+    - `devices`: the local devices to shard each chunk over; `None` (default) for
+      `default_mesh`.
     - `progress`: `None` (default) or a callback `progress(done, total)` (numbers of states).
     - `host`: evaluate `fn` eagerly, one state at a time, on the host (default `False`);
-      `chunk_size` and `devices` are then unused.
+      `chunk_size`, `devices` and `mesh` are then unused.
+    - `mesh`: a 1-D `jax.sharding.Mesh` to shard over instead of `devices` (e.g.
+      `sharding.global_mesh()` under the distributed runtime: each process then passes its own
+      states and gets their values).
 
     **Returns:** a NumPy float array of shape (...), one value per state; raises
     `EmpowermentError` if any value is not finite.
@@ -113,17 +128,13 @@ def landscape(fn: Callable[[jax.Array], ArrayLike], states: ArrayLike, *, chunk_
     flat = states.reshape(-1, states.shape[-1])
     if host:
         return _landscape_host(fn, flat, progress).reshape(shape)
-    batched = _batched(fn)
-    if devices is None:
-        devices = _devices(batched, flat.shape[-1], jnp.result_type(float))
-    devices = list(devices)
+    if mesh is None:
+        mesh = default_mesh(fn, flat.shape[-1]) if devices is None else sharding.local_mesh(devices)
     out = np.empty(flat.shape[0])
     total = flat.shape[0]
     for start in range(0, total, chunk_size):
         chunk = flat[start:start + chunk_size]
-        parts = np.array_split(chunk, min(len(devices), len(chunk)))
-        futures = [batched(jax.device_put(p, dev)) for p, dev in zip(parts, devices)]
-        out[start:start + len(chunk)] = np.concatenate([np.asarray(f) for f in futures])
+        out[start:start + len(chunk)] = sharding.map_rows(fn, [chunk], mesh)
         if progress is not None:
             progress(start + len(chunk), total)
     bad = np.flatnonzero(~np.isfinite(out))

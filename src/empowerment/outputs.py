@@ -80,7 +80,7 @@ def require(module: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise EmpowermentError(f"{module} is needed for figures and netCDF output; "
+        raise EmpowermentError(f"{module} is needed for figures, netCDF and zarr output; "
                                "install it with: pip install 'empowerment[plots]'") from None
 
 

@@ -156,6 +156,61 @@ def landscape_figure(ds, *, trajectories=(), title: str | None = None, ax=None):
 
 
 @_styled
+def landscape_pairs_figure(ds, pair_maxima=None, *, title: str | None = None):
+    """A landscape of three or more dimensions as a lower-triangular matrix of 2-D panels: for
+    each pair of axes (i, j), the maximum of the measure over all the other axes (so a panel
+    shows, at each (x_i, x_j), the best value reachable by the remaining coordinates), on one
+    colour scale.
+
+    **Arguments:** `ds` the N-D Dataset (from `compute_landscape`); `pair_maxima`
+    `{(i, j): array (n_i, n_j)}` computed elsewhere (e.g. `LandscapeStore.summary()`, in one
+    pass over a store too large for memory), or None to compute them from `ds`; `title`
+    (default: measure, system, t_e, Δt, P).
+
+    **Returns:** the figure."""
+    name = next(iter(ds.data_vars))
+    dims = list(ds[name].dims)
+    n = len(dims)
+    if pair_maxima is None:
+        values = np.asarray(ds[name].values)
+        pair_maxima = {(i, j): values.max(axis=tuple(a for a in range(n) if a not in (i, j)))
+                       for i in range(n) for j in range(i + 1, n)}
+    lo = min(float(np.min(v)) for v in pair_maxima.values())
+    hi = max(float(np.max(v)) for v in pair_maxima.values())
+    fig, axes = subplots(n - 1, n - 1, figsize=(2.3 * (n - 1) + 1.2, 2.2 * (n - 1) + 0.6), squeeze=False)
+    mesh = None
+    for row in range(n - 1):
+        for col in range(n - 1):
+            ax = axes[row][col]
+            i, j = col, row + 1
+            if i >= j:
+                ax.set_axis_off()
+                continue
+            X, Y = ds[dims[i]].values, ds[dims[j]].values
+            mesh = ax.pcolormesh(X, Y, np.asarray(pair_maxima[(i, j)]).T, shading="auto", vmin=lo, vmax=hi,
+                                 rasterized=True)
+            if row == n - 2:
+                ax.set_xlabel(axis_label(dims[i], ds[dims[i]].attrs.get("units", "")), fontsize=8)
+            else:
+                ax.tick_params(labelbottom=False)
+            if col == 0:
+                ax.set_ylabel(axis_label(dims[j], ds[dims[j]].attrs.get("units", "")), fontsize=8)
+            else:
+                ax.tick_params(labelleft=False)
+            ax.tick_params(labelsize=7)
+    if title is None:
+        title = (f"{MEASURE_LABELS.get(ds.attrs['measure'], ds.attrs['measure'])} of {ds.attrs['system']} on "
+                 f"{'×'.join(str(ds.sizes[d]) for d in dims)} states, $t_e$ = {float(ds.attrs['horizon_s']):g} s, "
+                 f"$\\Delta t$ = {float(ds.attrs['dt_s']):g} s, P = {float(ds.attrs['power']):g}\n"
+                 "each panel: maximum over the other coordinates")
+    fig.suptitle(title, fontsize=9)
+    cb = fig.colorbar(mesh, ax=[a for r in axes for a in r], shrink=0.8)
+    cb.set_label(measure_label(ds.attrs.get("measure", name),
+                               ds[name].attrs.get("information_unit", ds[name].attrs.get("units", ""))))
+    return fig
+
+
+@_styled
 def trace_axes(axes, episode, system, *, label: str | None = None, color=None, score_units: str = "nats"):
     """State (angles wrapped), action and score over time on three axes."""
     t = np.asarray(episode.times)

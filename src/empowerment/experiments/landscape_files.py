@@ -27,12 +27,15 @@ from .._checks import EmpowermentError
 from ..measure_spec import MeasureSpec
 from ..progress import Progress
 from ..systems import BlackBoxSystem, require_task
+from . import landscape_store
 
 #: Default half-widths of a landscape axis by the unit of its state component.
 DEFAULT_RANGES = {"rad": (-math.pi, math.pi), "rad/s": (-8.0, 8.0), "m": (-2.0, 2.0), "m/s": (-4.0, 4.0)}
 
-PARTIAL = ".partial.npz"
+STORE = "landscape.zarr"
 LANDSCAPE_FILES = ("landscape.nc", "landscape.png", "landscape.pdf")
+#: Default states per block (one compiled call per process, one zarr region write).
+BLOCK_STATES = 16384
 
 
 def default_range(unit: str) -> tuple[float, float]:
@@ -41,7 +44,8 @@ def default_range(unit: str) -> tuple[float, float]:
 
 @dataclasses.dataclass
 class _Plan:
-    """A landscape's settings, checked, with the states to evaluate and the resume key."""
+    """A landscape's settings, checked, with the grid's coordinates and the resume key; the
+    states themselves are made one block at a time (`states`), never all at once."""
 
     fn: Callable
     dsys: object
@@ -50,38 +54,52 @@ class _Plan:
     grid: tuple
     base: np.ndarray
     coords: list
-    flat: np.ndarray
-    chunk_size: int
+    rows: int
     host: bool
     params: str
     key: str
 
+    @property
+    def total(self) -> int:
+        return math.prod(self.grid)
+
+    def states(self, r0: int, r1: int) -> np.ndarray:
+        """The states of rows [r0, r1) of the first grid axis, (n, d_x) in C order of the grid."""
+        import empowerment as emp
+
+        axes = {self.axes[0]: self.coords[0][r0:r1], **{a: c for a, c in zip(self.axes[1:], self.coords[1:])}}
+        return emp.state_grid(axes, self.base).reshape(-1, self.base.size)
+
 
 def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201), base_state=None,
-          chunk_size: int = 2048, inputs: Sequence = ()) -> _Plan:
-    import empowerment as emp
-
+          chunk_size: int = BLOCK_STATES, inputs: Sequence = ()) -> _Plan:
     fn, dsys, settings = spec.bind(system), spec.model(system), spec.settings(system)
     d = dsys.state_dim
     axes = tuple(int(i) for i in axes)
-    if len(axes) != 2 or axes[0] == axes[1] or not all(0 <= i < d for i in axes):
-        raise EmpowermentError(f"slice must name two different state indices in [0, {d}) "
+    if len(axes) < 2 or len(set(axes)) != len(axes) or not all(0 <= i < d for i in axes):
+        raise EmpowermentError(f"slice must name two or more different state indices in [0, {d}) "
                                f"({', '.join(dsys.state_names)}), got {axes}")
     grid = tuple(int(n) for n in grid)
-    if len(grid) != 2 or min(grid) < 2:
-        raise EmpowermentError(f"grid must be two sizes >= 2 (e.g. 201x201), got {grid}")
+    if len(grid) == 1:
+        grid = grid * len(axes)
+    if len(grid) != len(axes) or min(grid) < 2:
+        raise EmpowermentError(f"grid must give one size >= 2 per sliced axis ({len(axes)} here, e.g. "
+                               f"{'x'.join(['41'] * len(axes))}), got {grid}")
     if ranges is None:
         ranges = [default_range(dsys.state_units[i]) for i in axes]
     ranges = [tuple(float(v) for v in r) for r in ranges]
-    if len(ranges) != 2 or any(len(r) != 2 or not r[0] < r[1] for r in ranges):
-        raise EmpowermentError(f"range must be lo1,hi1,lo2,hi2 with lo < hi, got {ranges}")
+    if len(ranges) != len(axes) or any(len(r) != 2 or not r[0] < r[1] for r in ranges):
+        raise EmpowermentError(f"range must be lo,hi for each of the {len(axes)} sliced axes with lo < hi, "
+                               f"got {ranges}")
     base = np.zeros(d) if base_state is None else np.asarray(base_state, dtype=float)
     if base.shape != (d,):
         raise EmpowermentError(f"base state needs {d} values, got {base.size}")
     coords = [np.linspace(lo, hi, n) for (lo, hi), n in zip(ranges, grid)]
-    states = emp.state_grid({axes[0]: coords[0], axes[1]: coords[1]}, base)
-    flat = states.reshape(-1, d)
-    chunk_size = min(_checks.step_count("chunk_size", chunk_size, 1), flat.shape[0])
+    chunk_size = _checks.step_count("chunk_size", chunk_size, 1)
+    rows = landscape_store.block_rows(grid, chunk_size)
+    per_block = rows * math.prod(grid[1:])
+    # A block's states, values and the program's work arrays (a few dozen numbers per state).
+    _checks.fits_in_memory("grid", "x".join(map(str, grid)) + " (one block of rows)", per_block * (d + 64) * 8)
 
     host = isinstance(dsys, BlackBoxSystem)  # stepped on the host: one state at a time
     params = repr(dsys.params) if not host else dsys.description
@@ -91,113 +109,166 @@ def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201
     key = json.dumps({"system": dsys.name, "params": params,
                       "params_sha256": None if host else outputs.tree_sha256(dsys.params),
                       "settings": settings, "axes": axes, "ranges": ranges, "grid": grid,
-                      "base": base.tolist(), "chunk": chunk_size,
+                      "base": base.tolist(), "block_rows": rows,
                       "content": outputs.content_fingerprint(system, inputs)}, sort_keys=True)
-    return _Plan(fn, dsys, settings, axes, grid, base, coords, flat, chunk_size, host, params, key)
+    return _Plan(fn, dsys, settings, axes, grid, base, coords, rows, host, params, key)
 
 
-def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[int, int] = (0, 1),
-                      ranges=None, grid: tuple[int, int] = (201, 201), base_state=None,
-                      chunk_size: int = 2048, partial_path=None,
+def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[int, ...] = (0, 1),
+                      ranges=None, grid: tuple[int, ...] = (201, 201), base_state=None,
+                      chunk_size: int = BLOCK_STATES, store_path=None,
                       progress: Callable[[int, int], None] | None = None, inputs: Sequence = (),
                       note: Callable[[str], None] | None = None):
-    """The measure `spec` of `system` over a 2-D grid of states, as an `xarray.Dataset`.
+    """The measure `spec` of `system` over a grid of states (2-D or more), as an `xarray.Dataset`.
 
     **Arguments:** `spec` the `MeasureSpec` (measure, horizon t_e [s], `dt` — None: 1 ms for
     a continuous system, a discrete system's own step —, power, noises, observation, units);
-    `axes` the two state indices spanned (the other components are taken from `base_state`,
-    default zeros: a slice as in the paper's Fig. 4); `ranges` ((lo, hi), (lo, hi)) in the
-    state's units (default by unit: ±π rad, ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis;
-    `chunk_size` states per compiled call; `partial_path` a file where finished chunks are
-    kept (a rerun with the same settings and inputs resumes from it); `progress(done, total)`
-    after each chunk (states finished so far, resumed ones included); `inputs` files the
-    system was made from (a model's `.py` source, an MJCF file and the files it includes):
-    their contents enter the resume key, so an edited file is never resumed from; `note`
-    receives one-line notes (default: stderr).
+    `axes` the state indices spanned, two or more (the other components are taken from
+    `base_state`, default zeros: a slice as in the paper's Fig. 4; every index for the full
+    state space); `ranges` one (lo, hi) per axis in the state's units (default by unit: ±π rad,
+    ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis (one number: the same for every axis);
+    `chunk_size` about how many states make a block (whole rows of the first axis: one compiled
+    call per process and one region write); `store_path` a zarr store
+    (`landscape_store.LandscapeStore`) that receives each block as it finishes, from which a
+    rerun with the same settings and inputs resumes, with any number of processes (None: in
+    memory only); `progress(done, total)` after each block (states finished so far, resumed
+    ones included); `inputs` files the system was made from (a model's `.py` source, an MJCF
+    file and the files it includes): their contents enter the resume key, so an edited file is
+    never resumed from; `note` receives one-line notes (default: stderr).
 
-    A resume file is checked before use (same key, shapes and dtypes, finite where done);
-    one that fails is ignored with a note. Resumed chunks are announced — by
-    `progress.resume(done, total, message)` when the progress object has it (`progress.Progress`
-    does, and then estimates the time left from new work only), else through `note` — and
-    counted in `ds.attrs["resumed_chunks"]` (of `ds.attrs["chunks"]`).
+    **Processes.** Under JAX's distributed runtime (`empowerment.distributed.initialize`) every
+    process calls this with the same arguments and a shared `store_path`: the blocks are shared
+    out, each process evaluates its own on its devices (one SPMD program over
+    `sharding.global_mesh`) and writes them; process 0 makes the store. All return the dataset.
+
+    A store made for another key (or damaged) is replaced, with a note. Resumed blocks are
+    announced — by `progress.resume(done, total, message)` when the progress object has it
+    (`progress.Progress` does, and then estimates the time left from new work only), else
+    through `note` — and counted in `ds.attrs["resumed_chunks"]` (of `ds.attrs["chunks"]`).
+
+    **Returns:** the Dataset: in memory without a store; with one, read lazily from it (values
+    load on access).
 
     A `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`) keeps its own step (`dt` must
     be None or equal it) and is evaluated on the host one state at a time (`landscape(...,
-    host=True)`), with progress within each chunk; its grid spans its own state coordinates.
+    host=True)`), with progress within each block; its grid spans its own state coordinates.
     A MuJoCo black box's compiled model enters the key by content (with the files it includes).
     """
     plan = _plan(system, spec, axes=axes, ranges=ranges, grid=grid, base_state=base_state,
                  chunk_size=chunk_size, inputs=inputs)
-    return _compute(plan, spec, partial_path, progress, note)
+    ds, _ = _compute(plan, spec, store_path, progress, note)
+    return ds
 
 
-def _compute(plan: _Plan, spec: MeasureSpec, partial_path, progress, note):
+def _template(plan: _Plan, spec: MeasureSpec):
+    """The landscape's Dataset with every value NaN (a zero-stride broadcast: no memory)."""
     import empowerment as emp
 
     xr = outputs.require("xarray")
-    say = note or outputs.note_stderr
-    dsys, flat, chunk_size, host = plan.dsys, plan.flat, plan.chunk_size, plan.host
-    measure, units = spec.measure, spec.units
-    total = flat.shape[0]
-    starts = range(0, total, chunk_size)
-    values, done = np.full(total, np.nan), np.zeros(total, bool)
-    if partial_path is not None:
-        resumed = outputs.load_partial(partial_path, plan.key, (total,), note=say)
-        if resumed is not None:
-            values, done = resumed
-    resumed_chunks = sum(bool(done[lo:lo + chunk_size].all()) for lo in starts)
-    done_states = sum(min(chunk_size, total - lo) for lo in starts if done[lo:lo + chunk_size].all())
-    if resumed_chunks:
-        message = (f"resuming {resumed_chunks} of {len(starts)} chunks ({done_states} of {total} states) "
-                   f"from {partial_path}")
-        if hasattr(progress, "resume"):
-            progress.resume(done_states, total, message)
-        else:
-            say(message)
-        if progress is not None:
-            progress(done_states, total)
-    start = time.perf_counter()
-    for lo in starts:
-        hi = min(lo + chunk_size, total)
-        if done[lo:hi].all():
-            continue
-        chunk = flat[lo:hi]
-        if host:
-            inner = None if progress is None else (lambda k, n, b=done_states: progress(b + k, total))
-            values[lo:hi] = emp.landscape(plan.fn, chunk, host=True, progress=inner)
-        else:
-            if hi - lo < chunk_size:  # pad so every chunk has one shape: one compiled program
-                chunk = np.concatenate([chunk, np.repeat(chunk[-1:], chunk_size - (hi - lo), axis=0)])
-            values[lo:hi] = emp.landscape(plan.fn, chunk, chunk_size=chunk_size)[: hi - lo]
-        done[lo:hi] = True
-        done_states += hi - lo
-        if partial_path is not None:
-            outputs.save_partial(partial_path, plan.key, values, done)
-        if progress is not None and not host:  # the host path has reported its progress state by state
-            progress(done_states, total)
-    wall = time.perf_counter() - start
-
-    axes, grid, base, settings = plan.axes, plan.grid, plan.base, plan.settings
-    names = [dsys.state_names[i] for i in axes]
-    field = values.reshape(grid)
+    dsys, measure, units = plan.dsys, spec.measure, spec.units
+    names = [dsys.state_names[i] for i in plan.axes]
     ds = xr.Dataset(
-        {measure.replace("-", "_"): ((names[0], names[1]), field,
+        {measure.replace("-", "_"): (tuple(names), np.broadcast_to(np.nan, plan.grid),
                                      # CF: information is dimensionless ("1"); its unit is named apart.
                                      {"units": "1", "information_unit": units, "long_name": f"{measure} [{units}]",
                                       "measure": measure})},
         coords={n: (n, c, {"units": dsys.state_units[i] or "1", "state_index": i})
-                for n, c, i in zip(names, plan.coords, axes)},
+                for n, c, i in zip(names, plan.coords, plan.axes)},
     )
     ds.attrs.update({
         **outputs.cf_global_attributes(f"{measure} landscape of {dsys.name}"),
         "system": dsys.name, "measure": measure,
         "measure_units": units, "library": "empowerment", "library_version": emp.__version__,
         "state_names": ",".join(dsys.state_names), "state_units": ",".join(dsys.state_units),
-        "slice_axes": list(axes), "base_state": base.tolist(), "grid": list(grid),
-        "params": plan.params, "wall_s": wall, "chunks": len(starts), "resumed_chunks": resumed_chunks,
-        **outputs.flat_attributes({k: v for k, v in settings.items() if k not in ("measure", "units")}),
+        "slice_axes": list(plan.axes), "base_state": plan.base.tolist(), "grid": list(plan.grid),
+        "params": plan.params,
+        **outputs.flat_attributes({k: v for k, v in plan.settings.items() if k not in ("measure", "units")}),
     })
     return ds
+
+
+def _evaluator(plan: _Plan, processes: int):
+    """block rows (r0, r1) → their values: one compiled SPMD call over the mesh (every block
+    padded to the full block's states, so one program serves all), or the host loop."""
+    import empowerment as emp
+    from ..landscape import default_mesh
+
+    full = plan.rows * math.prod(plan.grid[1:])
+    mesh = None if plan.host else default_mesh(plan.fn, plan.base.size, across_processes=processes > 1)
+
+    def evaluate(r0, r1, inner=None):
+        states = plan.states(r0, r1)
+        if plan.host:
+            return emp.landscape(plan.fn, states, host=True, progress=inner)
+        n = states.shape[0]
+        if n < full:
+            states = np.concatenate([states, np.repeat(states[-1:], full - n, axis=0)])
+        return emp.landscape(plan.fn, states, chunk_size=full, mesh=mesh)[:n]
+
+    return evaluate
+
+
+def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note):
+    """Evaluate the plan's blocks into its store (created or resumed), this process's share;
+    returns (Dataset, store)."""
+    from .. import distributed
+
+    say = note or outputs.note_stderr
+    process, processes = distributed.process_index(), distributed.process_count()
+    template = _template(plan, spec)
+    name = next(iter(template.data_vars))
+    if store_path is None:
+        if processes > 1:
+            raise EmpowermentError("a landscape in several processes needs a store (store_path) to write to")
+        store = landscape_store.InMemoryStore(template, name, plan.rows)
+    else:
+        store = landscape_store.LandscapeStore(store_path, name, template[name].dims, plan.grid, plan.rows)
+        if process == 0 and store.key() != plan.key:
+            if store.path.exists():
+                say(f"{store.path} was made by another run (other settings, inputs or library version) or is "
+                    "damaged; starting afresh")
+            store.create(template, plan.key)
+        distributed.barrier("landscape-store-ready")
+    todo = store.todo()
+    distributed.barrier("landscape-todo-read")  # nobody writes before everyone has read what is done
+    blocks = store.blocks
+    total = plan.total
+    resumed_chunks = len(blocks) - len(todo)
+    done_states = total - sum(store.block_states(i) for i in todo)
+    if resumed_chunks and process == 0:
+        message = (f"resuming {resumed_chunks} of {len(blocks)} chunks ({done_states} of {total} states) "
+                   f"from {store_path}")
+        if hasattr(progress, "resume"):
+            progress.resume(done_states, total, message)
+        else:
+            say(message)
+        if progress is not None:
+            progress(done_states, total)
+    evaluate = _evaluator(plan, processes)
+    report = progress is not None and process == 0
+    counted = [done_states]
+
+    def on_block(i):
+        # Process 0 sees its own blocks; the others' progress is taken to match.
+        counted[0] = min(total, counted[0] + store.block_states(i) * processes)
+        if report and not plan.host:
+            progress(counted[0], total)
+
+    def run(i):
+        inner = None
+        if report and plan.host:
+            inner = lambda k, n, b=counted[0]: progress(b + k, total)  # noqa: E731
+        return evaluate(*blocks[i], inner)
+
+    start = time.perf_counter()
+    landscape_store.for_each_todo(store, todo, run, process, processes, on_block, lockstep=not plan.host)
+    distributed.barrier("landscape-blocks-written")
+    wall = time.perf_counter() - start
+    if report and counted[0] < total:
+        progress(total, total)
+    ds = store.dataset()
+    ds.attrs.update({"wall_s": wall, "chunks": len(blocks), "resumed_chunks": resumed_chunks})
+    return ds, store
 
 
 def field_name(ds) -> str:
@@ -215,38 +286,58 @@ def _dataset_key(ds, trajectories, title) -> str:
     return outputs.run_key({"landscape_dataset": attrs, "data": data, "trajectories": trajs, "title": title})
 
 
-def _write_files(ds, run: outputs.OutputSet, names, trajectories, title) -> list[Path]:
+def _fits_in_memory(ds, copies: int = 3) -> bool:
+    """Whether the dataset's values, `copies` times over (load, encode, write), take at most
+    half of the available memory."""
+    free = _checks.available_memory()
+    nbytes = sum(v.size * 8 for v in ds.data_vars.values())
+    return free is None or copies * nbytes <= 0.5 * free
+
+
+def _figure(ds, store, trajectories, title):
+    from .. import plotting
+
+    if ds[field_name(ds)].ndim == 2:
+        return plotting.landscape_figure(ds, trajectories=trajectories, title=title)
+    summary = store.summary() if store is not None else None
+    return plotting.landscape_pairs_figure(ds, None if summary is None else summary["pair_maxima"], title=title)
+
+
+def _write_files(ds, run: outputs.OutputSet, names, trajectories, title, store=None) -> list[Path]:
     """Write those of LANDSCAPE_FILES in `names`, recording each in `run` as it is finished."""
     from .. import plotting
 
     out = run.out
     run.start()  # from here a rerun of the same command may complete the files
     if "landscape.nc" in names:
-        run.record(outputs.write_netcdf(out / "landscape.nc", ds))
+        run.record(outputs.write_netcdf(out / "landscape.nc", ds.load()))
     figures = [n for n in LANDSCAPE_FILES if n != "landscape.nc" and n in names]
     if figures:
-        fig = plotting.landscape_figure(ds, trajectories=trajectories, title=title)
+        fig = _figure(ds, store, trajectories, title)
         try:
             for n in figures:
                 run.record(outputs.save_figure(fig, out / n, **({"dpi": 150} if n.endswith(".png") else {})))
         finally:
             plotting.close(fig)
-    return [out / n for n in LANDSCAPE_FILES]
+    return [out / n for n in names]
 
 
 def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title: str | None = None,
                     wait: bool = False, note=None) -> list[Path]:
     """Write `landscape.nc`, `landscape.png` and `landscape.pdf` into `out_dir` atomically
-    (refusing existing files unless `force`); `trajectories` as `plotting.landscape_axes`.
+    (refusing existing files unless `force`); `trajectories` as `plotting.landscape_axes`
+    (2-D landscapes; one of more dimensions is drawn as its pairs of axes' maxima).
 
     Holds the folder's `outputs.output_lock` (`wait`, `note` as there); when an earlier call with the
     same dataset was interrupted, the files it left are completed without `force`."""
     with outputs.output_lock(out_dir, wait=wait, note=note) as out:
         run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=_dataset_key(ds, trajectories, title), force=force,
                                     start=False)
-        files = _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title)
+        store = landscape_store.InMemoryStore.of(ds) if ds[field_name(ds)].ndim > 2 else None
+        files = _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title,
+                             store)
         run.finish()
-    return files
+    return [out / n for n in LANDSCAPE_FILES]
 
 
 def _load_written(path):
@@ -262,44 +353,80 @@ def _load_written(path):
 def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: bool = False,
                   progress: bool = True, trajectory_s: float = 0.0, seed: int = 0, inputs: Sequence = (),
                   wait: bool = False, note: Callable[[str], None] | None = None, **grid) -> dict:
-    """`compute_landscape(system, spec, **grid)` resumable in `out_dir/.partial.npz`, then
-    `write_landscape`; `grid` takes `compute_landscape`'s axes, ranges, grid, base_state and
-    chunk_size.
+    """`compute_landscape(system, spec, **grid)` streamed to `out_dir/landscape.zarr`, then
+    `landscape.nc` (where it fits in memory) and its figure; `grid` takes
+    `compute_landscape`'s axes, ranges, grid, base_state and chunk_size.
+
+    The zarr store is kept: it is the result of a grid too large for memory, readable with
+    `xarray.open_zarr`. A 2-D landscape's figure is the map itself; one of three or more
+    dimensions is drawn as the maximum over the other axes for every pair of axes.
 
     `trajectory_s` > 0 overlays an episode of that length of the system's default controller
-    (with the same measure) from its task's start (hanging at rest).
+    (with the same measure) from its task's start (hanging at rest), on a 2-D landscape.
 
     `system` may be a `BlackBoxSystem` (e.g. `adapters.mujoco.load("pendulum")`): evaluated on
     the host one state at a time at its own step (a `dt` that differs is an error).
+
+    **Processes.** Under JAX's distributed runtime (`empowerment ... --processes N`, or N
+    processes started by a cluster manager, see `empowerment.distributed`) every process calls
+    this with the same arguments and output folder (on a file system they share): all compute
+    their share of the blocks into the store; process 0 alone holds the folder's lock, makes the
+    store and writes the files. The others return the same summary.
 
     Faults and reruns: the run holds `out_dir`'s lock (`outputs.output_lock`; another run
     there raises `outputs.OutputLockedError` at once, or is waited for with `wait=True`).
     `inputs` (files the system was made from) enter the resume key by content, as in
     `compute_landscape`. A rerun of an interrupted run with the same settings and inputs
-    resumes its chunks (returned as `resumed_chunks` of `chunks`) and completes the files it
-    left (a finished `landscape.nc` is reused), without `force`; files of other settings are
-    refused. A file that cannot be written raises `outputs.OutputWriteError` ("cannot write
-    PATH: REASON"), leaving no temporary and a manifest so that the rerun completes. `note`
-    receives one-line notes (default: stderr). The result's `kept` names the files an
-    interrupted run had finished and this one kept."""
+    resumes its finished blocks from the store, with any number of processes (returned as
+    `resumed_chunks` of `chunks`), and completes the files it left (a finished `landscape.nc`
+    is reused), without `force`; files of other settings are refused. A file that cannot be
+    written raises `outputs.OutputWriteError` ("cannot write PATH: REASON"), leaving no temporary
+    and a manifest so that the rerun completes. `note` receives one-line notes (default:
+    stderr). The result's `kept` names the files an interrupted run had finished and this one
+    kept."""
+    from .. import distributed
+
     if trajectory_s > 0 and isinstance(system, BlackBoxSystem):
         raise EmpowermentError("--trajectory overlays a JAX episode of a built-in system; for a black box run "
                                "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
     say = note or outputs.note_stderr
     plan = _plan(system, spec, inputs=inputs, **grid)  # every setting checked before the folder is touched
-    with outputs.output_lock(out_dir, wait=wait, note=say) as out:
-        key = outputs.run_key({"landscape": plan.key, "trajectory_s": float(trajectory_s), "seed": int(seed)})
-        run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=key, force=force, start=False)
-        partial = out / PARTIAL
-        reused = run.recorded("landscape.nc")
-        if reused:
-            ds = _load_written(out / "landscape.nc")
-            say(f"{out / 'landscape.nc'} was finished by an interrupted run of this command; "
-                "completing the other files")
-        else:
-            bar = Progress(f"{spec.measure} landscape") if progress else None
-            ds = _compute(plan, spec, partial, bar, say)
-        missing = [n for n in LANDSCAPE_FILES if not run.recorded(n)]
+    if trajectory_s > 0 and len(plan.axes) != 2:
+        raise EmpowermentError("--trajectory is drawn on a 2-D landscape; this one has "
+                               f"{len(plan.axes)} axes")
+    _checks.fits_on_disk("grid", "x".join(map(str, plan.grid)), plan.total * 8, out_dir)
+    key = outputs.run_key({"landscape": plan.key, "trajectory_s": float(trajectory_s), "seed": int(seed)})
+    if distributed.process_index() == 0:
+        with outputs.output_lock(out_dir, wait=wait, note=say) as out:
+            result = _run_in(plan, spec, out, key, force, progress, trajectory_s, seed, say, system)
+        return result
+    out = Path(out_dir)
+    return _run_in(plan, spec, out, key, force, False, trajectory_s, seed, lambda m: None, system)
+
+
+def _run_in(plan, spec, out: Path, key: str, force, progress, trajectory_s, seed, say, system) -> dict:
+    from .. import distributed
+
+    lead = distributed.process_index() == 0
+    run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=key, force=force, start=False) if lead else None
+    store = None
+    reused = bool(lead and run.recorded("landscape.nc"))
+    reused = _agree(reused)
+    if reused:
+        ds = _load_written(out / "landscape.nc")
+        say(f"{out / 'landscape.nc'} was finished by an interrupted run of this command; completing the other files")
+    else:
+        bar = Progress(f"{spec.measure} landscape") if progress else None
+        ds, store = _compute(plan, spec, out / STORE, bar, say)
+    if store is None:
+        store = landscape_store.InMemoryStore.of(ds)
+    summary = store.summary()
+    if lead:
+        names = [n for n in LANDSCAPE_FILES if n != "landscape.nc" or reused or _fits_in_memory(ds)]
+        if "landscape.nc" not in names:
+            say(f"landscape.nc is left out: the grid's values do not fit in memory; the result is {out / STORE} "
+                "(xarray.open_zarr)")
+        missing = [n for n in names if not run.recorded(n)]
         trajectories = []
         if trajectory_s > 0 and any(n != "landscape.nc" for n in missing):
             from .. import control
@@ -308,15 +435,30 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
             ctl = control.default_controller(system, measure=ds.attrs["measure"])
             ep, _ = control.run(system, ctl, duration=trajectory_s, seed=seed)
             trajectories.append((f"greedy {ds.attrs['measure']} controller, from hanging", np.asarray(ep.states)))
-        files = _write_files(ds, run, missing, trajectories, None)
-        partial.unlink(missing_ok=True)
+        _write_files(ds, run, missing, trajectories, None, store)
         run.finish()
-    field = ds[field_name(ds)]
-    i = np.unravel_index(int(np.argmax(field.values)), field.shape)
+        files = [out / n for n in names] + ([out / STORE] if (out / STORE).exists() else [])
+    else:
+        files, missing = [], []
+    distributed.barrier("landscape-files-written")
+    dims = list(ds[field_name(ds)].dims)
+    at = summary["argmax_index"]
     return {"files": [str(f) for f in files], "system": ds.attrs["system"], "measure": ds.attrs["measure"],
             "units": ds.attrs["measure_units"], "grid": [int(g) for g in ds.attrs["grid"]],
-            "wall_s": float(ds.attrs["wall_s"]),
-            "max": float(field.values[i]), "argmax": {d: float(ds[d].values[k]) for d, k in zip(field.dims, i)},
-            "min": float(np.min(field.values)), "version": ds.attrs["library_version"],
-            "chunks": int(ds.attrs.get("chunks", 0)), "resumed_chunks": int(ds.attrs.get("resumed_chunks", 0)),
-            "kept": [n for n in LANDSCAPE_FILES if n not in missing]}
+            "wall_s": float(ds.attrs.get("wall_s", 0.0)), "max": summary["max"],
+            "argmax": {d: float(ds[d].values[k]) for d, k in zip(dims, at)}, "min": summary["min"],
+            "version": ds.attrs["library_version"], "chunks": int(ds.attrs.get("chunks", 0)),
+            "resumed_chunks": int(ds.attrs.get("resumed_chunks", 0)),
+            "processes": distributed.process_count(),
+            "kept": [n for n in LANDSCAPE_FILES if lead and run.recorded(n) and n not in missing]}
+
+
+def _agree(flag: bool) -> bool:
+    """Process 0's `flag`, in every process (itself with one process)."""
+    import jax
+
+    if jax.process_count() == 1:
+        return flag
+    from jax.experimental import multihost_utils
+
+    return bool(multihost_utils.broadcast_one_to_all(np.array(flag)))

@@ -1,0 +1,197 @@
+"""The sharded path (`sharding`), JAX's distributed runtime (`distributed`), the streamed zarr
+store and N-D grids (`experiments.landscape_files`, `experiments.landscape_store`).
+
+The two-process tests start real processes on gloo CPU collectives through the CLI's
+`--processes 2`, and compare with one process bit for bit: every state's value is computed by
+the same arithmetic whichever process or device holds it, so any difference is a bug in how
+blocks are shared out, padded, written or read back (not rounding).
+"""
+
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import empowerment as emp
+from empowerment import distributed, sharding, systems
+from empowerment.experiments import landscape_files as lf
+from empowerment.experiments import landscape_store
+from empowerment.measure_spec import MeasureSpec
+
+xr = pytest.importorskip("xarray")
+pytest.importorskip("zarr")
+pytest.importorskip("matplotlib")
+
+SPEC = MeasureSpec(dt=0.1, horizon=0.5)
+PEND = systems.pendulum()
+CLI = [sys.executable, "-m", "empowerment"]
+
+
+def _values(folder):
+    ds = xr.load_dataset(folder / "landscape.nc", engine="scipy")
+    return ds[lf.field_name(ds)].values
+
+
+# ------------------------------------------------------------------------------ sharding
+
+def test_map_rows_pads_cuts_and_matches_vmap():
+    f = lambda x, k: jnp.sin(x[0]) * x[1] + k  # noqa: E731
+    for rows in (1, 2, 3, 7):
+        x = np.random.default_rng(rows).normal(size=(rows, 2))
+        got = sharding.map_rows(f, [x], k=0.5)
+        assert got.shape == (rows,)
+        np.testing.assert_array_equal(got, np.asarray(jax.vmap(lambda r: f(r, 0.5))(x)))
+
+
+def test_map_rows_shares_unbatched_arguments_and_returns_pytrees():
+    def f(p, x):
+        return {"a": p * x, "b": x.sum()}
+
+    x = np.arange(6.0).reshape(3, 2)
+    out = sharding.map_rows(f, [x], shared=(jnp.array([2.0, 3.0]),))
+    np.testing.assert_array_equal(out["a"], x * [2.0, 3.0])
+    np.testing.assert_array_equal(out["b"], x.sum(axis=1))
+    with pytest.raises(ValueError, match="leading batch axis"):
+        sharding.map_rows(f, [np.zeros((0, 2))], shared=(1.0,))
+
+
+def test_global_mesh_is_the_local_mesh_in_one_process():
+    assert list(sharding.global_mesh().devices.flat) == sorted(jax.local_devices(), key=lambda d: d.id)
+    assert sharding.global_mesh(per_process=1).devices.size == 1
+    assert sharding.padded_rows(5, sharding.global_mesh()) % jax.local_device_count() == 0
+
+
+# ------------------------------------------------------------------------------ distributed set-up
+
+def test_initialize_is_a_no_op_alone_and_refuses_half_settings(monkeypatch):
+    for name in (distributed.ENV_COORDINATOR, distributed.ENV_NUM_PROCESSES, distributed.ENV_PROCESS_ID):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.delenv("SLURM_JOB_ID", raising=False)
+    assert distributed.initialize() is False
+    assert distributed.initialize(coordinator="127.0.0.1:1", num_processes=1, process_id=0) is False
+    with pytest.raises(emp.EmpowermentError, match="EMPOWERMENT_NUM_PROCESSES"):
+        distributed.initialize(coordinator="127.0.0.1:1")
+    with pytest.raises(emp.EmpowermentError, match=r"process_id must be in \[0, num_processes\)"):
+        distributed.initialize(coordinator="127.0.0.1:1", num_processes=2, process_id=2)
+    monkeypatch.setenv(distributed.ENV_NUM_PROCESSES, "two")
+    with pytest.raises(emp.EmpowermentError, match="must be an integer"):
+        distributed.initialize()
+
+
+def test_launch_stops_the_others_when_one_fails_and_returns_its_code(tmp_path):
+    # A bad system name: every process refuses it (exit 2), process 0 alone says so.
+    r = subprocess.run(CLI + ["landscape", "no-such-system", "--processes", "2", "--out", str(tmp_path / "x")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("empowerment")]
+    assert len(lines) == 1 and "no-such-system" in lines[0], r.stderr
+
+
+# ------------------------------------------------------------------------------ two processes = one
+
+def test_two_processes_give_the_landscape_of_one_bit_for_bit_and_resume_with_any_count(tmp_path, monkeypatch):
+    grid = dict(grid=(13, 9), chunk_size=18)  # blocks of 2 rows: 7 blocks, the last one row
+    one = lf.run_landscape(PEND, tmp_path / "one", SPEC, progress=False, **grid)
+    assert one["chunks"] == 7 and one["processes"] == 1
+    argv = ["landscape", "pendulum", "--dt", "0.1", "--horizon", "0.5", "--grid", "13x9", "--chunk", "18",
+            "--no-progress", "--json"]
+    r = subprocess.run(CLI + argv + ["--processes", "2", "--out", str(tmp_path / "two")], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    np.testing.assert_array_equal(_values(tmp_path / "two"), _values(tmp_path / "one"))
+    assert '"processes": 2' in r.stdout
+
+    # Interrupted in one process after 3 blocks, resumed by two: equal to the uninterrupted run.
+    calls = {"n": 0}
+    real = emp.landscape
+
+    def interrupted(*a, **kw):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    monkeypatch.setattr(emp, "landscape", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        lf.run_landscape(PEND, tmp_path / "resumed", SPEC, progress=False, **grid)
+    monkeypatch.undo()
+    store = landscape_store.LandscapeStore(tmp_path / "resumed" / lf.STORE, "empowerment", ("theta", "theta_dot"),
+                                           (13, 9), 2)
+    assert store.todo() == [3, 4, 5, 6]
+    r = subprocess.run(CLI + argv + ["--processes", "2", "--out", str(tmp_path / "resumed")], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert '"resumed_chunks": 3' in r.stdout
+    np.testing.assert_array_equal(_values(tmp_path / "resumed"), _values(tmp_path / "one"))
+
+
+# ------------------------------------------------------------------------------ N-D grids and the store
+
+def test_a_four_dimensional_grid_matches_pointwise_evaluation_and_streams_through_the_store(tmp_path):
+    dp = systems.double_pendulum()
+    spec = MeasureSpec(dt=0.1, horizon=0.5, power=40.0)
+    r = lf.run_landscape(dp, tmp_path, spec, axes=(0, 1, 2, 3), grid=(3, 4, 3, 2), chunk_size=30,
+                         progress=False)
+    ds = xr.load_dataset(tmp_path / "landscape.nc", engine="scipy")
+    field = ds["empowerment"]
+    assert field.dims == ("theta1", "theta2", "theta1_dot", "theta2_dot") and field.shape == (3, 4, 3, 2)
+    assert r["chunks"] == 3  # 30 states = one row of 24 (the first axis has 3 rows): rows of 1
+    # the store holds the same values, with named dimensions and units
+    zs = xr.open_zarr(tmp_path / lf.STORE, consolidated=False)
+    np.testing.assert_array_equal(zs["empowerment"].values, field.values)
+    assert zs["theta2_dot"].attrs["units"] == "rad/s"
+    # each value is the measure at its state (one-state evaluation, an independent path)
+    fn = spec.bind(dp)
+    for idx in [(0, 0, 0, 0), (2, 3, 1, 1), (1, 2, 2, 0)]:
+        x = np.array([ds[d].values[i] for d, i in zip(field.dims, idx)])
+        np.testing.assert_allclose(field.values[idx], float(fn(jnp.asarray(x))), rtol=1e-12)
+    # the summary: the maximum and where it is, and the pair maxima the figure shows
+    assert r["max"] == pytest.approx(float(field.max())) and r["min"] == pytest.approx(float(field.min()))
+    at = np.unravel_index(int(field.values.argmax()), field.shape)
+    assert r["argmax"] == {d: float(ds[d].values[k]) for d, k in zip(field.dims, at)}
+    summary = landscape_store.InMemoryStore.of(ds).summary()
+    np.testing.assert_array_equal(summary["pair_maxima"][(1, 3)], field.values.max(axis=(0, 2)))
+    assert (tmp_path / "landscape.png").stat().st_size > 10_000
+
+
+def test_block_rows_cover_the_grid_in_whole_rows():
+    assert landscape_store.block_rows((3000, 3000), 16384) == 5
+    assert landscape_store.block_rows((41, 41, 41, 41), 16384) == 1  # one row is 68921 states
+    assert landscape_store.block_rows((4, 5), 1000) == 4
+    store = landscape_store.LandscapeStore(None, "v", ("a", "b"), (7, 3), 3)
+    assert store.blocks == [(0, 3), (3, 6), (6, 7)] and store.block_states(2) == 3
+
+
+def test_lockstep_sharing_gives_every_block_to_one_process_and_pads_the_last_step():
+    class Recording:
+        def __init__(self):
+            self.written = []
+
+        def write_block(self, i, values):
+            self.written.append(i)
+
+    todo = [1, 4, 5, 8, 9]
+    stores, evaluated = [Recording(), Recording()], [[], []]
+    for p in range(2):
+        landscape_store.for_each_todo(stores[p], todo, lambda i, p=p: evaluated[p].append(i) or np.zeros(1), p, 2)
+    assert sorted(stores[0].written + stores[1].written) == todo
+    assert len(evaluated[0]) == len(evaluated[1]) == 3  # the same number of SPMD steps
+    assert stores[1].written == [4, 8]  # ... though process 1 has only two blocks to write
+    alone = Recording()
+    landscape_store.for_each_todo(alone, todo, lambda i: np.zeros(1), 1, 2, lockstep=False)
+    assert alone.written == [4, 8]
+
+
+def test_cli_n_d_grid_sizes_must_match_the_slice(tmp_path, capsys):
+    from empowerment import cli
+
+    assert cli.main(["landscape", "cart-pole", "--slice", "0,1,2", "--grid", "3x3", "--out", str(tmp_path)]) == 2
+    assert "--grid gives 2 sizes for the 3 axes" in capsys.readouterr().err
+    assert cli.main(["landscape", "cart-pole", "--slice", "0,1,2", "--range=-1,1,-1,1", "--out", str(tmp_path)]) == 2
+    assert "--range needs 6 values" in capsys.readouterr().err
+    assert cli.main(["landscape", "cart-pole", "--slice", "0,1,2", "--grid", "3", "--trajectory", "1",
+                     "--out", str(tmp_path)]) == 2
+    assert "2-D landscape" in capsys.readouterr().err
