@@ -17,15 +17,22 @@ P = 4, Q = 0.1 for the authors' script's channel (`measure_spec.from_script_unit
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
-import jax
+from empowerment import distributed
+
+IN_GROUP = distributed.initialize()  # one of --processes N (before JAX starts)
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import empowerment as emp  # noqa: E402
 from empowerment import control  # noqa: E402
+
+if not IN_GROUP:
+    emp.use_cpu_cores()
 
 DURATION = {"pendulum": 30.0, "double-pendulum": 60.0, "cart-pole": 30.0}
 
@@ -51,8 +58,25 @@ def success(name, m, duration):
 
 
 def rate(system, ctl, x0s, seeds, duration):
-    eps = control.run_episodes(system, x0s, seeds, ctl, duration=duration)
-    ms = [control.summarize(system, jax.tree_util.tree_map(lambda a: a[i], eps), ctl) for i in range(len(seeds))]
+    """Success rate over the episodes. In P processes each runs its share (every P-th episode,
+    padded to equal shares) on one SPMD program over all of them (`run_episodes(...,
+    across_processes=True)`), and the summaries are gathered to every process."""
+    n, P, me = len(seeds), jax.process_count(), jax.process_index()
+    share = -(-n // P)
+    mine = np.arange(me, share * P, P) % n  # padded with repeats; only the first n positions count
+    eps = control.run_episodes(system, x0s[mine], seeds[mine], ctl, duration=duration, across_processes=P > 1)
+    ms = [control.summarize(system, jax.tree_util.tree_map(lambda a: a[i], eps), ctl) for i in range(len(mine))]
+    if P > 1:
+        from jax.experimental import multihost_utils
+
+        reached = np.array([np.nan if m["reached_at_s"] is None else m["reached_at_s"] for m in ms])
+        calm = np.array([np.nan if m.get("mean_abs_action_last_5s") is None else m["mean_abs_action_last_5s"]
+                         for m in ms], dtype=float)
+        both = np.asarray(multihost_utils.process_allgather(np.stack([reached, calm]), tiled=False))  # (P, 2, share)
+        order = np.argsort(np.concatenate([np.arange(p, share * P, P) for p in range(P)]), kind="stable")
+        flat = np.concatenate(list(both), axis=1)[:, order][:, :n]
+        ms = [{"reached_at_s": None if np.isnan(r) else float(r), "mean_abs_action_last_5s": float(c)}
+              for r, c in flat.T]
     ok = [success(system.name, m, duration) for m in ms]
     reached = [m["reached_at_s"] for m, o in zip(ms, ok) if o]
     return float(np.mean(ok)), (float(np.median(reached)) if reached else None), ms
@@ -72,14 +96,19 @@ def main():
     p.add_argument("--process-noise", type=float, default=None,
                    help="the measure's process-noise intensity Q [(N m)^2 s^-1 or N^2 s^-1] (default: the system's own)")
     p.add_argument("--map", action="store_true")
+    p.add_argument("--processes", type=int, default=1,
+                   help="run as N local processes on JAX's distributed runtime, the cores shared out (default 1)")
     args = p.parse_args()
+    if args.processes > 1 and not IN_GROUP:
+        sys.exit(distributed.launch(sys.argv[1:], args.processes, program=[__file__]))
+    say = print if jax.process_index() == 0 else (lambda *a, **k: None)
     measure_settings = {k: v for k, v in (("power", args.power), ("process_noise", args.process_noise))
                         if v is not None}
     if measure_settings:
-        print("measure settings: " + ", ".join(f"{k} = {v:g}" for k, v in measure_settings.items()) + "\n")
+        say("measure settings: " + ", ".join(f"{k} = {v:g}" for k, v in measure_settings.items()) + "\n")
     rng = np.random.default_rng(2026)
-    print(f"| system | measure | rule | success ({args.episodes} episodes) | median reach time [s] | wall [s] |")
-    print("|---|---|---|---|---|---|")
+    say(f"| system | measure | rule | success ({args.episodes} episodes) | median reach time [s] | wall [s] |")
+    say("|---|---|---|---|---|---|")
     for name in args.systems.split(","):
         system = emp.systems.get(name)
         x0s = random_starts(system, args.episodes, rng)
@@ -91,7 +120,7 @@ def main():
                                                  **rule_setting, **measure_settings)
                 t = time.perf_counter()
                 r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
-                print(f"| {name} | {measure} | {ctl.decision.rule} | {100 * r:.0f}% | "
+                say(f"| {name} | {measure} | {ctl.decision.rule} | {100 * r:.0f}% | "
                       f"{med if med is None else f'{med:.1f}'} | {time.perf_counter() - t:.1f} |", flush=True)
     if args.map:
         system = emp.systems.pendulum()
@@ -99,9 +128,9 @@ def main():
         x0s = random_starts(system, k, rng)
         horizons = [0.1, 0.2, 0.5, 1.0]
         lookaheads = [0.0, 0.1, 0.2, 0.4, 0.8]
-        print(f"\nPendulum success rate (empowerment, {k} episodes each): rows t_e [s], columns lookahead Δt' [s]\n")
-        print("| t_e \\ Δt' | " + " | ".join(f"{la:g}" for la in lookaheads) + " |")
-        print("|---" * (len(lookaheads) + 1) + "|")
+        say(f"\nPendulum success rate (empowerment, {k} episodes each): rows t_e [s], columns lookahead Δt' [s]\n")
+        say("| t_e \\ Δt' | " + " | ".join(f"{la:g}" for la in lookaheads) + " |")
+        say("|---" * (len(lookaheads) + 1) + "|")
         for te in horizons:
             row = []
             for la in lookaheads:
@@ -109,7 +138,7 @@ def main():
                                                  **measure_settings)
                 r, _, _ = rate(system, ctl, x0s, np.arange(k), DURATION["pendulum"])
                 row.append(f"{100 * r:.0f}%")
-            print(f"| {te:g} | " + " | ".join(row) + " |", flush=True)
+            say(f"| {te:g} | " + " | ".join(row) + " |", flush=True)
 
 
 if __name__ == "__main__":

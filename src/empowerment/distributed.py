@@ -131,9 +131,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, poll_s: float = 0.2) -> int:
-    """Run `python -m empowerment *argv` as `processes` local processes on JAX's distributed
-    runtime, and wait for them.
+def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, poll_s: float = 0.2,
+           program: Sequence[str] | None = None) -> int:
+    """Run `python -m empowerment *argv` (or `python *program *argv`) as `processes` local
+    processes on JAX's distributed runtime, and wait for them.
 
     Each process gets `max(1, cores // processes)` CPU devices (default cores:
     `os.cpu_count()`). If one fails, the others are stopped. Output streams are inherited.
@@ -144,6 +145,8 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
     - `processes`: how many processes, ≥ 1.
     - `cores`: the cores to share out; `None` (default) for `os.cpu_count()`.
     - `poll_s`: how often to look at the processes [s].
+    - `program`: what follows `python` before `argv` (e.g. `["bench/robustness.py"]`, a script
+      that calls `initialize` first); `None` (default) for `["-m", "empowerment"]`.
 
     **Returns:** 0 if all succeeded, else the first nonzero exit code seen.
     """
@@ -155,7 +158,7 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
                 ENV_CPU_DEVICES: str(max(1, cores // processes))})
     children = []
     for i in range(processes):
-        children.append(subprocess.Popen([sys.executable, "-m", "empowerment", *argv],
+        children.append(subprocess.Popen([sys.executable, *(program or ["-m", "empowerment"]), *argv],
                                          env={**env, ENV_PROCESS_ID: str(i)}))
     try:
         while True:
