@@ -109,21 +109,37 @@ def part_devices():
               f"{one / two:.2f}× |")
 
 
-def run_cli(argv, env=None, kill_after=None):
-    """Run the CLI; returns (rc, stdout, wall, peak RSS of the child in MB)."""
+def written_chunks(store: Path, name: str = "empowerment") -> int:
+    """Chunk files of the variable `name` in a landscape store (blocks written so far; the
+    coordinates have chunk files of their own)."""
+    folder = store / name / "c"
+    return sum(1 for f in folder.rglob("*") if f.is_file()) if folder.exists() else 0
+
+
+def kill_when_written(proc, store: Path, blocks: int, timeout: float = 1800.0) -> None:
+    """SIGKILL the process group once `blocks` chunk files are in `store` (or at `timeout`)."""
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < deadline:
+        if store.exists() and written_chunks(store) >= blocks:
+            break
+        time.sleep(0.05)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+
+
+def run_cli(argv, env=None, kill_at=None):
+    """Run the CLI; returns (rc, stdout, wall, peak RSS of the children so far in MB, stderr).
+    `kill_at=(store, blocks)` kills it once that many blocks are written."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     t = time.perf_counter()
     proc = subprocess.Popen(CLI + argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, **(env or {})}, start_new_session=True)
-    if kill_after is not None:
-        try:
-            proc.wait(timeout=kill_after)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
+    if kill_at is not None:
+        kill_when_written(proc, *kill_at)
     out, err = proc.communicate()
     wall = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    if proc.returncode not in (0, -9) and kill_after is None:
+    if proc.returncode not in (0, -9) and kill_at is None:
         raise RuntimeError(f"{' '.join(argv)} failed ({proc.returncode}): {err.strip()[-400:]}")
     return proc.returncode, out, wall, max(before, peak) / 1024, err
 
@@ -186,9 +202,8 @@ def part_resume():
             f"lf.compute_landscape(emp.systems.pendulum(), MeasureSpec(horizon=0.5, dt=0.01, power=1.0), "
             f"store_path={str(WORK / 'killed.zarr')!r}, note=lambda m: None, grid=({n}, {n}))\n")
     shutil.rmtree(WORK / "killed.zarr", ignore_errors=True)
-    proc = subprocess.Popen([sys.executable, "-c", code])
-    time.sleep(4 + t_alone / 2)
-    proc.kill()
+    proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
+    kill_when_written(proc, WORK / "killed.zarr", len(blocks) // 2)
     proc.wait()
     st = lf.landscape_store.LandscapeStore(WORK / "killed.zarr", "empowerment", ("theta", "theta_dot"), (n, n), rows)
     t = time.perf_counter()
@@ -219,10 +234,12 @@ def part_dp4():
     r = json.loads(out)
     print(f"| uninterrupted | {wall:.1f} s | {r['wall_s']:.1f} s | {rss:.0f} MB | max {r['max']:.4f} nats |")
     shutil.rmtree(WORK / "dp4-killed", ignore_errors=True)
-    rc, _, wall_k, rss_k, _ = run_cli(argv[:-1] + ["--out", str(WORK / "dp4-killed")], kill_after=0.5 * wall)
+    rc, _, wall_k, rss_k, _ = run_cli(argv[:-1] + ["--out", str(WORK / "dp4-killed")],
+                                      kill_at=(WORK / "dp4-killed" / lf.STORE, r["chunks"] // 2))
     rc, out, wall_r, rss_r, _ = run_cli(argv[:-1] + ["--out", str(WORK / "dp4-killed")])
     r2 = json.loads(out)
-    print(f"| killed (SIGKILL) at {wall_k:.1f} s | {wall_k:.1f} s | — | {rss_k:.0f} MB | — |")
+    print(f"| killed (SIGKILL) with {r['chunks'] // 2} of {r['chunks']} blocks written | {wall_k:.1f} s | — | "
+          f"{rss_k:.0f} MB | — |")
     print(f"| resumed ({r2['resumed_chunks']} of {r2['chunks']} blocks done) | {wall_r:.1f} s | {r2['wall_s']:.1f} s | "
           f"{rss_r:.0f} MB | max {r2['max']:.4f} nats |")
     import xarray as xr

@@ -92,19 +92,12 @@ def test_launch_stops_the_others_when_one_fails_and_returns_its_code(tmp_path):
 
 # ------------------------------------------------------------------------------ two processes = one
 
-def test_two_processes_give_the_landscape_of_one_bit_for_bit_and_resume_with_any_count(tmp_path, monkeypatch):
+def test_two_processes_resume_one_and_give_its_landscape_bit_for_bit(tmp_path, monkeypatch):
+    # One launch of two processes (each start costs seconds): a run of one process interrupted
+    # after 3 of 7 blocks, resumed by two, equals an uninterrupted run of one.
     grid = dict(grid=(13, 9), chunk_size=18)  # blocks of 2 rows: 7 blocks, the last one row
     one = lf.run_landscape(PEND, tmp_path / "one", SPEC, progress=False, **grid)
     assert one["chunks"] == 7 and one["processes"] == 1
-    argv = ["landscape", "pendulum", "--dt", "0.1", "--horizon", "0.5", "--grid", "13x9", "--chunk", "18",
-            "--no-progress", "--json"]
-    r = subprocess.run(CLI + argv + ["--processes", "2", "--out", str(tmp_path / "two")], capture_output=True,
-                       text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    np.testing.assert_array_equal(_values(tmp_path / "two"), _values(tmp_path / "one"))
-    assert '"processes": 2' in r.stdout
-
-    # Interrupted in one process after 3 blocks, resumed by two: equal to the uninterrupted run.
     calls = {"n": 0}
     real = emp.landscape
 
@@ -120,11 +113,12 @@ def test_two_processes_give_the_landscape_of_one_bit_for_bit_and_resume_with_any
     monkeypatch.undo()
     store = landscape_store.LandscapeStore(tmp_path / "resumed" / lf.STORE, "empowerment", ("theta", "theta_dot"),
                                            (13, 9), 2)
-    assert store.todo() == [3, 4, 5, 6]
-    r = subprocess.run(CLI + argv + ["--processes", "2", "--out", str(tmp_path / "resumed")], capture_output=True,
-                       text=True, timeout=300)
+    assert store.todo() == [3, 4, 5, 6]  # two blocks for each process
+    argv = ["landscape", "pendulum", "--dt", "0.1", "--horizon", "0.5", "--grid", "13x9", "--chunk", "18",
+            "--no-progress", "--json", "--processes", "2", "--out", str(tmp_path / "resumed")]
+    r = subprocess.run(CLI + argv, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert '"resumed_chunks": 3' in r.stdout
+    assert '"resumed_chunks": 3' in r.stdout and '"processes": 2' in r.stdout
     np.testing.assert_array_equal(_values(tmp_path / "resumed"), _values(tmp_path / "one"))
 
 
