@@ -69,7 +69,7 @@ def test_global_mesh_is_the_local_mesh_in_one_process():
 def test_initialize_is_a_no_op_alone_and_refuses_half_settings(monkeypatch):
     for name in (distributed.ENV_COORDINATOR, distributed.ENV_NUM_PROCESSES, distributed.ENV_PROCESS_ID):
         monkeypatch.delenv(name, raising=False)
-    monkeypatch.delenv("SLURM_JOB_ID", raising=False)
+    monkeypatch.delenv("SLURM_PROCID", raising=False)
     assert distributed.initialize() is False
     assert distributed.initialize(coordinator="127.0.0.1:1", num_processes=1, process_id=0) is False
     with pytest.raises(emp.EmpowermentError, match="EMPOWERMENT_NUM_PROCESSES"):
@@ -79,6 +79,19 @@ def test_initialize_is_a_no_op_alone_and_refuses_half_settings(monkeypatch):
     monkeypatch.setenv(distributed.ENV_NUM_PROCESSES, "two")
     with pytest.raises(emp.EmpowermentError, match="must be an integer"):
         distributed.initialize()
+
+
+def test_slurm_is_joined_only_from_a_step_of_several_tasks(monkeypatch):
+    for name in ("SLURM_JOB_ID", "SLURM_NTASKS", "SLURM_PROCID", "SLURM_STEP_NUM_TASKS", "EMPOWERMENT_DISTRIBUTED"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("SLURM_JOB_ID", "7")
+    monkeypatch.setenv("SLURM_NTASKS", "4")  # a batch script of a 4-task job: still one process
+    assert distributed._in_slurm() is False
+    monkeypatch.setenv("SLURM_PROCID", "2")
+    monkeypatch.setenv("SLURM_STEP_NUM_TASKS", "4")  # a task of `srun -n 4`
+    assert distributed._in_slurm() is True
+    monkeypatch.setenv("EMPOWERMENT_DISTRIBUTED", "0")
+    assert distributed._in_slurm() is False
 
 
 def test_launch_stops_the_others_when_one_fails_and_returns_its_code(tmp_path):

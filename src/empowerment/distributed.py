@@ -6,8 +6,9 @@ process count and its own index. `initialize` reads them, in this order, from
 1. its arguments;
 2. the environment variables `EMPOWERMENT_COORDINATOR` (host:port), `EMPOWERMENT_NUM_PROCESSES`
    and `EMPOWERMENT_PROCESS_ID` (what `launch` sets, and what a cluster script can set);
-3. a cluster manager that JAX detects itself (SLURM: `srun` sets `SLURM_*`, and process 0's
-   node is the coordinator),
+3. a cluster manager that JAX detects itself (SLURM: the tasks of an `srun -n N` step, with
+   `SLURM_STEP_NUM_TASKS` > 1; process 0's node is the coordinator; `EMPOWERMENT_DISTRIBUTED=0`
+   opts out),
 
 and starts `jax.distributed.initialize` with CPU collectives through gloo. With none of them
 it does nothing: one process. `launch(argv, n)` is what `empowerment ... --processes N` runs:
@@ -41,7 +42,14 @@ _STARTED = False
 
 
 def _in_slurm() -> bool:
-    return "SLURM_JOB_ID" in os.environ and int(os.environ.get("SLURM_NTASKS", "1")) > 1
+    """Whether this process is one task of a SLURM job step of several (`srun -n N`); a batch
+    script itself, or a step of one task, runs alone. `EMPOWERMENT_DISTRIBUTED=0` opts out."""
+    if os.environ.get("EMPOWERMENT_DISTRIBUTED") == "0":
+        return False
+    try:
+        return "SLURM_PROCID" in os.environ and int(os.environ.get("SLURM_STEP_NUM_TASKS", "1")) > 1
+    except ValueError:
+        return False
 
 
 def initialize(coordinator: str | None = None, num_processes: int | None = None,
