@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from . import _symeig
 from ._checks import EmpowermentError
 
 LN2 = float(np.log(2.0))
@@ -187,10 +188,19 @@ def gaussian_channel_capacity(F: ArrayLike, power: ArrayLike, noise_cov: ArrayLi
 
 
 def symmetric_eigvals(M):
-    """Eigenvalues of a small symmetric PSD matrix, in closed form for sizes 1 and 2.
+    r"""Eigenvalues of a small symmetric PSD matrix `M` (..., n, n) (its symmetric part
+    $\tfrac12(M + M^\top)$ for n ≥ 2): the gains of a whitened channel.
 
-    The closed form avoids a LAPACK call per state in large batches and has finite gradients
-    at repeated eigenvalues; larger sizes use `jnp.linalg.eigvalsh`."""
+    - n = 1, 2: closed forms, largest first. For n = 2,
+      $\lambda_\pm = \tfrac12(a + d) \pm \sqrt{\tfrac14(a - d)^2 + b^2}$ with the small one
+      formed as $\det M/\lambda_+$ (no cancellation for ill-conditioned Gramians) and clipped at 0;
+      finite gradients at repeated eigenvalues.
+    - 3 ≤ n ≤ 8 (`_symeig.MAX_DIM`): Jacobi rotations in pure JAX (`_symeig.eigvalsh`), ascending;
+      within a few ε‖M‖ of LAPACK, with the derivative $d\lambda_i = v_i^\top dM\,v_i$. No
+      LAPACK call, so a batch of them may run on every XLA host device (see `devices`).
+    - n > 8: `jnp.linalg.eigvalsh` (LAPACK), ascending.
+
+    The order differs between the cases; callers use the values as an unordered set of gains."""
     n = M.shape[-1]
     if n == 1:
         return M[..., 0]
@@ -204,15 +214,22 @@ def symmetric_eigvals(M):
         # small = det / big avoids the cancellation in mean - r for ill-conditioned Gramians.
         small = jnp.where(big > 0, det / jnp.where(big > 0, big, 1.0), 0.0)
         return jnp.stack([big, jnp.maximum(small, 0.0)], axis=-1)
+    if n <= _symeig.MAX_DIM:
+        return _symeig.eigvalsh(M)
     return jnp.linalg.eigvalsh(0.5 * (M + jnp.swapaxes(M, -1, -2)))
 
 
 def generalized_eigvals(S, N):
     r"""Eigenvalues of $N^{-1}S$ for symmetric PSD `S` and positive-definite `N` (the gains of a
-    channel with signal covariance S and noise covariance N), largest first.
+    channel with signal covariance S and noise covariance N), largest first, clipped at 0.
 
-    Sizes 1 and 2 in closed form (roots of $\det(S - \lambda N) = 0$); larger sizes whiten with
-    the Cholesky factor of N and call `eigvalsh`."""
+    - n = 1, 2: closed forms (roots of $\det(S - \lambda N) = 0$).
+    - 3 ≤ n ≤ 8: whitened by the Cholesky factor $N = LL^\top$, the gains being the eigenvalues
+      of $L^{-1}SL^{-\top}$ (symmetrized), all in pure JAX: `_symeig.cholesky`,
+      `_symeig.solve_lower` and the Jacobi `_symeig.eigvalsh`. No LAPACK call.
+    - n > 8: the same with `jnp.linalg.cholesky`, `solve_triangular` and `eigvalsh` (LAPACK).
+
+    S and N are (..., n, n) for n ≤ 8 (any batch dimensions), (n, n) above."""
     n = S.shape[-1]
     if n == 1:
         return S[..., 0] / N[..., 0, 0]
@@ -227,6 +244,11 @@ def generalized_eigvals(S, N):
         big = (b + r) / (2.0 * det_n)
         small = jnp.where(big > 0, det_s / (det_n * jnp.where(big > 0, big, 1.0)), 0.0)
         return jnp.stack([big, small], axis=-1)
+    if n <= _symeig.MAX_DIM:
+        L = _symeig.cholesky(N)
+        X = _symeig.solve_lower(L, S)
+        Sw = _symeig.solve_lower(L, jnp.swapaxes(X, -1, -2))  # L⁻¹ S L⁻ᵀ
+        return jnp.maximum(_symeig.eigvalsh(Sw)[..., ::-1], 0.0)
     L = jnp.linalg.cholesky(N)
     X = jax.scipy.linalg.solve_triangular(L, S, lower=True)
     Sw = jax.scipy.linalg.solve_triangular(L, X.T, lower=True)

@@ -32,6 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from . import _symeig
 from .linearize import Linearization, step_jacobians
 from .systems._base import DiscreteSystem
 
@@ -196,9 +197,13 @@ def final_state_gramians(system: DiscreteSystem | None, x0: ArrayLike, T_e: int,
     with_noise = Q is not None
     Qh = None
     if with_noise:
-        # Q = Lq Lqᵀ (Q may be singular): symmetric square root from its eigendecomposition.
-        ev, V = jnp.linalg.eigh(Q)
-        Qh = V * jnp.sqrt(jnp.maximum(ev, 0.0))[None, :]
+        # Q = Qh Qhᵀ (Q may be singular): for d_w ≤ 8 the symmetric root Q^½ by Jacobi rotations
+        # in pure JAX (no LAPACK call, see `_symeig`), else V·diag(√λ) from LAPACK's eigh.
+        if Q.shape[-1] <= _symeig.MAX_DIM:
+            Qh = _symeig.psd_sqrt(Q)
+        else:
+            ev, V = jnp.linalg.eigh(Q)
+            Qh = V * jnp.sqrt(jnp.maximum(ev, 0.0))[None, :]
 
     def make_update(drive):
         def update(c, k, A, B, W):
