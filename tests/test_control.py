@@ -200,9 +200,10 @@ def test_specs_and_systems_stay_hashable_and_picklable():
 
 
 def test_batched_episode_devices_follow_the_observation():
-    # Same functions and controller, different observation: 4 observed components take LAPACK's
-    # eigenvalues (one device: see empowerment.devices), 2 the closed form. The cached choice is
-    # keyed by the leaves' shapes too, so the two programs get their own entries.
+    # Empowerment's eigenvalues are pure JAX up to 8 observed components (capacity._symeig),
+    # so observing 2 or all 4 needs no LAPACK; the kicked CEF's solve does (one device: see
+    # empowerment.devices). The cached choice is keyed by the leaves' shapes too, so the two
+    # observations get their own entries.
     from empowerment import devices
     from empowerment.control import _DEVICES, _episode_devices, _episodes_jit
 
@@ -211,7 +212,9 @@ def test_batched_episode_devices_follow_the_observation():
     x0s, keys = jnp.zeros((1, 4)), jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int))
     lapack = {obs: devices.calls_lapack(_episodes_jit, dp.replace(observation=obs), x0s, keys, controller=ctl, n=1)
               for obs in ((0, 1), None)}
-    assert lapack == {(0, 1): False, None: True}
+    assert lapack == {(0, 1): False, None: False}
+    cef = control.default_controller(dp, rule="parabola", measure="kicked-cef")
+    assert devices.calls_lapack(_episodes_jit, dp, x0s, keys, controller=cef, n=1)
     before = len(_DEVICES)
     _episode_devices(dp.replace(observation=(0, 1)), ctl, 1)
     _episode_devices(dp, ctl, 1)

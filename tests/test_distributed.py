@@ -181,15 +181,51 @@ def test_lockstep_sharing_gives_every_block_to_one_process_and_pads_the_last_ste
             self.written.append(i)
 
     todo = [1, 4, 5, 8, 9]
-    stores, evaluated = [Recording(), Recording()], [[], []]
-    for p in range(2):
-        landscape_store.for_each_todo(stores[p], todo, lambda i, p=p: evaluated[p].append(i) or np.zeros(1), p, 2)
-    assert sorted(stores[0].written + stores[1].written) == todo
-    assert len(evaluated[0]) == len(evaluated[1]) == 3  # the same number of SPMD steps
-    assert stores[1].written == [4, 8]  # ... though process 1 has only two blocks to write
+    for per_step in (1, 2):
+        stores, steps = [Recording(), Recording()], [[], []]
+
+        def evaluate(indices, p):
+            steps[p].append(len(indices))
+            return [np.zeros(1)] * len(indices)
+
+        for p in range(2):
+            landscape_store.for_each_todo(stores[p], todo, lambda ix, p=p: evaluate(ix, p), p, 2, per_step=per_step)
+        assert sorted(stores[0].written + stores[1].written) == todo, per_step
+        assert steps[0] == steps[1] and set(steps[0]) == {per_step}  # the same SPMD steps, the same shapes
+    assert stores[0].written == [1, 4, 9] and stores[1].written == [5, 8]  # per_step 2: (1, 4), (5, 8), (9, pad)
     alone = Recording()
-    landscape_store.for_each_todo(alone, todo, lambda i: np.zeros(1), 1, 2, lockstep=False)
+    landscape_store.for_each_todo(alone, todo, lambda ix: [np.zeros(1)] * len(ix), 1, 2, lockstep=False)
     assert alone.written == [4, 8]
+
+
+SAME_BITS = """
+import importlib, jax, numpy as np
+import empowerment as emp
+emp.use_cpu_cores(2)
+jax.config.update("jax_enable_x64", True)
+from empowerment.experiments import landscape_files as lf
+from empowerment.measure_spec import MeasureSpec
+module = importlib.import_module("empowerment.landscape")
+dp, spec = emp.systems.double_pendulum(), MeasureSpec(dt=0.1, horizon=0.5, power=40.0)
+grid = dict(axes=(0, 1), grid=(9, 7), chunk_size=14)  # blocks of 2 rows
+two = lf.compute_landscape(dp, spec, **grid)["empowerment"].values
+real = module.default_mesh
+module.default_mesh = lambda fn, d, across_processes=False: emp.sharding.local_mesh(jax.local_devices()[:1])
+one = lf.compute_landscape(dp, spec, **grid)["empowerment"].values
+print(jax.local_device_count(), np.array_equal(one, two), np.abs(one - two).max())
+"""
+
+
+def test_one_device_and_two_agree_to_rounding_on_the_double_pendulum():
+    # Each device evaluates one whole block per call whatever the layout. A program partitioned
+    # over 2 devices (in one process or two: those agree bit for bit, as the CLI test above
+    # shows for the pendulum) may still round its batched 4x4 products differently from the
+    # unpartitioned 1-device program: measured 1 ulp on some states. Allowed: 4 ulp of the
+    # value (about 2 nats here); a real fault (a block misplaced, a pad written) is O(1).
+    r = subprocess.run([sys.executable, "-c", SAME_BITS], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    devices, _, max_diff = r.stdout.split()
+    assert devices == "2" and float(max_diff) <= 4 * np.finfo(float).eps * 4.0, r.stdout
 
 
 def test_cli_n_d_grid_sizes_must_match_the_slice(tmp_path, capsys):

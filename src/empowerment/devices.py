@@ -3,9 +3,10 @@
 On CPU, JAX sees one device unless asked for more before its backend starts; `use_cpu_cores`
 asks for one per core (the CLI and the benchmarks do), through JAX's public
 `jax_num_cpu_devices` setting. `devices_for(jitted, *args)` is the rule that landscapes and
-batched episodes share: every local device, except for programs that call LAPACK (symmetric
-eigenvalues of more than two observed components, the LQR catch's Riccati design), which run on
-one. With jaxlib 0.10.2, batched LAPACK calls on two XLA host devices at once were seen to
+batched episodes share: every local device, except for programs that call LAPACK (eigenvalues
+of more than eight observed components, the linear solves of the kicked CEF and the controlled
+Lyapunov measure, the LQR catch's Riccati design), which run on one. Up to eight observed
+components the eigenvalues are pure JAX (`capacity.symmetric_eigvals`). With jaxlib 0.10.2, batched LAPACK calls on two XLA host devices at once were seen to
 deadlock (a 101×101 double-pendulum landscape hung with every thread waiting on a futex).
 """
 

@@ -188,24 +188,35 @@ def _template(plan: _Plan, spec: MeasureSpec):
 
 
 def _evaluator(plan: _Plan, processes: int):
-    """block rows (r0, r1) → their values: one compiled SPMD call over the mesh (every block
-    padded to the full block's states, so one program serves all), or the host loop."""
+    """`(evaluate, k)`: `evaluate(list of block row ranges)` → their values, and k, the blocks
+    this process evaluates per step. Every device gets exactly one whole block (the last one
+    padded) in one compiled SPMD call over the mesh: the program each device runs has the same
+    shape however many devices and processes share the work, so the values do not depend on
+    the layout (programs of other batch shapes may round differently). The host path takes one
+    block at a time."""
     import empowerment as emp
+    from .. import sharding
     from ..landscape import default_mesh
 
     full = plan.rows * math.prod(plan.grid[1:])
-    mesh = None if plan.host else default_mesh(plan.fn, plan.base.size, across_processes=processes > 1)
+    if plan.host:
+        def evaluate_host(ranges, inner=None):
+            return [emp.landscape(plan.fn, plan.states(r0, r1), host=True, progress=inner) for r0, r1 in ranges]
 
-    def evaluate(r0, r1, inner=None):
-        states = plan.states(r0, r1)
-        if plan.host:
-            return emp.landscape(plan.fn, states, host=True, progress=inner)
-        n = states.shape[0]
-        if n < full:
-            states = np.concatenate([states, np.repeat(states[-1:], full - n, axis=0)])
-        return emp.landscape(plan.fn, states, chunk_size=full, mesh=mesh)[:n]
+        return evaluate_host, 1
+    mesh = default_mesh(plan.fn, plan.base.size, across_processes=processes > 1)
+    k = sharding.padded_rows(1, mesh)  # this process's devices in the mesh
 
-    return evaluate
+    def evaluate(ranges, inner=None):
+        parts = []
+        for r0, r1 in ranges:
+            states = plan.states(r0, r1)
+            parts.append(np.concatenate([states, np.repeat(states[-1:], full - states.shape[0], axis=0)]))
+        values = emp.landscape(plan.fn, np.concatenate(parts), chunk_size=full * len(ranges), mesh=mesh)
+        return [values[j * full:j * full + (r1 - r0) * math.prod(plan.grid[1:])]
+                for j, (r0, r1) in enumerate(ranges)]
+
+    return evaluate, k
 
 
 def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note):
@@ -244,7 +255,7 @@ def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note):
             say(message)
         if progress is not None:
             progress(done_states, total)
-    evaluate = _evaluator(plan, processes)
+    evaluate, per_step = _evaluator(plan, processes)
     report = progress is not None and process == 0
     counted = [done_states]
 
@@ -254,14 +265,15 @@ def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note):
         if report and not plan.host:
             progress(counted[0], total)
 
-    def run(i):
+    def run(indices):
         inner = None
         if report and plan.host:
             inner = lambda k, n, b=counted[0]: progress(b + k, total)  # noqa: E731
-        return evaluate(*blocks[i], inner)
+        return evaluate([blocks[i] for i in indices], inner)
 
     start = time.perf_counter()
-    landscape_store.for_each_todo(store, todo, run, process, processes, on_block, lockstep=not plan.host)
+    landscape_store.for_each_todo(store, todo, run, process, processes, on_block, lockstep=not plan.host,
+                                  per_step=per_step)
     distributed.barrier("landscape-blocks-written")
     wall = time.perf_counter() - start
     if report and counted[0] < total:

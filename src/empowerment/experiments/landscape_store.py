@@ -185,25 +185,30 @@ class InMemoryStore(LandscapeStore):
         return ds
 
 
-def for_each_todo(store: LandscapeStore, todo: Sequence[int], evaluate: Callable[[int], np.ndarray],
+def for_each_todo(store: LandscapeStore, todo: Sequence[int], evaluate: Callable[[list[int]], list[np.ndarray]],
                   process: int, processes: int, on_block: Callable[[int], None] | None = None, *,
-                  lockstep: bool = True) -> int:
-    """Compute and write this process's share of `todo`: block `todo[s·processes + process]` at
-    step s. With `lockstep` (an SPMD program, which every process must run at every step) all
-    processes run as many steps as the largest share, and one with no block left evaluates its
-    last block again without writing it; otherwise each runs only its own share. Returns the
-    number of blocks this process wrote."""
-    steps = -(-len(todo) // processes) if todo else 0
+                  lockstep: bool = True, per_step: int = 1) -> int:
+    """Compute and write this process's share of `todo`, `per_step` blocks at a time (one per
+    device): at step s, the blocks `todo[(s·processes + process)·per_step + j]`, j < per_step.
+    With `lockstep` (an SPMD program, which every process must run at every step, with the
+    same shapes) all processes run as many steps as the largest share, and positions past the
+    end of `todo` evaluate its last block again without writing it; otherwise each process
+    runs only its own blocks. `evaluate(indices)` returns their values. Returns the number of
+    blocks this process wrote."""
+    group = processes * per_step
+    steps = -(-len(todo) // group) if todo else 0
     written = 0
     for s in range(steps):
-        k = s * processes + process
-        if k >= len(todo) and not lockstep:
+        positions = [(s * processes + process) * per_step + j for j in range(per_step)]
+        real = [k for k in positions if k < len(todo)]
+        if not real and not lockstep:
             break
-        block = todo[min(k, len(todo) - 1)]
-        values = evaluate(block)
-        if k < len(todo):
-            store.write_block(block, values)
-            written += 1
-            if on_block is not None:
-                on_block(block)
+        chosen = positions if lockstep else real
+        values = evaluate([todo[min(k, len(todo) - 1)] for k in chosen])
+        for k, v in zip(chosen, values):
+            if k < len(todo):
+                store.write_block(todo[k], v)
+                written += 1
+                if on_block is not None:
+                    on_block(todo[k])
     return written
