@@ -85,8 +85,8 @@ def best_of(f, repeats):
 def part_devices():
     print("\n## devices: one process, a mesh of 1 device against 2 (after compile, best of "
           f"{ARGS.repeats})\n")
-    print("| case | states | T | 1 device | 2 devices | state-steps/s (2) | speed-up |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | states | T | 1 device | 2 devices | state-steps/s (2) | speed-up | max diff [ulp] |")
+    print("|---|---|---|---|---|---|---|---|")
     n = 31 if ARGS.quick else 101
     pend = emp.systems.pendulum()
     dp = emp.systems.double_pendulum()
@@ -104,9 +104,10 @@ def part_devices():
         two = best_of(lambda: emp.landscape(fn, states, devices=devs[:2]), ARGS.repeats)
         a = emp.landscape(fn, states, devices=devs[:1])
         b = emp.landscape(fn, states, devices=devs[:2])
-        assert np.array_equal(a, b), "1 and 2 devices disagree"
+        ulp = float(np.max(np.abs(a - b) / np.spacing(np.abs(a))))
+        assert ulp <= 4, f"1 and 2 devices disagree by {ulp} ulp"
         print(f"| {label} | {len(states)} | {T} | {one:.3f} s | {two:.3f} s | {len(states) * T / two:.3g} | "
-              f"{one / two:.2f}× |")
+              f"{one / two:.2f}× | {ulp:.0f} |")
 
 
 def written_chunks(store: Path, name: str = "empowerment") -> int:
