@@ -178,16 +178,19 @@ def part_resume():
     spec = MeasureSpec(horizon=0.5, dt=0.01, power=1.0)
     grid = dict(grid=(n, n))
     plan = lf._plan(pend, spec, **grid)
-    evaluate = lf._evaluator(plan, 1)
+    evaluate, per_step = lf._evaluator(plan, 1)  # as compute_landscape does: one block per device per call
     rows = plan.rows
     blocks = [(r0, min(r0 + rows, n)) for r0 in range(0, n, rows)]
     print(f"\n## resume: pendulum {n}×{n} ({n * n} states), t_e = 0.5 s, Δt = 10 ms (T = 50), RK4; "
           f"{len(blocks)} blocks of {rows} rows\n")
-    evaluate(*blocks[0])  # compile
+    evaluate(blocks[:per_step])  # compile
     t = time.perf_counter()
     alone = np.empty((n, n))
-    for r0, r1 in blocks:
-        alone[r0:r1] = evaluate(r0, r1).reshape(r1 - r0, n)
+    for g in range(0, len(blocks), per_step):
+        group = blocks[g:g + per_step]
+        group = group + [group[-1]] * (per_step - len(group))
+        for (r0, r1), v in zip(group, evaluate(group)):
+            alone[r0:r1] = v.reshape(r1 - r0, n)
     t_alone = time.perf_counter() - t
     store = WORK / "resume.zarr"
     shutil.rmtree(store, ignore_errors=True)

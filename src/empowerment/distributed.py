@@ -25,6 +25,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 from typing import Sequence
 
@@ -164,10 +165,14 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
     env = dict(os.environ)
     env.update({ENV_COORDINATOR: f"127.0.0.1:{free_port()}", ENV_NUM_PROCESSES: str(processes),
                 ENV_CPU_DEVICES: str(max(1, cores // processes))})
-    children = []
+    children, relays = [], []
     for i in range(processes):
-        children.append(subprocess.Popen([sys.executable, *(program or ["-m", "empowerment"]), *argv],
-                                         env={**env, ENV_PROCESS_ID: str(i)}))
+        child = subprocess.Popen([sys.executable, *(program or ["-m", "empowerment"]), *argv],
+                                 env={**env, ENV_PROCESS_ID: str(i)}, stdout=subprocess.PIPE, text=True)
+        children.append(child)
+        relays.append(threading.Thread(target=_relay, args=(child.stdout, sys.stdout if i == 0 else sys.stderr),
+                                       daemon=True))
+        relays[-1].start()
     try:
         while True:
             codes = [c.poll() for c in children]
@@ -176,11 +181,22 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
                 _stop(children)
                 return failed[0]
             if all(rc == 0 for rc in codes):
+                for relay in relays:
+                    relay.join(timeout=5.0)
                 return 0
             time.sleep(poll_s)
     except BaseException:
         _stop(children)
         raise
+
+
+def _relay(stream, to) -> None:
+    """Copy a child's output lines to `to`, leaving out the gloo library's own connection notes
+    (it prints them on stdout, where they would break `--json`)."""
+    for line in stream:
+        if not line.startswith("[Gloo]"):
+            to.write(line)
+            to.flush()
 
 
 def _stop(children, grace_s: float = 5.0) -> None:
