@@ -55,6 +55,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .._fastmath import sincos
 from ._base import ControlSystem
 from .task import CatchCalibration, Task
 
@@ -74,7 +75,7 @@ class CartPoleParams(NamedTuple):
 
 def _drift(x, p):
     th, v, w = x[1], x[2], x[3]
-    s, c = jnp.sin(th), jnp.cos(th)
+    s, c = sincos(th)
     den = p.M + p.m * s**2
     xdd = p.m * s * (p.g * c - p.l * w**2) / den
     thdd = ((p.M + p.m) * p.g * s - p.m * p.l * w**2 * s * c) / (p.l * den)
@@ -83,9 +84,10 @@ def _drift(x, p):
 
 def _gain(x, p):
     th = x[1]
-    den = p.M + p.m * jnp.sin(th) ** 2
+    s, c = sincos(th)
+    den = p.M + p.m * s**2
     zero = jnp.zeros_like(den)
-    return jnp.stack([zero, zero, 1.0 / den, jnp.cos(th) / (p.l * den)])[:, None]
+    return jnp.stack([zero, zero, 1.0 / den, c / (p.l * den)])[:, None]
 
 
 def links(x: ArrayLike, params: CartPoleParams | None = None) -> np.ndarray:

@@ -65,6 +65,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .._fastmath import sincos
 from ._base import ControlSystem
 from .task import CatchCalibration, Task
 
@@ -90,7 +91,7 @@ class DoublePendulumParams(NamedTuple):
 
 
 def mass_matrix(th2, p):
-    c2 = jnp.cos(th2)
+    c2 = sincos(th2)[1]
     d1 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I1 + p.I2
     d2 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
     d3 = p.m2 * p.lc2**2 + p.I2
@@ -100,10 +101,10 @@ def mass_matrix(th2, p):
 def drift(x, p):
     th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
     d1, d2, d3, det = mass_matrix(th2, p)
-    s2 = jnp.sin(th2)
+    s2 = sincos(th2)[0]
     k = p.m2 * p.l1 * p.lc2
-    phi2 = -p.m2 * p.lc2 * p.g * jnp.sin(th1 + th2)
-    phi1 = -k * w2**2 * s2 - 2 * k * w1 * w2 * s2 - (p.m1 * p.lc1 + p.m2 * p.l1) * p.g * jnp.sin(th1) + phi2
+    phi2 = -p.m2 * p.lc2 * p.g * sincos(th1 + th2)[0]
+    phi1 = -k * w2**2 * s2 - 2 * k * w1 * w2 * s2 - (p.m1 * p.lc1 + p.m2 * p.l1) * p.g * sincos(th1)[0] + phi2
     psi2 = phi2 + k * w1**2 * s2
     return jnp.stack([w1, w2, (-d3 * phi1 + d2 * psi2) / det, (d2 * phi1 - d1 * psi2) / det])
 

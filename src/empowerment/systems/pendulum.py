@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .._fastmath import sincos
 from ._base import ControlSystem
 from .task import CatchCalibration, Task
 
@@ -37,7 +38,7 @@ class PendulumParams(NamedTuple):
 
 
 def _drift(x, p):
-    return jnp.stack([x[1], p.g / p.l * jnp.sin(x[0])])
+    return jnp.stack([x[1], p.g / p.l * sincos(x[0])[0]])
 
 
 def _gain(x, p):
