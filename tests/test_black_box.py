@@ -178,7 +178,7 @@ def test_run_landscape_on_a_black_box(tmp_path):
     spec = emp.MeasureSpec(horizon=0.5, power=40.0, process_noise=1.0)
     ref = landscape_files.compute_landscape(dsys, spec, grid=(3, 4))["empowerment"].values
     r = landscape_files.run_landscape(bb, tmp_path / "bb", spec, progress=False, grid=(3, 4))
-    assert r["grid"] == [3, 4] and all(f.endswith((".nc", ".png", ".pdf")) for f in r["files"])
+    assert r["grid"] == [3, 4] and all(f.endswith((".nc", ".png", ".pdf", ".zarr")) for f in r["files"])
     assert r["max"] == pytest.approx(float(ref.max()), rel=1e-7)
     with pytest.raises(emp.EmpowermentError, match="differs from the black box's own step"):
         landscape_files.compute_landscape(bb, spec.replace(dt=0.01), grid=(2, 2))
