@@ -216,6 +216,7 @@ print(jax.local_device_count(), np.array_equal(one, two), np.abs(one - two).max(
 """
 
 
+@pytest.mark.slow  # a subprocess with two devices; the CLI test above compares layouts bit for bit
 def test_one_device_and_two_agree_to_rounding_on_the_double_pendulum():
     # Each device evaluates one whole block per call whatever the layout. A program partitioned
     # over 2 devices (in one process or two: those agree bit for bit, as the CLI test above

@@ -192,7 +192,7 @@ def test_cholesky_and_forward_substitution(n):
 
 # ---------------------------------------------------------------- batching
 
-@pytest.mark.parametrize("n", [4, 7])
+@pytest.mark.parametrize("n", [4, pytest.param(7, marks=pytest.mark.slow)])  # the others: -m slow
 def test_batched_vmapped_and_single_calls_agree(n):
     M = jnp.asarray(families(n, 12, seed=50 + n)["spd"])
     batched = np.asarray(_eigvalsh(M))
@@ -220,7 +220,7 @@ def _lapack_generalized(S, N):
     return jnp.maximum(jnp.linalg.eigvalsh(0.5 * (Sw + Sw.T))[::-1], 0.0)
 
 
-@pytest.mark.parametrize("n", [3, 4, 6, 8])
+@pytest.mark.parametrize("n", [pytest.param(3, marks=pytest.mark.slow), 4, pytest.param(6, marks=pytest.mark.slow), pytest.param(8, marks=pytest.mark.slow)])  # the others: -m slow
 def test_gradients_match_lapack(n):
     rng = np.random.default_rng(60 + n)
     A, B = rng.normal(size=(2, n, n))
@@ -239,7 +239,7 @@ def test_gradients_match_lapack(n):
         np.testing.assert_allclose(g, r, rtol=0, atol=1e-10 * float(jnp.max(jnp.abs(r))))
 
 
-@pytest.mark.parametrize("n", [3, 4, 8])
+@pytest.mark.parametrize("n", [pytest.param(3, marks=pytest.mark.slow), 4, pytest.param(8, marks=pytest.mark.slow)])  # the others: -m slow
 def test_gradients_at_repeated_and_zero_eigenvalues(n):
     # Symmetric functions of the eigenvalues are smooth even where eigenvalues coincide:
     # ∇ Σλ_i = I and ∇ Σλ_i² = 2M exactly, whatever eigenvectors the solver picked.
@@ -255,7 +255,7 @@ def test_gradients_at_repeated_and_zero_eigenvalues(n):
         assert np.all(np.isfinite(gc(M)))
 
 
-@pytest.mark.parametrize("n", [2, 3, 6])
+@pytest.mark.parametrize("n", [pytest.param(2, marks=pytest.mark.slow), 3, pytest.param(6, marks=pytest.mark.slow)])  # the others: -m slow
 def test_square_root_derivative(n):
     rng = np.random.default_rng(80 + n)
     A, E = rng.normal(size=(2, n, n))
@@ -305,7 +305,7 @@ def _reference_empowerment(dsys, x, T_e, R, Q, P):
     return capacity_from_gains(_lapack_generalized(C @ Ga @ C.T, N), P)
 
 
-@pytest.mark.parametrize("noise", ["white", "coloured+Q"])
+@pytest.mark.parametrize("noise", ["white", pytest.param("coloured+Q", marks=pytest.mark.slow)])
 def test_double_pendulum_empowerment_matches_the_lapack_path(double_pendulum, noise):
     dsys = double_pendulum
     R, Q = (np.eye(4), None) if noise == "white" else (R_COLOURED4, np.array([[0.3]]))
@@ -334,6 +334,7 @@ def coloured_case():
     return dsys, x0, explicit_linearization(dsys, x0, T_E)
 
 
+@pytest.mark.slow  # 9 s; the gradients of the solver itself are checked above
 def test_measure_gradient_matches_the_lapack_path(coloured_case):
     dsys, x0, _ = coloured_case
     states = jnp.asarray(x0 + np.array([[0.0, 0.0, 0.0], [0.3, -0.2, 0.1], [-1.0, 0.5, 2.0]]))
