@@ -146,7 +146,7 @@ def run_cli(argv, env=None, kill_at=None):
 
 
 def part_processes():
-    n = 101 if ARGS.quick else 201
+    n = 101 if ARGS.quick else 601  # compute must outweigh each process's own compile
     print(f"\n## processes: `empowerment landscape pendulum --grid {n}x{n} --integrator euler` "
           "(t_e = 0.5 s, Δt = 1 ms)\n")
     print("| processes × devices | compute wall (wall_s) | whole command | speed-up (wall_s) |")

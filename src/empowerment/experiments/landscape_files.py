@@ -219,7 +219,7 @@ def _evaluator(plan: _Plan, processes: int):
     return evaluate, k
 
 
-def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note):
+def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note, fresh: bool = False):
     """Evaluate the plan's blocks into its store (created or resumed), this process's share;
     returns (Dataset, store)."""
     from .. import distributed
@@ -234,8 +234,8 @@ def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note):
         store = landscape_store.InMemoryStore(template, name, plan.rows)
     else:
         store = landscape_store.LandscapeStore(store_path, name, template[name].dims, plan.grid, plan.rows)
-        if process == 0 and store.key() != plan.key:
-            if store.path.exists():
+        if process == 0 and (fresh or store.key() != plan.key):
+            if store.path.exists() and not fresh:
                 say(f"{store.path} was made by another run (other settings, inputs or library version) or is "
                     "damaged; starting afresh")
             store.create(template, plan.key)
@@ -429,7 +429,7 @@ def _run_in(plan, spec, out: Path, key: str, force, progress, trajectory_s, seed
         say(f"{out / 'landscape.nc'} was finished by an interrupted run of this command; completing the other files")
     else:
         bar = Progress(f"{spec.measure} landscape") if progress else None
-        ds, store = _compute(plan, spec, out / STORE, bar, say)
+        ds, store = _compute(plan, spec, out / STORE, bar, say, fresh=force)  # --force: computed afresh
     if store is None:
         store = landscape_store.InMemoryStore.of(ds)
     summary = store.summary()
