@@ -137,24 +137,35 @@ def test_two_processes_resume_one_and_give_its_landscape_bit_for_bit(tmp_path, m
 
 # ------------------------------------------------------------------------------ N-D grids and the store
 
+def _chain(x, p):
+    # Three coupled masses' positions and a velocity: cheap to compile, nonlinear enough that
+    # every state has its own value.
+    return jnp.stack([x[3], jnp.sin(x[0]) - x[1], x[1] - 0.5 * x[2], -x[0] - 0.3 * x[3]])
+
+
+FOUR_D = systems.ControlSystem(drift=_chain, gain=lambda x, p: jnp.array([[0.0], [1.0], [0.0], [1.0]]), params=None,
+                               state_dim=4, action_dim=1, name="chain", state_names=("a", "b", "c", "d"),
+                               state_units=("m", "m", "m", "m/s"))
+
+
 def test_a_four_dimensional_grid_matches_pointwise_evaluation_and_streams_through_the_store(tmp_path):
-    dp = systems.double_pendulum()
-    spec = MeasureSpec(dt=0.1, horizon=0.5, power=40.0)
-    r = lf.run_landscape(dp, tmp_path, spec, axes=(0, 1, 2, 3), grid=(3, 4, 3, 2), chunk_size=30,
+    spec = MeasureSpec(dt=0.1, horizon=0.3, power=4.0)
+    r = lf.run_landscape(FOUR_D, tmp_path, spec, axes=(0, 1, 2, 3), grid=(3, 4, 3, 2), chunk_size=30,
                          progress=False)
     ds = xr.load_dataset(tmp_path / "landscape.nc", engine="scipy")
     field = ds["empowerment"]
-    assert field.dims == ("theta1", "theta2", "theta1_dot", "theta2_dot") and field.shape == (3, 4, 3, 2)
+    assert field.dims == ("a", "b", "c", "d") and field.shape == (3, 4, 3, 2)
     assert r["chunks"] == 3  # 30 states = one row of 24 (the first axis has 3 rows): rows of 1
     # the store holds the same values, with named dimensions and units
     zs = xr.open_zarr(tmp_path / lf.STORE, consolidated=False)
     np.testing.assert_array_equal(zs["empowerment"].values, field.values)
-    assert zs["theta2_dot"].attrs["units"] == "rad/s"
+    assert zs["d"].attrs["units"] == "m/s"
     # each value is the measure at its state (one-state evaluation, an independent path)
-    fn = spec.bind(dp)
+    fn = spec.bind(FOUR_D)
     for idx in [(0, 0, 0, 0), (2, 3, 1, 1), (1, 2, 2, 0)]:
         x = np.array([ds[d].values[i] for d, i in zip(field.dims, idx)])
         np.testing.assert_allclose(field.values[idx], float(fn(jnp.asarray(x))), rtol=1e-12)
+    assert np.ptp(field.values) > 1e-3  # the states differ: a misplaced block would show
     # the summary: the maximum and where it is, and the pair maxima the figure shows
     assert r["max"] == pytest.approx(float(field.max())) and r["min"] == pytest.approx(float(field.min()))
     at = np.unravel_index(int(field.values.argmax()), field.shape)
