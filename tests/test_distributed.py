@@ -7,6 +7,8 @@ the same arithmetic whichever process or device holds it, so any difference is a
 blocks are shared out, padded, written or read back (not rounding).
 """
 
+import json
+import os
 import subprocess
 import sys
 
@@ -131,8 +133,23 @@ def test_two_processes_resume_one_and_give_its_landscape_bit_for_bit(tmp_path, m
             "--no-progress", "--json", "--processes", "2", "--out", str(tmp_path / "resumed")]
     r = subprocess.run(CLI + argv, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert '"resumed_chunks": 3' in r.stdout and '"processes": 2' in r.stdout
+    result = json.loads(r.stdout)  # process 0's JSON alone: gloo's notes (printed on stdout) filtered
+    assert result["resumed_chunks"] == 3 and result["processes"] == 2
     np.testing.assert_array_equal(_values(tmp_path / "resumed"), _values(tmp_path / "one"))
+    # --force computes afresh instead of resuming the finished store
+    again = lf.run_landscape(PEND, tmp_path / "resumed", SPEC, progress=False, force=True, **grid)
+    assert again["resumed_chunks"] == 0
+    np.testing.assert_array_equal(_values(tmp_path / "resumed"), _values(tmp_path / "one"))
+
+
+def test_more_processes_than_cores_is_refused_in_one_line(tmp_path, capsys):
+    from empowerment import cli
+
+    n = (os.cpu_count() or 1) + 1
+    assert cli.main(["landscape", "pendulum", "--processes", str(n), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--processes {n} is more than" in err
+    assert not (tmp_path / "x").exists()
 
 
 # ------------------------------------------------------------------------------ N-D grids and the store

@@ -125,9 +125,14 @@ def fits_in_memory(name: str, value, nbytes: int, share: float = 0.5) -> None:
 
 def fits_on_disk(name: str, value, nbytes: int, folder) -> None:
     """Refuse `value` of parameter `name` when its output (`nbytes`, uncompressed) would not fit
-    in the free space of the file system that holds `folder` (or its nearest existing parent)."""
+    in the free space of the file system that holds `folder` (or its nearest existing parent).
+    Outputs under 1 GiB are not checked: a write that fails says so itself (a full disk, or a
+    folder where nothing can be written, such as /proc)."""
     import shutil
     from pathlib import Path
+
+    if nbytes < 2**30:
+        return
 
     where = Path(folder).absolute()
     while not where.exists() and where != where.parent:

@@ -978,8 +978,18 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     start = time.perf_counter()
     if getattr(args, "processes", 1) > 1 and not in_group:
+        cores = os.cpu_count() or 1
+        if args.processes > cores:
+            print(f"empowerment {args.command}: error: --processes {args.processes} is more than this machine's "
+                  f"{cores} cores; on a cluster start one process per task (srun, or EMPOWERMENT_* variables)",
+                  file=sys.stderr)
+            return EXIT_USAGE
         # Launch N copies of this command line; they join one another (distributed.initialize).
-        return distributed.launch(argv, args.processes)
+        try:
+            return distributed.launch(argv, args.processes)
+        except KeyboardInterrupt:  # the processes are stopped; the store keeps their finished blocks
+            print(f"empowerment {args.command}: interrupted; rerun the same command to resume", file=sys.stderr)
+            return EXIT_RUNTIME
     try:
         result = args.run(args)
     except OutputWriteError as exc:  # the file system refused a write (full, read-only, no permission)

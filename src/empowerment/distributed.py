@@ -165,19 +165,22 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
     env = dict(os.environ)
     env.update({ENV_COORDINATOR: f"127.0.0.1:{free_port()}", ENV_NUM_PROCESSES: str(processes),
                 ENV_CPU_DEVICES: str(max(1, cores // processes))})
-    children, relays = [], []
+    children, relays, stopping = [], [], threading.Event()
     for i in range(processes):
         child = subprocess.Popen([sys.executable, *(program or ["-m", "empowerment"]), *argv],
-                                 env={**env, ENV_PROCESS_ID: str(i)}, stdout=subprocess.PIPE, text=True)
+                                 env={**env, ENV_PROCESS_ID: str(i)}, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
         children.append(child)
-        relays.append(threading.Thread(target=_relay, args=(child.stdout, sys.stdout if i == 0 else sys.stderr),
-                                       daemon=True))
-        relays[-1].start()
+        for stream, to in ((child.stdout, sys.stdout if i == 0 else sys.stderr), (child.stderr, sys.stderr)):
+            relays.append(threading.Thread(target=_relay, args=(stream, to, stopping), daemon=True))
+            relays[-1].start()
     try:
         while True:
             codes = [c.poll() for c in children]
             failed = [rc for rc in codes if rc not in (None, 0)]
             if failed:
+                time.sleep(poll_s)  # let the failing process's own message through
+                stopping.set()  # the others' dying words (runtime aborts at a lost peer) are not news
                 _stop(children)
                 return failed[0]
             if all(rc == 0 for rc in codes):
@@ -186,20 +189,24 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
                 return 0
             time.sleep(poll_s)
     except BaseException:
+        stopping.set()
         _stop(children)
         raise
 
 
-def _relay(stream, to) -> None:
+def _relay(stream, to, stopping: threading.Event) -> None:
     """Copy a child's output lines to `to`, leaving out the gloo library's own connection notes
-    (it prints them on stdout, where they would break `--json`)."""
+    (it prints them on stdout, where they would break `--json`), and everything once the
+    children are being stopped."""
     for line in stream:
-        if not line.startswith("[Gloo]"):
+        if not line.startswith("[Gloo]") and not stopping.is_set():
             to.write(line)
             to.flush()
 
 
 def _stop(children, grace_s: float = 5.0) -> None:
+    """Terminate the children still running, then kill those that outlive `grace_s`; a second
+    Ctrl-C while waiting kills them at once."""
     for c in children:
         if c.poll() is None:
             c.terminate()
@@ -207,5 +214,6 @@ def _stop(children, grace_s: float = 5.0) -> None:
     for c in children:
         try:
             c.wait(timeout=max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
+        except (subprocess.TimeoutExpired, KeyboardInterrupt):
             c.kill()
+            c.wait()
