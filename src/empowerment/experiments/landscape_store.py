@@ -140,10 +140,12 @@ class LandscapeStore:
         return ds
 
     def summary(self) -> dict:
-        """Max (with its grid index), min and, for every pair of axes (i < j), the maximum over
-        the other axes (the marginal maxima an N-D figure shows), in one pass over the blocks."""
+        """Max (with its grid index), min and, with three or more axes, for every pair of axes
+        (i < j) the maximum over the other axes (the marginal maxima an N-D figure shows; a 2-D
+        figure draws the field itself), in one pass over the blocks."""
         n = len(self.grid)
-        pairs = {(i, j): np.full((self.grid[i], self.grid[j]), -np.inf) for i in range(n) for j in range(i + 1, n)}
+        pairs = {(i, j): np.full((self.grid[i], self.grid[j]), -np.inf)
+                 for i in range(n) for j in range(i + 1, n)} if n > 2 else {}
         best, best_at, low = -np.inf, None, np.inf
         for b, block in self.iter_blocks():
             r0, _ = self.blocks[b]
