@@ -120,7 +120,7 @@ def main():
                                                  **rule_setting, **measure_settings)
                 t = time.perf_counter()
                 r, med, _ = rate(system, ctl, x0s, seeds, DURATION[name])
-                say(f"| {name} | {measure} | {ctl.decision.rule} | {100 * r:.0f}% | "
+                say(f"| {name} | {measure} | {ctl.rule.name} | {100 * r:.0f}% | "
                       f"{med if med is None else f'{med:.1f}'} | {time.perf_counter() - t:.1f} |", flush=True)
     if args.map:
         system = emp.systems.pendulum()

@@ -15,6 +15,7 @@ from pathlib import Path
 import jax
 
 jax.config.update("jax_enable_x64", True)
+os.environ["EMPOWERMENT_UNROLL_STEPS"] = "1"
 jax.config.update("jax_numpy_rank_promotion", "raise")  # implicit broadcasting hides shape bugs
 
 # One compilation cache for this run of the suite, shared by both xdist workers and by the CLI
@@ -43,11 +44,11 @@ import pytest  # noqa: E402
 import empowerment as emp  # noqa: E402
 from empowerment import response  # noqa: E402
 
-# One time step per scan iteration: the suite compiles hundreds of measures and gradients of a
-# few states each, where unrolling only costs compile time (2-3× here); the shipped unroll gives
-# the same numbers (test_response.py::test_unrolling_does_not_change_results).
-SHIPPED_UNROLL = response.UNROLL_STEPS
-response.UNROLL_STEPS = 1
+# One time step per scan iteration (EMPOWERMENT_UNROLL_STEPS, set before the package is imported,
+# and inherited by the CLI and example subprocesses): the suite compiles hundreds of measures and
+# gradients of a few states each, where unrolling only costs compile time (2-3× here); the shipped
+# unroll gives the same numbers (test_response.py::test_unrolling_does_not_change_results).
+SHIPPED_UNROLL = response.DEFAULT_UNROLL_STEPS
 
 
 def _nl_drift(x, p):

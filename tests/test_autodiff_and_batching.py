@@ -47,9 +47,15 @@ def test_gradient_wrt_parameters_matches_finite_differences(measure):
 
 def test_gradient_through_a_whole_system_pytree():
     pend = emp.discretize(emp.systems.pendulum(), dt=0.01)
-    grads = jax.grad(lambda s: emp.empowerment(s, jnp.array([0.3, 0.0]), T_e=30))(pend)
+    value = lambda s: emp.empowerment(s, jnp.array([0.3, 0.0]), T_e=30)
+    grads = jax.grad(value)(pend)
     assert isinstance(grads, emp.DiscreteSystem)
-    assert np.isfinite(float(grads.params.g)) and float(grads.params.g) != 0.0
+    # The pytree gradient's g-component against central differences of the system with g moved
+    # (step 1e-4 m/s²: truncation ~1e-8, rounding ~1e-12 relative).
+    def at_g(g):
+        return float(value(pend.replace(params=pend.params._replace(g=g))))
+    g0, h = float(pend.params.g), 1e-4
+    np.testing.assert_allclose(float(grads.params.g), (at_g(g0 + h) - at_g(g0 - h)) / (2 * h), rtol=1e-6)
 
 
 def test_gradient_finite_with_degenerate_gains():
@@ -58,9 +64,14 @@ def test_gradient_finite_with_degenerate_gains():
     lin3 = emp.discretize(emp.ControlSystem(drift=lambda x, p: p @ x, gain=lambda x, p: jnp.array([[0.0], [0.0], [1.0]]),
                                             params=jnp.array([[0, 1.0, 0], [0, 0, 1.0], [-1.0, -2, -1]]),
                                             state_dim=3, action_dim=1), dt=0.02)
+    x0, h = np.array([0.1, 0.2, 0.3]), 1e-5
     for m in MEASURES:
-        g = jax.grad(lambda x: m(lin3, x, T_e=20))(jnp.array([0.1, 0.2, 0.3]))
-        assert np.all(np.isfinite(np.asarray(g)))
+        g = np.asarray(jax.grad(lambda x: m(lin3, x, T_e=20))(jnp.asarray(x0)))
+        # A linear system's gains do not depend on the state: the exact gradient is 0, and
+        # central differences agree (both to rounding).
+        fd = [(float(m(lin3, x0 + h * e, T_e=20)) - float(m(lin3, x0 - h * e, T_e=20))) / (2 * h) for e in np.eye(3)]
+        np.testing.assert_allclose(g, fd, atol=1e-9)
+        np.testing.assert_allclose(g, 0.0, atol=1e-12)
 
 
 def test_vmap_equals_loop_and_landscape_is_one_call():

@@ -180,7 +180,7 @@ def test_run_landscape_on_a_black_box(tmp_path):
     r = landscape_files.run_landscape(bb, tmp_path / "bb", spec, progress=False, grid=(3, 4))
     assert r["grid"] == [3, 4] and all(f.endswith((".nc", ".png", ".pdf", ".zarr")) for f in r["files"])
     assert r["max"] == pytest.approx(float(ref.max()), rel=1e-7)
-    with pytest.raises(emp.EmpowermentError, match="differs from the black box's own step"):
+    with pytest.raises(emp.EmpowermentError, match="must equal the black box's own step"):
         landscape_files.compute_landscape(bb, spec.replace(dt=0.01), grid=(2, 2))
     with pytest.raises(emp.EmpowermentError, match="trajectory"):
         landscape_files.run_landscape(bb, tmp_path / "t", spec, trajectory_s=1.0, progress=False, grid=(3, 4))
@@ -193,7 +193,8 @@ def test_host_policy_matches_make_policy(rule):
     # With lookahead_dt = dt the JAX rule's rollout is the measure model's own step, so the
     # black box of that model must choose the same action (to the finite-difference error).
     pend = emp.systems.pendulum()
-    ctl = control.default_controller(pend, lookahead_dt=0.1, rule=rule, n_candidates=3)
+    ctl = control.default_controller(pend, lookahead_dt=0.1, rule=rule,
+                                     **({"n_candidates": 3} if rule == "grid" else {}))
     bb = emp.as_black_box(emp.discretize(pend, dt=ctl.measure.dt))
     jax_policy = jax.jit(control.make_policy(pend, ctl))
     policy = host_policy(bb, ctl)
@@ -211,7 +212,7 @@ def test_host_policy_errors():
     ctl = control.Controller()
     with pytest.raises(emp.EmpowermentError, match="differentiable"):
         host_policy(bb, ctl.with_settings(rule="gradient"))
-    with pytest.raises(emp.EmpowermentError, match="must equal the black box's step"):
+    with pytest.raises(emp.EmpowermentError, match="must equal the black box's own step"):
         host_policy(bb, ctl.with_settings(dt=0.05))
     with pytest.raises(emp.EmpowermentError, match="lookahead"):
         host_policy(bb, ctl.with_settings(lookahead=0.15, lookahead_dt=0.05))

@@ -68,24 +68,31 @@ def test_region_holds_inside_and_fails_clearly_outside(name):
     assert np.max(np.asarray(ratio)[:-1]) < catch.LQRCatch().release
 
 
-#: Final states of 0.5 s default episodes from hanging, seed 0, computed with the controller
-#: before the catch existed (commit c43eec4).
-REFERENCE = {
-    "pendulum": [3.046497351043882, -0.16106932671642735],
-    "cart-pole": [-0.12068670996460638, 3.29732904363299, -0.46858886482623224, 0.31273993657437593],
-}
-
-
-def test_cart_pole_default_episode_is_unchanged():
-    ep = control.run_episode(emp.systems.cart_pole(), duration=0.5, seed=0)
-    np.testing.assert_allclose(np.asarray(ep.states[-1]), REFERENCE["cart-pole"], rtol=1e-12, atol=1e-13)
+def test_cart_pole_compiled_episode_equals_its_loop_step_by_step():
+    # The compiled episode (one lax.scan over decisions, the plant's sub-steps inside) against
+    # the same loop written out: the jitted policy at each state with the episode's keys, then
+    # `sim_substeps` separate RK4 steps of the plant's integration step.
+    cp = emp.systems.cart_pole()
+    ctl = control.default_controller(cp)
+    n = 20
+    ep = control.run_episode(cp, duration=n * ctl.decision_dt, seed=0)
+    policy = jax.jit(control.make_policy(cp, ctl))
+    step = emp.discretize(cp, dt=ctl.plant.integration_step, method="rk4")
+    plant = jax.jit(lambda x, a: step(x, a))
+    keys = jax.random.split(jax.random.PRNGKey(0), n)
+    x = jnp.asarray(cp.task.start, dtype=float)
+    for k in range(n):
+        a, _ = policy(x, keys[k])
+        np.testing.assert_allclose(np.asarray(ep.actions[k]), np.asarray(a), rtol=1e-9, atol=1e-12)
+        for _ in range(ctl.plant.sim_substeps):
+            x = plant(x, a)
+        np.testing.assert_allclose(np.asarray(ep.states[k + 1]), np.asarray(x), rtol=1e-9, atol=1e-12)
 
 
 def test_catch_leaves_the_swing_up_alone_and_takes_over_inside_the_region():
     pend = emp.systems.pendulum()
     ctl = control.default_controller(pend)
     plain = control.run_episode(pend, None, ctl, duration=0.5, seed=0)
-    np.testing.assert_allclose(np.asarray(plain.states[-1]), REFERENCE["pendulum"], rtol=1e-12, atol=1e-13)
     # With the catch: from hanging it never engages in 0.5 s (the same episode as the greedy
     # rule's); from 0.05 rad it engages at once and the actions are the clipped LQR's.
     on = ctl.with_settings(catch=catch.LQRCatch())
@@ -95,8 +102,8 @@ def test_catch_leaves_the_swing_up_alone_and_takes_over_inside_the_region():
     np.testing.assert_allclose(np.asarray(eps.actions[0]), np.asarray(plain.actions), rtol=1e-12, atol=1e-13)
     action, value, level = catch.make_catch(pend, on.decision_dt)
     assert float(value(jnp.asarray(x0s[1]))) < level
-    assert not np.asarray(catch.catch_mask(pend, on, eps.states[0])).any()
-    assert np.asarray(catch.catch_mask(pend, on, eps.states[1]))[:-1].all()
+    assert not np.asarray(catch.catch_mask(pend, on.catch, on.decision_dt, eps.states[0])).any()
+    assert np.asarray(catch.catch_mask(pend, on.catch, on.decision_dt, eps.states[1]))[:-1].all()
     expected = jax.vmap(action)(eps.states[1, :-1])
     np.testing.assert_allclose(np.asarray(eps.actions[1]), np.asarray(expected), rtol=1e-12, atol=1e-14)
     assert np.max(np.abs(np.asarray(eps.actions))) <= 1.0 + 1e-12

@@ -96,11 +96,11 @@ def test_parabola_rule_returns_the_vertex_of_a_concave_quadratic():
     cands = np.array([[-b], [0.0], [b]])
     for a0, expected in ((0.7, 0.7), (-1.3, -1.3), (5.0, b), (-9.0, -b)):
         scores = -(cands[:, 0] - a0) ** 2 + 3.0
-        a, s = control.select("parabola", cands, scores, b)
+        a, s = control.Parabola().choose(cands, scores, b)
         assert float(a[0]) == pytest.approx(expected, abs=1e-12)
         assert float(s) == pytest.approx(float(np.max(scores)), abs=0)
     convex = np.array([1.0, 0.0, 2.0])  # not concave: the best of the three
-    a, _ = control.select("parabola", cands, convex, b)
+    a, _ = control.Parabola().choose(cands, convex, b)
     assert float(a[0]) == b
 
 
@@ -108,7 +108,7 @@ def test_grid_rule_takes_the_argmax():
     cands = np.asarray(control.candidate_grid(1.0, 5, 2))
     assert cands.shape == (25, 2) and {tuple(c) for c in cands} >= {(-1.0, -1.0), (0.0, 0.5), (1.0, 1.0)}
     scores = -np.sum((cands - np.array([0.5, -0.5])) ** 2, axis=1)
-    a, _ = control.select("grid", cands, scores, 1.0)
+    a, _ = control.Grid(n_candidates=5).choose(cands, scores, 1.0)
     np.testing.assert_array_equal(np.asarray(a), [0.5, -0.5])
 
 
@@ -118,12 +118,12 @@ def test_policy_scores_equal_the_measure_of_the_rolled_out_state():
     pend = emp.systems.pendulum()
     ctl = control.default_controller(pend, rule="grid", n_candidates=5)
     x = jnp.array([2.0, 1.0])
-    rollout = emp.discretize(pend, dt=ctl.decision.lookahead_dt)
+    rollout = emp.discretize(pend, dt=ctl.rule.lookahead_dt)
     measure = ctl.measure.bind(pend)
     scores = []
     for a in np.linspace(-1, 1, 5):
         y = x
-        for _ in range(ctl.decision.lookahead_steps()):
+        for _ in range(ctl.rule.lookahead_steps()):
             y = rollout(y, jnp.array([a]))
         scores.append(float(measure(y)))
     action, score = jax.jit(control.make_policy(pend, ctl))(x, jax.random.PRNGKey(0))
@@ -152,6 +152,8 @@ def test_gradient_rule_finds_the_maximum_of_a_brute_force_scan():
     (dict(horizon=0.55, dt=0.1), "horizon"), (dict(lookahead=0.405), "lookahead"),
     (dict(n_candidates=5), "parabola"), (dict(power=-1.0), "power"), (dict(noise_samples=0), "noise_samples"),
     (dict(decision_dt=-1.0), "decision_dt"), (dict(horizons=1.0), "unknown controller setting"),
+    (dict(rule="grid", plan_segments=5), "plan_segments is a setting of rule 'plan', not of rule 'grid'"),
+    (dict(rule="plan", lookahead=0.2), "lookahead is a setting of rule 'grid' or 'parabola' or 'gradient'"),
 ])
 def test_controller_settings_are_checked(kw, needle):
     with pytest.raises(emp.EmpowermentError, match=needle):
@@ -161,14 +163,22 @@ def test_controller_settings_are_checked(kw, needle):
 def test_with_settings_routes_flat_names_to_the_parts():
     ctl = control.Controller().with_settings(measure="kicked-cef", lookahead=0.2, sim_noise=0.5)
     assert ctl.measure == DEFAULT_MEASURE.replace(measure="kicked-cef")
-    assert ctl.decision == control.Decision(lookahead=0.2)
+    assert ctl.rule == control.Parabola(lookahead=0.2)
     assert ctl.plant == control.SimulatedPlant(sim_noise=0.5)
     spec = emp.MeasureSpec(horizon=1.0, dt=0.1)
     assert control.Controller().with_settings(measure=spec).measure is spec
     # The cart-pole's task settings reach its default controller, on top of the library's.
     cp = control.default_controller(emp.systems.cart_pole())
     assert cp.measure.measure == "controlled-lyapunov" and cp.measure.observation == (1, 3)
-    assert cp.measure.power == DEFAULT_MEASURE.power and cp.decision.lookahead == 0.1
+    assert cp.measure.power == DEFAULT_MEASURE.power and cp.rule.lookahead == 0.1
+    # Changing the rule keeps the settings both rules have, and drops the task's own rule
+    # settings that the chosen rule does not have (the cart-pole's lookahead, for the planner).
+    assert ctl.with_settings(rule="grid").rule == control.Grid(lookahead=0.2)
+    assert control.default_controller(emp.systems.cart_pole(), rule="plan").rule == control.Plan()
+    # The planner decides once per segment: the plant follows, at the same integration step.
+    plan = control.Controller().with_settings(rule="plan", plan_horizon=1.0, plan_segments=5)
+    assert plan.rule == control.Plan(horizon=1.0, segments=5)
+    assert plan.plant == control.SimulatedPlant(decision_dt=0.2, sim_substeps=200)
 
 
 def test_control_cli_reports_what_the_library_computes(capsys):
@@ -202,10 +212,9 @@ def test_specs_and_systems_stay_hashable_and_picklable():
 def test_batched_episode_devices_follow_the_observation():
     # Empowerment's eigenvalues are pure JAX up to 8 observed components (capacity._symeig),
     # so observing 2 or all 4 needs no LAPACK; the kicked CEF's solve does (one device: see
-    # empowerment.devices). The cached choice is keyed by the leaves' shapes too, so the two
-    # observations get their own entries.
+    # empowerment.devices).
     from empowerment import devices
-    from empowerment.control import _DEVICES, _episode_devices, _episodes_jit
+    from empowerment.control import _episodes_jit
 
     dp = emp.systems.double_pendulum()
     ctl = control.default_controller(dp, rule="parabola")
@@ -215,7 +224,3 @@ def test_batched_episode_devices_follow_the_observation():
     assert lapack == {(0, 1): False, None: False}
     cef = control.default_controller(dp, rule="parabola", measure="kicked-cef")
     assert devices.calls_lapack(_episodes_jit, dp, x0s, keys, controller=cef, n=1)
-    before = len(_DEVICES)
-    _episode_devices(dp.replace(observation=(0, 1)), ctl, 1)
-    _episode_devices(dp, ctl, 1)
-    assert len(_DEVICES) == before + 2

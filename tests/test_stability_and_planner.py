@@ -26,7 +26,6 @@ import scipy.linalg
 import empowerment as emp
 from empowerment import control, stability
 from empowerment._checks import EmpowermentError
-from empowerment.planner import make_planner
 
 F = np.array([[0.0, 1.0], [2.0, -0.3]])  # an inverted linear pendulum with damping
 G = np.array([[0.0], [1.0]])
@@ -77,7 +76,7 @@ def test_planner_feedback_of_a_linear_system_is_the_least_squares_plan():
     S, P = np.vstack([root @ r for r in rows]), np.vstack([root @ f for f in free])
     gain_all = -np.linalg.lstsq(S, P, rcond=None)[0]  # u* = gain_all @ x
     x = np.array([0.02, -0.01])
-    planner = make_planner(system, ctl, score=quadratic_score)
+    planner = ctl.rule.planner(system, quadratic_score)
     u = jax.jit(lambda x: planner.solve(x, planner.initial(x), 10)[0])(jnp.asarray(x))
     np.testing.assert_allclose(np.asarray(u)[:, 0], gain_all @ x, rtol=1e-7, atol=1e-12)
     r = stability.closed_loop_stability(system, ctl, at=[0.0, 0.0], score=quadratic_score)
@@ -90,7 +89,7 @@ def test_planner_respects_the_bound_and_never_lowers_its_objective():
     ctl = control.Controller().with_settings(rule="plan", plan_horizon=0.5, plan_segments=5, sim_substeps=10,
                                              lookahead_dt=0.01)
     system = linear_system(bound=0.5)
-    planner = make_planner(system, ctl, score=quadratic_score)
+    planner = ctl.rule.planner(system, quadratic_score)
     x = jnp.array([0.2, 0.0])  # the unconstrained plan exceeds the bound in its first segments only
     u0 = jnp.zeros((5, 1))
     assert not np.all(np.abs(np.asarray(planner.solve(x, u0, 15)[0])) == 0.5)
@@ -134,7 +133,7 @@ def test_plan_decision_settings_are_checked():
     with pytest.raises(EmpowermentError, match="decision_dt must equal"):
         control.Controller().with_settings(rule="plan", decision_dt=0.01)
     with pytest.raises(EmpowermentError, match="plan_objective"):
-        control.Decision(rule="plan", plan_objective="mean")
+        control.Plan(objective="mean")
     with pytest.raises(EmpowermentError, match="keeps its plan"):
         control.make_policy(emp.systems.pendulum(), control.Controller().with_settings(rule="plan"))
 
@@ -202,7 +201,7 @@ def test_planner_episode_applies_the_first_segment_and_warm_starts_from_the_shif
     assert ctl.decision_dt == pytest.approx(0.1)
     x0 = jnp.array([0.3, 0.0])
     ep = control.run_episode(p, x0, ctl, duration=0.2)
-    planner = make_planner(p, ctl)
+    planner = ctl.rule.planner(p, ctl.measure.bind(p))
     a0, _, shifted = planner.decide(x0, planner.initial(x0))
     a1, _, _ = planner.decide(ep.states[1], shifted)
     np.testing.assert_allclose(np.asarray(ep.actions), np.stack([np.asarray(a0), np.asarray(a1)]), rtol=1e-9,

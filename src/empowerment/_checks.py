@@ -146,6 +146,16 @@ def fits_on_disk(name: str, value, nbytes: int, folder) -> None:
                                f"the {free / 2**30:.3g} GiB free under {where}; choose a coarser {name}")
 
 
+def whole_steps(seconds: float, dt: float) -> int | None:
+    """The number n ≥ 1 of steps of `dt` [s] that make `seconds` [s] (to 1e-9 relative), or
+    None when `seconds` is not a whole number of them: the one test of "a whole number of steps"."""
+    ratio = seconds / dt
+    if not np.isfinite(ratio):
+        return None
+    n = round(ratio)
+    return n if n >= 1 and abs(n * dt - seconds) <= 1e-9 * max(1.0, seconds) else None
+
+
 def steps_from_seconds(name: str, seconds, dt: float) -> int:
     """The number of steps of length `dt` in `seconds`; refuses a non-integer ratio and more
     than `MAX_STEPS` steps."""
@@ -154,13 +164,26 @@ def steps_from_seconds(name: str, seconds, dt: float) -> int:
     if not np.isfinite(ratio) or ratio > MAX_STEPS:
         raise EmpowermentError(f"{name} = {seconds} s is {ratio:.3g} steps of dt = {dt} s; at most {MAX_STEPS:.0e} "
                                "steps are allowed")
-    n = round(ratio)
-    if n < 1 or abs(n * dt - seconds) > 1e-9 * max(1.0, seconds):
+    n = whole_steps(seconds, dt)
+    if n is None:
         raise EmpowermentError(
             f"{name} = {seconds} s is not a whole number of steps of dt = {dt} s "
             f"(ratio {seconds / dt:.6g}); choose values with {name}/dt an integer >= 1"
         )
     return n
+
+
+#: Relative tolerance of "the same time step": two steps within it are one (a step computed as
+#: 0.5/5 and one typed as 0.1 differ by an ulp or so; a different step by far more).
+SAME_STEP_RTOL = 1e-9
+
+
+def same_step(name: str, dt: float, own_dt: float, owner: str, hint: str = "") -> float:
+    """Refuse a step `dt` [s] (`name`) that is not `owner`'s own step `own_dt` [s] to within
+    `SAME_STEP_RTOL`; returns `own_dt`."""
+    if not abs(dt - own_dt) <= SAME_STEP_RTOL * abs(own_dt):
+        raise EmpowermentError(f"{name} = {dt:g} s must equal {owner}'s own step dt = {own_dt:g} s{hint}")
+    return own_dt
 
 
 def state_vector(value, dim: int, name: str = "state"):

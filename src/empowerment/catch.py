@@ -37,6 +37,7 @@ of the level set, where the clipped LQR may transiently raise $V$.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from typing import Any, Callable, NamedTuple
 
@@ -45,14 +46,28 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import EmpowermentError, is_concrete, positive_float
-from .controller import Controller
+from ._checks import EmpowermentError, positive_float
 from .discretize import discretize
 from .systems import ControlSystem, Task, require_task
 
 
+class Catch(abc.ABC):
+    """A controller part that may take over from the decision rule (abstract): `bind` gives the
+    pure functions a compiled episode runs (`BoundCatch`: the latch and the action)."""
+
+    @abc.abstractmethod
+    def bind(self, system: ControlSystem, decision_dt: float, *, check_params: bool = True) -> BoundCatch:
+        """The catch for `system` at decision step `decision_dt` [s], as pure functions.
+        `check_params=False` skips what needs the parameters' values (inside a compiled episode,
+        where they are traced: the episode binds once with the check before it compiles)."""
+
+    def settings(self) -> dict[str, Any]:
+        """The catch's kind and settings, for JSON."""
+        return {"kind": type(self).__name__, **dataclasses.asdict(self)}
+
+
 @dataclasses.dataclass(frozen=True)
-class LQRCatch:
+class LQRCatch(Catch):
     """The optional LQR catch as a controller part: `Controller(catch=LQRCatch())`.
 
     **Arguments:**
@@ -71,9 +86,10 @@ class LQRCatch:
         if isinstance(self.release, bool) or not isinstance(self.release, (int, float)) or not self.release >= 1.0:
             raise EmpowermentError(f"catch release must be a number >= 1, got {self.release!r}")
 
-    def bind(self, system: ControlSystem, decision_dt: float) -> "BoundCatch":
-        """The catch for `system` at decision step `decision_dt`, as pure functions."""
-        action, value, level = make_catch(system, decision_dt, self.level)
+    def bind(self, system: ControlSystem, decision_dt: float, *, check_params: bool = True) -> BoundCatch:
+        """The catch for `system` at decision step `decision_dt` [s], as pure functions (see
+        `Catch.bind`)."""
+        action, value, level = make_catch(system, decision_dt, self.level, check_params=check_params)
         return BoundCatch(action, value, level, float(self.release))
 
 
@@ -91,15 +107,15 @@ class BoundCatch(NamedTuple):
         return latch(caught, self.value(x), self.level, self.release)
 
 
-def _calibrated_level(system: ControlSystem, dt: float) -> float:
+def _calibrated_level(system: ControlSystem, dt: float, check_params: bool) -> float:
     """The level of the system's `task.catch` calibration, refused where it does not apply:
-    another decision step or action bound, or (when they are concrete) other parameters."""
+    another decision step or action bound, or (with `check_params`) other parameters."""
     cal = require_task(system, "the LQR catch").catch
     if cal is None:
         raise EmpowermentError(f"no calibrated catch level for {system.name!r}; pass LQRCatch(level=...) "
                                "(see empowerment.catch.estimate_level)")
     same = abs(dt - cal.decision_dt) < 1e-12 and system.action_bound == cal.action_bound
-    if same and is_concrete(system.params):
+    if same and check_params:
         leaves = [float(v) for v in jax.tree_util.tree_leaves(system.params)]
         same = leaves == list(cal.params)
     if not same:
@@ -205,8 +221,8 @@ def lqr(system: ControlSystem, dt: float, Q: ArrayLike | None = None, R: ArrayLi
     return LQR(K, S, A, B, Ad, Bd)
 
 
-def make_catch(system: ControlSystem, dt: float,
-               level: float | None = None) -> tuple[Callable[[jax.Array], jax.Array], Callable[[jax.Array], jax.Array],
+def make_catch(system: ControlSystem, dt: float, level: float | None = None, *,
+               check_params: bool = True) -> tuple[Callable[[jax.Array], jax.Array], Callable[[jax.Array], jax.Array],
                                                     float]:
     """The catch as pure functions.
 
@@ -216,12 +232,14 @@ def make_catch(system: ControlSystem, dt: float,
     - `dt`: the decision step [s].
     - `level`: c; None (default) for the task's calibrated level (refused outside its
       calibration).
+    - `check_params`: whether the calibration's parameters are compared with the system's
+      (default True; False where they are traced, e.g. inside a compiled episode).
 
     **Returns:** `(action, value, level)`: `action(x) = clip(-K δx, -b, b)` (d_a,) [action
     unit], `value(x) = δxᵀ S δx` (dimensionless) and the level c of the region."""
     task = require_task(system, "the LQR catch")
     if level is None:
-        level = _calibrated_level(system, dt)
+        level = _calibrated_level(system, dt, check_params)
     design = lqr(system, dt, task=task)
     bound = system.action_bound
 
@@ -249,18 +267,19 @@ def latch(caught: ArrayLike, value: ArrayLike, level: float, release: float) -> 
     return jnp.where(caught, value <= release * level, value < level)
 
 
-def catch_mask(system: ControlSystem, controller: Controller, states: ArrayLike) -> jax.Array:
-    """Replays the latch of `controller.catch` over an episode's `states`.
+def catch_mask(system: ControlSystem, catch: Catch | None, decision_dt: float, states: ArrayLike) -> jax.Array:
+    """Replays the latch of `catch` over an episode's `states`.
 
     **Arguments:**
 
     - `system`: the `ControlSystem` the episode ran on.
-    - `controller`: its `Controller`; one without a catch replays the default `LQRCatch()`.
+    - `catch`: its controller's `catch`; None replays the default `LQRCatch()`.
+    - `decision_dt`: its decision step [s].
     - `states`: the episode's states, (n+1, d_x).
 
     **Returns:** a boolean array (n+1,): True where the decision at that state was the
     catch's (the last state's entry is where the next decision would be)."""
-    bound = (controller.catch or LQRCatch()).bind(system, controller.decision_dt)
+    bound = (LQRCatch() if catch is None else catch).bind(system, decision_dt)
 
     def body(caught, x):
         c = bound.update(caught, x)

@@ -16,6 +16,7 @@ plant:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from typing import Any, Callable
 
@@ -24,49 +25,35 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from . import _checks
+from . import _checks, sharding
 from ._checks import EmpowermentError
+from ._version import __version__
 from .controller import (
     RULES,
     Controller,
-    Decision,
     Episode,
     SimulatedPlant,
-    candidate_grid,
     default_controller,
     episode_metrics,
-    require_bound,
-    select,
     summarize,
 )
-from . import sharding
 from .devices import devices_for
 from .discretize import discretize
 from .host_control import run_host_episode
-from .planner import make_planner
 from .progress import Progress
+from .rules import Gradient, Greedy, Grid, Parabola, Plan, Rule, candidate_grid
 from .systems import ControlSystem, wrap_angle
 
-__all__ = ["RULES", "Controller", "Decision", "Episode", "HostPlant", "SimulatedPlant", "candidate_grid",
-           "default_controller", "episode_metrics", "make_candidate_score", "make_decider", "make_policy", "run",
-           "run_episode", "run_episodes", "select", "summarize", "wrap_angle"]
-
-EPISODE_UNROLL = 4  # decision steps per loop iteration of an episode, for d_x <= 2
-
-
-def episode_unroll(state_dim: int) -> int:
-    """Decision steps per loop iteration. Unrolling cuts loop overhead (the pendulum's 30 s
-    episode needs it to stay under 0.3 s) but XLA's compile time grows faster than the body:
-    for the 4-D double pendulum, unroll 4 compiled in 239 s against 44 s for unroll 1 (same
-    loaded 2-core machine) while running only 1.35x faster. So 4-D and larger systems run
-    one decision per iteration."""
-    return EPISODE_UNROLL if state_dim <= 2 else 1
+__all__ = ["RULES", "Controller", "Episode", "Gradient", "Grid", "HostPlant", "Parabola", "Plan", "Rule",
+           "SimulatedPlant", "candidate_grid", "default_controller", "episode_metrics", "make_candidate_score",
+           "make_decider", "make_policy", "run", "run_episode", "run_episodes", "summarize", "wrap_angle"]
 
 
 def make_candidate_score(system: ControlSystem, controller: Controller,
                          score: Callable[[jax.Array], jax.Array] | None = None
                          ) -> Callable[[jax.Array, jax.Array, jax.Array], jax.Array]:
-    r"""The expected score of holding a candidate action, `value(x, a, key)` [nats] (pure JAX).
+    r"""The expected score of holding a candidate action, `value(x, a, key)` [nats] (pure JAX):
+    `rules.Greedy.candidate_value` of the controller's greedy rule.
 
     The candidate $a$ (d_a,) is held for the lookahead $\Delta t'$ with RK4 steps of
     `lookahead_dt` (with sampled noise η when `lookahead_noise` > 0: `noise_samples` draws from
@@ -77,102 +64,57 @@ def make_candidate_score(system: ControlSystem, controller: Controller,
     **Arguments:**
 
     - `system`: the JAX model (a `ControlSystem`).
-    - `controller`: the `Controller` (its `decision` gives the lookahead [s], its step [s] and
-      the noise).
+    - `controller`: the `Controller`, with a greedy rule (`Grid`, `Parabola`, `Gradient`).
     - `score`: the state function scored [nats], as above; None for the controller's measure.
 
     **Returns:** the pure function `value(x, a, key)`: the state (d_x,), the candidate action
     (d_a,) [action unit] and a `jax.random` key give the expected score (a scalar) [nats]."""
-    if not isinstance(system, ControlSystem):
-        raise EmpowermentError("the controller needs a continuous-time ControlSystem (it discretizes it twice: "
-                               "for the measure and for the lookahead)")
-    d = controller.decision
-    measure = controller.measure.bind(system) if score is None else score
-    rollout = discretize(system, dt=d.lookahead_dt, method="rk4")
-    n_look = d.lookahead_steps()
-    dw = system.noise_dim
-    noise_scale = np.sqrt(d.lookahead_noise / d.lookahead_dt)
-
-    def reached(x, a, key):
-        # Hold `a` for the lookahead with the sampled process noise.
-        if n_look == 0:
-            return x
-        if d.lookahead_noise == 0:
-            return jax.lax.scan(lambda y, _: (rollout.step(y, a, jnp.zeros(dw), rollout.params), None),
-                                x, None, length=n_look)[0]
-        w = noise_scale * jax.random.normal(key, (n_look, dw))
-
-        def body(y, wk):
-            return rollout.step(y, a, wk, rollout.params), None
-
-        y, _ = jax.lax.scan(body, x, w, unroll=min(n_look, 10))
-        return y
-
-    def value(x, a, key):
-        if d.lookahead_noise == 0:  # deterministic rollout: one sample, no random numbers
-            return measure(reached(x, a, key))
-        keys = jax.random.split(key, d.noise_samples)
-        return jnp.mean(jax.vmap(lambda k: measure(reached(x, a, k)))(keys))
-
-    return value
+    rule = _greedy(controller)
+    return rule.candidate_value(system, controller.measure.bind(system) if score is None else score)
 
 
 def make_policy(system: ControlSystem, controller: Controller, score: Callable[[jax.Array], jax.Array] | None = None
                 ) -> Callable[[jax.Array, jax.Array], tuple[jax.Array, jax.Array]]:
     r"""The decision rule of `controller` on the JAX model `system` as a pure function
-    `policy(x, key) -> (action, score)`.
+    `policy(x, key) -> (action, score)` (`rules.Greedy.policy`).
 
     Each candidate is scored by `make_candidate_score` (held for the lookahead, the state
-    reached scored by `controller.measure`, or by `score` if given) and `select` picks the
-    action; "gradient" then ascends the score by autodiff. Rule "plan" keeps a plan from one
+    reached scored by `controller.measure`, or by `score` if given) and the rule chooses the
+    action; `Gradient` then ascends the score by autodiff. `Plan` keeps a plan from one
     decision to the next, so it is not a function of the state alone: see `make_decider`.
 
     **Arguments:**
 
     - `system`: the JAX model (a `ControlSystem`).
-    - `controller`: the `Controller` (rule "grid", "parabola" or "gradient").
+    - `controller`: the `Controller` (rule `Grid`, `Parabola` or `Gradient`).
     - `score`: the state function the candidates are scored by [nats] (default: the
       controller's measure).
 
     **Returns:** the pure function `policy(x, key) -> (action, score)`: the action (d_a,)
     [action unit] and its expected score [nats] at the state `x` (d_x,), with the lookahead
     noise drawn from the `jax.random` key `key`."""
-    d = controller.decision
-    if d.rule == "plan":
-        raise EmpowermentError("rule='plan' keeps its plan between decisions and runs in compiled episodes on a "
-                               "JAX model (a ControlSystem); use empowerment.control.run on the model, or "
-                               "make_decider")
-    value = make_candidate_score(system, controller, score=score)
-    bound = require_bound(system)
-    grid = candidate_grid(bound, d.n_candidates, system.action_dim)
-    if d.rule == "parabola" and system.action_dim != 1:
-        raise EmpowermentError(f"rule='parabola' needs a one-dimensional action (action_dim = "
-                               f"{system.action_dim}); use rule='grid'")
+    rule = _greedy(controller)
+    return rule.policy(system, controller.measure.bind(system) if score is None else score)
 
-    def policy(x, key):
-        # Common random numbers: every candidate sees the same noise samples.
-        scores = jax.vmap(lambda a: value(x, a, key))(grid)
-        a, s = select(d.rule, grid, scores, bound)
-        if d.rule != "gradient":
-            return a, s
-        grad_fn = jax.grad(lambda a: value(x, a, key))
-        step = bound / (d.n_candidates - 1)
-        for i in range(d.gradient_steps):  # normalized ascent from the best grid point, step halving
-            g = grad_fn(a)
-            a = jnp.clip(a + step * 0.5**i * g / (jnp.linalg.norm(g) + 1e-30), -bound, bound)
-        return a, value(x, a, key)
 
-    return policy
+def _greedy(controller: Controller) -> Greedy:
+    if not isinstance(controller.rule, Greedy):
+        raise EmpowermentError(f"rule={controller.rule.name!r} keeps its plan between decisions and runs in compiled "
+                               "episodes on a JAX model (a ControlSystem); use empowerment.control.run on the "
+                               "model, or make_decider")
+    return controller.rule
 
 
 def make_decider(system: ControlSystem, controller: Controller) -> tuple[
         Callable[[jax.Array], Any], Callable[[jax.Array, jax.Array, Any], tuple[jax.Array, jax.Array, Any]]]:
     r"""The decision rule of `controller` on `system` with its memory, as two pure functions
-    `(init(x0) -> memory, decide(x, key, memory) -> (action, score, memory))`.
+    `(init(x0) -> memory, decide(x, key, memory) -> (action, score, memory))`
+    (`rules.Rule.decider`).
 
-    For "plan" the memory is the plan (K, d_a) (`init` solves the first one with restarts,
+    For `Plan` the memory is the plan (K, d_a) (`init` solves the first one with restarts,
     `decide` refines and shifts it; the score is the plan's objective $J$ [nats], see
-    `empowerment.planner`); for the paper's rules it is empty and `decide` is `make_policy`.
+    `empowerment.planner`); for the paper's greedy rules it is empty and `decide` is
+    `make_policy`.
 
     **Arguments:**
 
@@ -182,17 +124,8 @@ def make_decider(system: ControlSystem, controller: Controller) -> tuple[
     **Returns:** `(init, decide)`, both pure JAX: `init(x0)` gives the first memory, and
     `decide(x, key, memory)` the action (d_a,) [action unit], its score [nats] and the next
     memory."""
-    if controller.decision.rule == "plan":
-        if not isinstance(system, ControlSystem):
-            raise EmpowermentError("rule='plan' needs a continuous-time ControlSystem to roll its plans out")
-        planner = make_planner(system, controller)
-
-        def decide(x, key, plan):
-            return planner.decide(x, plan)
-
-        return planner.initial, decide
-    policy = make_policy(system, controller)
-    return (lambda x0: ()), (lambda x, key, memory: (*policy(x, key), memory))
+    controller.rule.check(system)
+    return controller.rule.decider(system, controller.measure.bind(system))
 
 
 # ------------------------------------------------------------------------------- compiled episodes
@@ -260,26 +193,42 @@ def run_episodes(system: ControlSystem, x0s: ArrayLike, seeds: ArrayLike, contro
         raise EmpowermentError(f"need one seed per initial state: {keys.shape[0]} seeds for {x0s.shape[0]} states")
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
     _check_catch(system, controller)
-    devices = _episode_devices(system, controller, n)
+    devices = _episode_devices(_program_key(system), _CarriedSystem(system), controller, n)
     mesh = sharding.global_mesh(per_process=len(devices)) if across_processes else sharding.local_mesh(devices)
     # One SPMD program over the mesh (sharding.map_rows); the system is shared, not batched.
     return sharding.map_rows(_episode, [np.asarray(x0s), np.asarray(keys)], mesh, shared=(system,),
                              controller=controller, n=n)
 
 
-def _episode_devices(system, controller, n) -> list:
-    """`devices_for` the batched episode, decided once per program (system functions, sizes,
-    controller, length): lowering an episode costs a trace."""
+def _program_key(system) -> tuple:
+    """What an episode's compiled program depends on in `system`: its functions (the pytree
+    structure) and the shapes and dtypes of its leaves, not their values."""
     leaves = tuple((np.shape(leaf), str(jnp.result_type(leaf))) for leaf in jax.tree_util.tree_leaves(system))
-    key = (jax.tree_util.tree_structure(system), leaves, controller, n)
-    if key not in _DEVICES:
-        one = jnp.zeros((1, system.state_dim))
-        _DEVICES[key] = devices_for(_episodes_jit, system, one, jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int)),
-                                    controller=controller, n=n)
-    return _DEVICES[key]
+    return jax.tree_util.tree_structure(system), leaves
 
 
-_DEVICES: dict = {}
+class _CarriedSystem:
+    """A system handed through `_episode_devices`'s cache without being part of its key (every
+    instance compares equal): the key is the program, `_program_key(system)`."""
+
+    def __init__(self, system):
+        self.system = system
+
+    def __hash__(self):
+        return 0
+
+    def __eq__(self, other):
+        return isinstance(other, _CarriedSystem)
+
+
+@functools.lru_cache(maxsize=32)
+def _episode_devices(program: tuple, carried: _CarriedSystem, controller: Controller, n: int) -> list:
+    """`devices_for` the batched episode, decided once per compiled program (lowering an
+    episode costs a trace): keyed by `program` (`_program_key`), the controller and the length."""
+    system = carried.system
+    one = jnp.zeros((1, system.state_dim))
+    return devices_for(_episodes_jit, system, one, jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int)),
+                       controller=controller, n=n)
 
 
 def _check_catch(system, controller):
@@ -297,8 +246,9 @@ def _episode(system, x0, key, *, controller, n):
     plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
     plant_noise = np.sqrt(p.sim_noise / p.decision_dt)
     noisy_plant = p.sim_noise > 0
-    unroll = 1 if c.decision.rule == "plan" else episode_unroll(system.state_dim)
-    catch = None if c.catch is None else c.catch.bind(system, p.decision_dt)
+    unroll = c.rule.episode_unroll(system.state_dim)
+    # The parameters are traced here; `_check_catch` compared them before compiling.
+    catch = None if c.catch is None else c.catch.bind(system, p.decision_dt, check_params=False)
 
     def body(carry, k):
         x, caught, memory = carry
@@ -371,7 +321,7 @@ class HostPlant:
 
 def _start(system, x0, default=None):
     if x0 is None:
-        task = getattr(system, "task", None)
+        task = system.task
         if task is None and default is None:
             raise EmpowermentError(f"give x0 for {system.name!r}: it has no task, so no start state")
         x0 = task.start if task is not None else default
@@ -386,9 +336,7 @@ def _host_controller(plant: HostPlant, controller: Controller | None) -> Control
     elif plant.controller is not None and controller != plant.controller:
         raise EmpowermentError("this host plant's policy was built for another controller; build the plant with "
                                "the controller you run (e.g. adapters.gym.host_plant(env_id, controller))")
-    if not np.isclose(controller.decision_dt, plant.decision_dt, rtol=1e-12, atol=0):
-        raise EmpowermentError(f"decision_dt is the plant's step ({plant.decision_dt} s for {plant.system.name}); "
-                               f"got {controller.decision_dt}")
+    _checks.same_step("decision_dt", controller.decision_dt, plant.decision_dt, f"the plant {plant.system.name!r}")
     return controller
 
 
@@ -411,7 +359,6 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
     `system`, `x0`, `duration_s`, `seed`, `wall_s` (the whole call, compilation included),
     `settings`, `version`, and a host plant's `compile_s` (its policy's first call), `info` and
     own metrics."""
-    import empowerment
 
     host = isinstance(plant, HostPlant)
     if not host and not isinstance(plant, ControlSystem):
@@ -445,7 +392,7 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
     summary = summarize(system, episode, controller)
     summary.update({"system": system.name, "x0": np.asarray(x, dtype=float).tolist(), "duration_s": duration,
                     "seed": seed, "wall_s": wall, "settings": controller.settings(),
-                    "version": empowerment.__version__})
+                    "version": __version__})
     if host:
         summary.update(compile_s=round(compile_s, 3), info=plant.info,
                        **({} if plant.metrics is None else plant.metrics(episode)))

@@ -7,119 +7,37 @@ A `Controller` is composed of
   Q = 1 (N·m)²/s: the authors' script's numbers read in the library's units, about 10× the
   script's power and process noise; `SCRIPT_MEASURE` is the script's own channel, converted by
   `measure_spec.from_script_units`);
-* `decision`: the `Decision` rule (candidates, lookahead $\Delta t'$, noise samples);
+* `rule`: the decision rule, a `rules.Rule` (`Parabola()` by default: the paper's greedy rule
+  as the authors' script runs it; `Grid`, `Gradient`, or the receding-horizon `Plan`);
 * `plant`: the `SimulatedPlant` a compiled episode integrates (decision step, integrator,
   plant noise); a simulator that steps itself (`control.HostPlant`) replaces it;
-* `catch`: None (the paper's rule alone) or an optional catch such as
-  `empowerment.catch.LQRCatch` (an extension, not the paper's rule).
+* `catch`: None (the paper's rule alone) or a `catch.Catch` such as `catch.LQRCatch` (an
+  extension, not the paper's rule).
 
-The decision rule (the paper's eq. EmpOptAction) scores each candidate action $a$ by the
-measure of the state reached by holding it for the lookahead $\Delta t'$,
-$a^* = \arg\max_a \mathbb E_\eta\,\mathcal C(x(t + \Delta t'))$, and `select` turns the
-scores into the action: "grid" takes the best candidate of `n_candidates` per axis over
-$[-b, b]^{d_a}$; "parabola" (the rule of the authors' script) the clipped vertex of the
-parabola through the scores of $-b, 0, b$ (the best of the three if it is convex); "gradient"
-starts from the best grid candidate and ascends the differentiable score. `select` is the one
-selection function of compiled and host episodes alike.
-
-Rule "plan" is not the paper's: the receding-horizon planner of `empowerment.planner` maximizes
-the measure summed along a plan of K segments (no reward) and decides once per segment.
+`Controller.with_settings` changes any of them by flat names (`horizon=1.0`, `rule="grid"`,
+`n_candidates=5`, `plan_segments=10`, `sim_noise=0.01`, ...), the names of the CLI's flags.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from types import ModuleType
 from typing import Any, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError
+from .catch import Catch
 from .discretize import INTEGRATORS
 from .measure_spec import MeasureSpec
-from .planner import check_plan_decision
+from .rules import FLAT_NAMES, PLAN_OBJECTIVES, RULES, Parabola, Rule, build_rule, candidate_grid, require_bound
 from .systems import ControlSystem, DiscreteBase
 
-RULES = ("grid", "parabola", "gradient", "plan")
-PLAN_OBJECTIVES = ("sum", "end")
-
-
-@dataclasses.dataclass(frozen=True)
-class Decision:
-    r"""How candidate actions are proposed, scored and chosen.
-
-    **Arguments:**
-
-    - `rule`: "grid", "parabola" (exactly 3 candidates, $d_a = 1$), "gradient" (the paper's
-      rule and its variants) or "plan" (the receding-horizon planner of `empowerment.planner`,
-      an extension: it maximizes the measure summed along a plan, with no reward).
-    - `n_candidates`: candidates per action axis, evenly over $[-b, b]$ (grid and gradient
-      start).
-    - `gradient_steps`: projected, normalized ascent steps of "gradient" (step halving).
-    - `lookahead`: $\Delta t'$ [s], how long a candidate is held before its state is scored
-      (0: the current state, and every candidate scores the same).
-    - `lookahead_dt`: the step of that rollout [s] (RK4 on a JAX model).
-    - `noise_samples`: M, draws of the lookahead noise averaged per candidate (the same draws
-      for every candidate: common random numbers).
-    - `lookahead_noise`: Wiener intensity of the noise η in the lookahead rollouts
-      [(action unit)²/s]; 0: deterministic rollouts (M is moot).
-    - `plan_horizon`: the planner's horizon $K\tau$ [s]; the segment $\tau$ is the decision
-      step.
-    - `plan_segments`: K, the plan's piecewise-constant action segments.
-    - `plan_objective`: "sum" (the measure summed over the segment ends) or "end" (the last only).
-    - `plan_iterations`: projected Newton iterations per decision (from the shifted plan).
-    - `plan_start_iterations`: iterations of each of the first decision's starts (−b, 0, +b).
-    """
-
-    rule: str = "parabola"
-    n_candidates: int = 3
-    gradient_steps: int = 5
-    lookahead: float = 0.4
-    lookahead_dt: float = 0.01
-    noise_samples: int = 1
-    lookahead_noise: float = 0.0
-    plan_horizon: float = 2.0
-    plan_segments: int = 20
-    plan_objective: str = "sum"
-    plan_iterations: int = 4
-    plan_start_iterations: int = 20
-
-    def __post_init__(self):
-        _checks.choice("rule", self.rule, RULES)
-        _checks.step_count("n_candidates", self.n_candidates, 2)
-        _checks.step_count("gradient_steps", self.gradient_steps, 0)
-        _checks.step_count("noise_samples", self.noise_samples, 1)
-        _checks.nonnegative_float("lookahead", self.lookahead)
-        _checks.positive_float("lookahead_dt", self.lookahead_dt)
-        _checks.nonnegative_float("lookahead_noise", self.lookahead_noise)
-        if self.rule == "parabola" and self.n_candidates != 3:
-            raise EmpowermentError("rule='parabola' uses exactly 3 candidates; set n_candidates=3")
-        if self.lookahead > 0:
-            _checks.steps_from_seconds("lookahead", self.lookahead, self.lookahead_dt)
-        _checks.positive_float("plan_horizon", self.plan_horizon)
-        _checks.step_count("plan_segments", self.plan_segments, 1)
-        _checks.choice("plan_objective", self.plan_objective, PLAN_OBJECTIVES)
-        _checks.step_count("plan_iterations", self.plan_iterations, 1)
-        _checks.step_count("plan_start_iterations", self.plan_start_iterations, 1)
-        if self.rule == "plan":
-            self.segment_steps()
-            if self.lookahead_noise > 0:
-                raise EmpowermentError("rule='plan' rolls its plans out without noise; set lookahead_noise=0")
-
-    def segment_steps(self) -> int:
-        """Rollout steps of `lookahead_dt` per plan segment of `plan_horizon/plan_segments` s."""
-        return _checks.steps_from_seconds("plan segment (plan_horizon/plan_segments)",
-                                          self.plan_horizon / self.plan_segments, self.lookahead_dt)
-
-    def lookahead_steps(self, dt: float | None = None) -> int:
-        """Steps of the lookahead rollout, of `dt` seconds (default `lookahead_dt`)."""
-        if self.lookahead == 0:
-            return 0
-        return _checks.steps_from_seconds("lookahead", self.lookahead, self.lookahead_dt if dt is None else dt)
+__all__ = ["DEFAULT_MEASURE", "PLAN_OBJECTIVES", "RULES", "SCRIPT_MEASURE", "Controller", "Episode",
+           "SimulatedPlant", "candidate_grid", "default_controller", "episode_metrics", "require_bound",
+           "summarize"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,6 +65,18 @@ class SimulatedPlant:
         _checks.step_count("sim_substeps", self.sim_substeps, 1)
         _checks.nonnegative_float("sim_noise", self.sim_noise)
 
+    @property
+    def integration_step(self) -> float:
+        """h = `decision_dt/sim_substeps` [s], the plant's integration step."""
+        return self.decision_dt / self.sim_substeps
+
+    def at_decision_step(self, decision_dt: float) -> SimulatedPlant:
+        """This plant deciding every `decision_dt` seconds with the same integration step h
+        (`decision_dt` must be a whole number of h)."""
+        substeps = _checks.steps_from_seconds("decision step (the plant's integration step must divide it)",
+                                              decision_dt, self.integration_step)
+        return dataclasses.replace(self, decision_dt=decision_dt, sim_substeps=substeps)
+
 
 #: The library's default measure: empowerment, t_e = 0.5 s at Δt = 0.1 s (T_e = 5), P = 40 (N·m)² s,
 #: observation-noise variance 1, Q = 1 (N·m)²/s. These are the authors' script's numbers read in the
@@ -161,7 +91,9 @@ DEFAULT_MEASURE = MeasureSpec(measure="empowerment", horizon=0.5, dt=0.1, power=
 #: `DEFAULT_MEASURE` (the script's observation-noise variance 1 is the same number in both units).
 SCRIPT_MEASURE = DEFAULT_MEASURE.replace(power=4.0, process_noise=0.1)
 
-_PARTS = {"measure": MeasureSpec, "decision": Decision, "plant": SimulatedPlant}
+_MEASURE_NAMES = frozenset(f.name for f in dataclasses.fields(MeasureSpec))
+_PLANT_NAMES = frozenset(f.name for f in dataclasses.fields(SimulatedPlant))
+_WHOLE = {"measure": MeasureSpec, "rule": Rule, "plant": SimulatedPlant}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,29 +104,33 @@ class Controller:
 
     - `measure`: the `MeasureSpec` the candidates are scored by (its `dt` must be set; default
       `DEFAULT_MEASURE`).
-    - `decision`: the `Decision` rule (default `Decision()`).
+    - `rule`: the decision `rules.Rule` (default `rules.Parabola()`).
     - `plant`: the `SimulatedPlant` of compiled episodes (default `SimulatedPlant()`).
-    - `catch`: None (default: the paper's rule alone) or an optional catch such as
+    - `catch`: None (default: the paper's rule alone) or a `catch.Catch` such as
       `catch.LQRCatch()`.
 
     `with_settings` changes fields by their flat names."""
 
     measure: MeasureSpec = DEFAULT_MEASURE
-    decision: Decision = Decision()
+    rule: Rule = Parabola()
     plant: SimulatedPlant = SimulatedPlant()
-    catch: Any = None
+    catch: Catch | None = None
 
     def __post_init__(self):
-        for name, cls in _PARTS.items():
+        for name, cls in _WHOLE.items():
             if not isinstance(getattr(self, name), cls):
                 raise EmpowermentError(f"Controller {name} must be a {cls.__name__}, got {getattr(self, name)!r}")
-        if self.catch is not None and not callable(getattr(self.catch, "bind", None)):
+        if self.catch is not None and not isinstance(self.catch, Catch):
             raise EmpowermentError(f"catch must be None or a catch object such as empowerment.catch.LQRCatch(), "
                                    f"got {self.catch!r}")
         if self.measure.dt is None:
             raise EmpowermentError("the controller's measure needs its step: MeasureSpec(dt=...)")
-        if self.decision.rule == "plan":
-            check_plan_decision(self.decision, self.plant.decision_dt)
+        fixed = self.rule.decision_step()
+        if fixed is not None and not np.isclose(fixed, self.plant.decision_dt, rtol=1e-9, atol=0):
+            raise EmpowermentError(
+                f"rule={self.rule.name!r} decides once per segment: decision_dt must equal plan_horizon/plan_segments "
+                f"= {self.rule.horizon:g}/{self.rule.segments} = {fixed:g} s, got decision_dt = "
+                f"{self.plant.decision_dt:g} s")
 
     @classmethod
     def from_settings(cls, **settings: Any) -> Controller:
@@ -203,37 +139,32 @@ class Controller:
 
     def with_settings(self, **settings: Any) -> Controller:
         """A copy with fields changed by their flat names: any field of `MeasureSpec`
-        (`measure="kicked-cef"`, `horizon`, `dt`, `power`, ...), of `Decision` (`lookahead`,
-        `rule`, ...) or of `SimulatedPlant` (`decision_dt`, `sim_noise`, ...), or a whole part
-        (`measure=MeasureSpec(...)`, `decision=...`, `plant=...`, `catch=...`).
+        (`measure="kicked-cef"`, `horizon`, `dt`, `power`, ...), `rule` (a name: "grid",
+        "parabola", "gradient", "plan") and the rule's settings (`lookahead`, `n_candidates`,
+        `plan_segments`, ...; `rules.FLAT_NAMES`), any field of `SimulatedPlant`
+        (`decision_dt`, `sim_noise`, ...), or a whole part (`measure=MeasureSpec(...)`,
+        `rule=rules.Grid(...)`, `plant=...`, `catch=...`).
 
-        With rule "plan" and no `decision_dt` given, the decision step becomes the plan's
-        segment τ = `plan_horizon/plan_segments` and `sim_substeps` keeps the plant's
-        integration step (τ must be a whole number of it)."""
-        parts = {name: {} for name in _PARTS}
-        whole = {}
-        for key, value in settings.items():
-            if key in _PARTS and isinstance(value, _PARTS[key]) or key == "catch":
-                whole[key] = value
-                continue
-            owner = next((n for n, cls in _PARTS.items() if key in {f.name for f in dataclasses.fields(cls)}), None)
-            if owner is None:
-                allowed = sorted({f.name for cls in _PARTS.values() for f in dataclasses.fields(cls)} | {"catch"})
-                raise EmpowermentError(f"unknown controller setting {key!r}; allowed: {', '.join(allowed)}")
-            parts[owner][key] = value
-        changed = {name: (whole[name] if name in whole else getattr(self, name)) for name in (*_PARTS, "catch")}
-        for name, fields in parts.items():
-            if fields and name != "plant":
-                changed[name] = dataclasses.replace(changed[name], **fields)
-        plant = parts["plant"]
-        if changed["decision"].rule == "plan" and "decision_dt" not in plant and "plant" not in whole:
-            old = changed["plant"]
-            tau = changed["decision"].plan_horizon / changed["decision"].plan_segments
-            h = old.decision_dt / old.sim_substeps
-            plant = {"decision_dt": tau, "sim_substeps": _checks.steps_from_seconds(
-                "plan segment (the plant's integration step must divide it)", tau, h), **plant}
+        Changing the rule keeps the settings the new rule shares with the old one. A rule that
+        fixes its decision step (`Plan`: τ = `plan_horizon/plan_segments`) sets the plant's
+        `decision_dt` to it unless one is given, with the plant's integration step kept (τ must
+        be a whole number of it)."""
+        whole = {k: v for k, v in settings.items()
+                 if k == "catch" or k in _WHOLE and isinstance(v, _WHOLE[k]) and not isinstance(v, str)}
+        flat = {k: v for k, v in settings.items() if k not in whole}
+        measure = {k: v for k, v in flat.items() if k in _MEASURE_NAMES}
+        plant = {k: v for k, v in flat.items() if k in _PLANT_NAMES}
+        rule_settings = {k: v for k, v in flat.items() if k not in measure and k not in plant and k != "rule"}
+        changed = {name: whole.get(name, getattr(self, name)) for name in (*_WHOLE, "catch")}
+        if measure:
+            changed["measure"] = changed["measure"].replace(**measure)
+        if "rule" in flat or rule_settings:
+            changed["rule"] = build_rule(changed["rule"], flat.get("rule"), rule_settings)
         if plant:
             changed["plant"] = dataclasses.replace(changed["plant"], **plant)
+        fixed = changed["rule"].decision_step()
+        if fixed is not None and "decision_dt" not in plant and "plant" not in whole:
+            changed["plant"] = changed["plant"].at_decision_step(fixed)
         return Controller(**changed)
 
     @property
@@ -242,11 +173,11 @@ class Controller:
         return self.plant.decision_dt
 
     def settings(self) -> dict[str, Any]:
-        """Every setting as a plain nested dict (for JSON output)."""
-        out = {name: dataclasses.asdict(getattr(self, name)) for name in _PARTS}
-        catch = self.catch
-        out["catch"] = None if catch is None else {
-            "kind": type(catch).__name__, **(dataclasses.asdict(catch) if dataclasses.is_dataclass(catch) else {})}
+        """Every setting as a plain nested dict (for JSON output): `measure`, `decision` (the
+        rule's name and settings), `plant` and `catch`."""
+        out = {"measure": dataclasses.asdict(self.measure), "decision": self.rule.settings(),
+               "plant": dataclasses.asdict(self.plant)}
+        out["catch"] = None if self.catch is None else self.catch.settings()
         return out
 
 
@@ -259,73 +190,21 @@ def default_controller(system: ControlSystem | DiscreteBase | None = None, **cha
     - `system`: any system, or None; its `task.controller` settings are used (none for None or
       a system without a task: the library's defaults alone).
     - `**changes`: flat `Controller.with_settings` names and values, e.g. `horizon=1.0` [s],
-      `rule="grid"`, applied last.
+      `rule="grid"`, applied last. A task's setting of its own rule (the cart-pole's
+      `lookahead`) is left out when `changes` choose a rule that does not have it.
 
     **Returns:** the `Controller`."""
-    task = getattr(system, "task", None)
+    task = None if system is None else system.task
     base = {} if task is None else task.controller_settings
+    if "rule" in changes:
+        others = {k for k in base if k not in _MEASURE_NAMES | _PLANT_NAMES | {"rule", "catch"}}
+        base = {k: v for k, v in base.items() if k not in others or k in _rule_names(changes["rule"])}
     return Controller().with_settings(**{**base, **changes})
 
 
-# ------------------------------------------------------------------------------- selection
-
-def candidate_grid(bound: float, n: int, action_dim: int) -> jax.Array:
-    """The candidate actions: `n` evenly spaced values per axis over $[-b, b]^{d_a}$.
-
-    **Arguments:**
-
-    - `bound`: $b$, the action bound [action unit].
-    - `n`: the number of values per axis (≥ 2 for a grid that reaches both bounds).
-    - `action_dim`: $d_a$, the number of action axes.
-
-    **Returns:** the candidates, shape (n^{d_a}, d_a) [action unit], the last axis varying
-    fastest."""
-    axis = jnp.linspace(-bound, bound, n)
-    mesh = jnp.meshgrid(*([axis] * action_dim), indexing="ij")
-    return jnp.stack([m.ravel() for m in mesh], axis=-1)
-
-
-def select(rule: str, candidates: ArrayLike, scores: ArrayLike, bound: float,
-           xp: ModuleType = jnp) -> tuple[ArrayLike, ArrayLike]:
-    r"""The action and its score from the candidates' scores (pure; compiled and host episodes).
-
-    "grid" and "gradient" (its starting point) take the best candidate; "parabola" the vertex
-    $a = b\,(s_- - s_+)/(2(s_- - 2s_0 + s_+))$ of the parabola through the scores of $-b, 0, b$,
-    clipped to $[-b, b]$, or the best of the three when the parabola is not concave.
-
-    **Arguments:**
-
-    - `rule`: "grid", "parabola" or "gradient".
-    - `candidates`: (k, d_a) from `candidate_grid` [action unit].
-    - `scores`: (k,) their expected measures [nats].
-    - `bound`: $b$ [action unit].
-    - `xp`: the array namespace (`jax.numpy` in compiled episodes, `numpy` on the host, where
-      the arithmetic then stays in the scores' own precision).
-
-    **Returns:** `(action, score)`: the action (d_a,) [action unit] and the best candidate's
-    score [nats], as arrays of `xp`."""
-    best = xp.argmax(scores)
-    if rule != "parabola":
-        return candidates[best], scores[best]
-    s_lo, s_mid, s_hi = scores[0], scores[1], scores[2]
-    curvature = s_lo - 2.0 * s_mid + s_hi
-    vertex = bound * 0.5 * (s_lo - s_hi) / xp.where(curvature < 0, curvature, -1.0)
-    a = xp.where(curvature < 0, xp.clip(vertex, -bound, bound), candidates[best, 0])
-    return xp.reshape(a, (1,)), scores[best]
-
-
-def require_bound(system: ControlSystem | DiscreteBase) -> float:
-    """`system.action_bound` $b$, or an error: the candidates span $[-b, b]^{d_a}$.
-
-    **Arguments:**
-
-    - `system`: any system; its `action_bound` is read.
-
-    **Returns:** $b$ as a float [action unit]; raises `EmpowermentError` when it is None."""
-    if system.action_bound is None:
-        raise EmpowermentError(f"system {system.name!r} has no action_bound; the controller needs a bounded "
-                               "action box")
-    return float(system.action_bound)
+def _rule_names(rule: Any) -> tuple[str, ...]:
+    name = rule.name if isinstance(rule, Rule) else rule
+    return FLAT_NAMES.get(name, ())
 
 
 # ------------------------------------------------------------------------------- episodes
@@ -396,7 +275,7 @@ def summarize(system: ControlSystem | DiscreteBase, episode: Episode, controller
     **Returns:** a dict of plain numbers: the `episode_metrics`, `goal` (a description, or None
     for a system without a task: never reached), `closest_to_upright_rad`, `closest_at_s` and
     each of the task's excursions (the largest |x_i| over the episode, in the state's units)."""
-    task = getattr(system, "task", None)
+    task = system.task
     states = np.asarray(episode.states)
     if task is None:
         out = episode_metrics(episode, np.zeros(len(states), bool), controller.decision_dt)

@@ -15,7 +15,7 @@ import jax
 from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, choice, positive_float
-from .systems._base import ControlSystem, DiscreteSystem, check_shapes
+from .systems import ControlSystem, DiscreteSystem, check_shapes
 
 INTEGRATORS = ("euler", "rk4")
 

@@ -22,7 +22,8 @@ from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError, NonFiniteDynamicsError
-from .controller import Controller, Episode, candidate_grid, require_bound, select
+from .controller import Controller, Episode
+from .rules import Greedy, candidate_grid, lookahead_draws, require_bound
 from .systems import BlackBoxSystem
 
 
@@ -80,8 +81,8 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
                 ) -> Callable[[ArrayLike, jax.Array], tuple[np.ndarray, float]]:
     r"""The controller's decision rule scored on a black box: `policy(x, key) -> (a, score)`.
 
-    The same selection as `control.make_policy` (`empowerment.controller.select`, here on
-    NumPy arrays): each candidate of the
+    The same rule as `control.make_policy` (the rule's `choose`, here on NumPy arrays, and
+    the same lookahead draws, `rules.lookahead_draws`): each candidate of the
     grid over $[-b, b]^{d_a}$ ($b$ = `system.action_bound`) is held for the lookahead with
     `rollout.step` (default: `system.step`) and scored by `controller.measure` bound to the
     same black box. "gradient" is refused: a black box is not differentiable.
@@ -93,7 +94,8 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
     The measure's `observation` (if given) replaces the system's: tangent-space indices or a
     (d_y, tangent_dim) matrix. With `lookahead_noise` > 0 the rollout holds $a + w_k$,
     $w_k \sim \mathcal N(0, \text{lookahead\_noise}/\Delta t)$ per step, averaged over
-    `noise_samples` draws from `key` (the same draws for every candidate).
+    `noise_samples` draws from `key` (the same draws for every candidate, drawn as
+    `rules.lookahead_draws` draws them for a JAX model).
 
     **Arguments:**
 
@@ -108,26 +110,23 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
     if not isinstance(system, BlackBoxSystem):
         raise EmpowermentError(f"host_policy needs a BlackBoxSystem, got {type(system).__name__} "
                                "(for a JAX system use control.make_policy)")
-    d = controller.decision
-    if d.rule == "gradient":
-        raise EmpowermentError("rule='gradient' needs a differentiable score; a BlackBoxSystem is not "
-                               "differentiable: use rule='parabola' or 'grid'")
-    if abs(controller.measure.dt - system.dt) > 1e-9 * system.dt:
-        raise EmpowermentError(f"controller dt = {controller.measure.dt} s must equal the black box's step "
-                               f"dt = {system.dt} s (the measure is linearized in the black box's own steps)")
+    rule = controller.rule
+    if not isinstance(rule, Greedy):
+        raise EmpowermentError(f"rule={rule.name!r} needs a JAX model to roll its plans out; on a black box use "
+                               "rule='parabola' or 'grid'")
+    rule.check(system)
+    _checks.same_step("the controller's dt", controller.measure.dt, system.dt, "the black box",
+                      " (the measure is linearized in the black box's own steps)")
     bound = require_bound(system)
     da = system.action_dim
-    if d.rule == "parabola" and da != 1:
-        raise EmpowermentError(f"rule='parabola' needs a one-dimensional action (action_dim = {da}); use rule='grid'")
     measure = controller.measure.bind(system)
     roll = system if rollout is None else rollout
     if not isinstance(roll, BlackBoxSystem) or roll.state_dim != system.state_dim \
             or roll.action_dim != system.action_dim:
         raise EmpowermentError("rollout must be a BlackBoxSystem with the system's state and action sizes")
-    n_look = d.lookahead_steps(roll.dt)
-    grid = np.asarray(candidate_grid(bound, d.n_candidates, da), dtype=float)
-    noise_scale = np.sqrt(d.lookahead_noise / roll.dt)
-    noisy = d.lookahead_noise > 0 and n_look > 0
+    n_look = rule.lookahead_steps(roll.dt)
+    grid = np.asarray(candidate_grid(bound, rule.candidates_per_axis, da), dtype=float)
+    noisy = rule.noisy and n_look > 0
 
     def reached(x, a, w):
         for k in range(n_look):
@@ -137,11 +136,11 @@ def host_policy(system: BlackBoxSystem, controller: Controller, rollout: BlackBo
     def policy(x, key):
         x = np.asarray(x, dtype=float)
         if noisy:  # common random numbers: every candidate sees the same draws
-            draws = noise_scale * np.asarray(jax.random.normal(key, (d.noise_samples, n_look, da)))
+            draws = np.asarray(lookahead_draws(rule, key, n_look, da, roll.dt))
             scores = np.array([np.mean([float(measure(reached(x, a, w))) for w in draws]) for a in grid])
         else:
             scores = np.array([float(measure(reached(x, a, None))) for a in grid])
-        a, s = select(d.rule, grid, scores, bound, xp=np)
+        a, s = rule.choose(grid, scores, bound, xp=np)
         return np.asarray(a, dtype=float), float(s)
 
     return policy

@@ -27,7 +27,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, NonFiniteDynamicsError, step_count
-from .systems._base import BlackBoxSystem, DiscreteBase, DiscreteSystem
+from .systems import BlackBoxSystem, DiscreteBase, DiscreteSystem
 
 
 class Linearization(NamedTuple):

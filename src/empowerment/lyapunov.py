@@ -24,7 +24,7 @@ from jax.typing import ArrayLike
 
 from . import _checks
 from .linearize import step_jacobians
-from .systems._base import DiscreteSystem
+from .systems import DiscreteSystem
 
 
 def _spectrum(system: DiscreteSystem, x0, Q0, n_steps: int, transient: int):

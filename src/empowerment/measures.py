@@ -22,7 +22,9 @@ Set `jax.config.update("jax_enable_x64", True)` for float64 (the CLI and tests d
 
 from __future__ import annotations
 
-from typing import Callable
+import abc
+import dataclasses
+from typing import Callable, ClassVar
 
 import jax
 import jax.numpy as jnp
@@ -46,10 +48,88 @@ from .response import (
     observed_noise_covariance,
     sensitivity_matrix,
 )
-from .systems._base import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem, check_shapes
+from .systems import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem, check_shapes
 
 METHODS = ("auto", "gramian", "response", "information", "dense")
-MEASURES = ("empowerment", "kicked-cef", "controlled-lyapunov")
+
+
+class Window(abc.ABC):
+    r"""A measure's window (abstract): which steps carry actions and which states are observed,
+    $(T_a, \Delta T)$ for a horizon of $T_e$ steps. The one place that knows a measure's window;
+    concrete windows are frozen dataclasses, `WINDOWS` holds the named ones by name."""
+
+    name: ClassVar[str]
+
+    @abc.abstractmethod
+    def split(self, T_e: int) -> tuple[int, int]:
+        """(T_a, ΔT) for the horizon T_e (≥ 1) [steps]."""
+
+    def steps(self, T_e: int) -> tuple[int, int, int]:
+        """(T_e, T_a, ΔT) [steps], validated (`check_window`)."""
+        T_e = _checks.step_count("T_e", T_e, 1)
+        return check_window(T_e, *self.split(T_e))
+
+
+@dataclasses.dataclass(frozen=True)
+class EmpowermentWindow(Window):
+    """Empowerment: actions at every step, the final state observed: (T_a, ΔT) = (T_e, 0)."""
+
+    name: ClassVar[str] = "empowerment"
+
+    def split(self, T_e):
+        return T_e, 0
+
+
+@dataclasses.dataclass(frozen=True)
+class KickedCEFWindow(Window):
+    """Kicked causal entropic forcing: one action, the whole trajectory observed: (1, 0)."""
+
+    name: ClassVar[str] = "kicked-cef"
+
+    def split(self, T_e):
+        return 1, 0
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlledLyapunovWindow(Window):
+    """Controlled Lyapunov measure: one action, the state at T_e observed: (1, T_e − 1)."""
+
+    name: ClassVar[str] = "controlled-lyapunov"
+
+    def split(self, T_e):
+        return 1, T_e - 1
+
+
+@dataclasses.dataclass(frozen=True)
+class GeneralizedWindow(Window):
+    """An explicit window: `T_a` action steps (≥ 1), then a gap of `delta_T` steps (≥ 0)."""
+
+    name: ClassVar[str] = "generalized"
+    T_a: int = 1
+    delta_T: int = 0
+
+    def split(self, T_e):
+        return self.T_a, self.delta_T
+
+
+#: The named measures' windows by name.
+WINDOWS: dict[str, Window] = {w.name: w for w in (EmpowermentWindow(), KickedCEFWindow(), ControlledLyapunovWindow())}
+MEASURES = tuple(WINDOWS)
+
+
+def window_of(measure: str, T_a: int | None = None, delta_T: int | None = None) -> Window:
+    """The `Window` of a measure name: a named one ("empowerment", "kicked-cef",
+    "controlled-lyapunov"), which fixes its own window, or "generalized" with `T_a` and
+    `delta_T` [steps]."""
+    _checks.choice("measure", measure, (*MEASURES, GeneralizedWindow.name))
+    explicit = (T_a is not None, delta_T is not None)
+    if measure == GeneralizedWindow.name:
+        if not all(explicit):
+            raise EmpowermentError("measure='generalized' needs its window: T_a and delta_T (in steps)")
+        return GeneralizedWindow(T_a, delta_T)
+    if any(explicit):
+        raise EmpowermentError(f"T_a and delta_T are for measure='generalized'; {measure!r} fixes its own window")
+    return WINDOWS[measure]
 
 
 def named_window(measure: str, T_e: int) -> tuple[int, int]:
@@ -68,8 +148,7 @@ def named_window(measure: str, T_e: int) -> tuple[int, int]:
         emp.named_window("controlled-lyapunov", 5)    # (1, 4): one kick, the state at T_e observed
     """
     _checks.choice("measure", measure, MEASURES)
-    T_e = _checks.step_count("T_e", T_e, 1)
-    return {"empowerment": (T_e, 0), "kicked-cef": (1, 0), "controlled-lyapunov": (1, T_e - 1)}[measure]
+    return WINDOWS[measure].steps(T_e)[1:]
 
 
 def check_window(T_e: int, T_a: int, delta_T: int) -> tuple[int, int, int]:
@@ -294,6 +373,13 @@ _NAMED_ARGUMENTS = """**Arguments:**
     **Returns:** the capacity (a scalar) in `units`; see `generalized_empowerment`."""
 
 
+def _windowed(window, system, x0, T_e, power, obs_noise, process_noise, units, method):
+    """`generalized_empowerment` in a named `window` of horizon T_e."""
+    T_e, T_a, delta_T = window.steps(T_e)
+    return generalized_empowerment(system, x0, T_e=T_e, T_a=T_a, delta_T=delta_T, power=power, obs_noise=obs_noise,
+                                   process_noise=process_noise, units=units, method=method)
+
+
 def _named_measure_arguments(power: str):
     """Put the shared argument list, with this measure's `power` text, into its docstring."""
     def decorate(fn):
@@ -319,9 +405,7 @@ def empowerment(system: DiscreteBase, x0: ArrayLike, *, T_e: int, power: ArrayLi
         # Differentiable in the state: the gradient of empowerment at a tilt of 1 rad.
         jax.grad(lambda x: emp.empowerment(pend, x, T_e=5))(jnp.array([1.0, 0.0]))
     """
-    return generalized_empowerment(system, x0, T_e=T_e, T_a=T_e, delta_T=0, power=power,
-                                   obs_noise=obs_noise, process_noise=process_noise,
-                                   units=units, method=method)
+    return _windowed(EmpowermentWindow(), system, x0, T_e, power, obs_noise, process_noise, units, method)
 
 
 @_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
@@ -339,9 +423,7 @@ def kicked_cef(system: DiscreteBase, x0: ArrayLike, *, T_e: int, power: ArrayLik
         pend = emp.discretize(emp.systems.pendulum(), dt=0.1)
         emp.kicked_cef(pend, [jnp.pi, 0.0], T_e=5, power=1.0, process_noise=0.1)   # hanging [nats]
     """
-    return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=0, power=power,
-                                   obs_noise=obs_noise, process_noise=process_noise,
-                                   units=units, method=method)
+    return _windowed(KickedCEFWindow(), system, x0, T_e, power, obs_noise, process_noise, units, method)
 
 
 @_named_measure_arguments(power="the budget P ≥ 0 (default 1): the total action energy\n"
@@ -360,9 +442,8 @@ def controlled_lyapunov(system: DiscreteBase, x0: ArrayLike, *, T_e: int, power:
         # Observe the angle only: C = (1, 0).
         emp.controlled_lyapunov(pend.replace(observation=(0,)), [0.0, 0.0], T_e=5, units="bits")
     """
-    return generalized_empowerment(system, x0, T_e=T_e, T_a=1, delta_T=T_e - 1, power=power,
-                                   obs_noise=obs_noise, process_noise=process_noise,
-                                   units=units, method=method)
+    return _windowed(ControlledLyapunovWindow(), system, x0, T_e, power, obs_noise, process_noise, units,
+                     method)
 
 
 def measure(name: str) -> Callable[..., jax.Array]:
@@ -379,5 +460,9 @@ def measure(name: str) -> Callable[..., jax.Array]:
         emp.measure("kicked-cef") is emp.kicked_cef       # True
     """
     _checks.choice("measure", name, MEASURES)
-    return {"empowerment": empowerment, "kicked-cef": kicked_cef,
-            "controlled-lyapunov": controlled_lyapunov}[name]
+    return _FUNCTIONS[name]
+
+
+#: Each named measure's function by its window's name.
+_FUNCTIONS = {EmpowermentWindow.name: empowerment, KickedCEFWindow.name: kicked_cef,
+              ControlledLyapunovWindow.name: controlled_lyapunov}

@@ -64,7 +64,7 @@ from . import _checks
 from ._checks import EmpowermentError
 from .capacity import to_units, water_filling
 from .measure_spec import MeasureSpec
-from .systems._base import BlackBoxSystem, ControlSystem, DiscreteSystem
+from .systems import BlackBoxSystem, ControlSystem, DiscreteSystem
 
 #: Defaults of `nonlinear_channel`: 4096 input samples in 8 independent batches of 512.
 DEFAULT_SAMPLES = 4096
@@ -201,14 +201,10 @@ def channel_estimate(model: DiscreteSystem, x0: ArrayLike, key: jax.Array, *, T_
     def flat_in_a(a):
         return observe(x0, a.reshape(T_a, d_a), zero_w).ravel()
 
-    jac = jax.jacrev if D < n_in else jax.jacfwd
-    F = jac(flat_in_a)(jnp.zeros(n_in, dtype))
+    F = (jax.jacrev if D < n_in else jax.jacfwd)(flat_in_a)(jnp.zeros(n_in, dtype))
     Sigma = jnp.kron(jnp.eye(n_obs, dtype=dtype), R)
     if Q is not None:
-        def flat_in_w(w):
-            return observe(x0, zero_a, w.reshape(T_e, d_w)).ravel()
-
-        Psi = jax.jacfwd(flat_in_w)(jnp.zeros(T_e * d_w, dtype))
+        Psi = jax.jacfwd(lambda w: observe(x0, zero_a, w.reshape(T_e, d_w)).ravel())(jnp.zeros(T_e * d_w, dtype))
         Sigma = Sigma + Psi @ jnp.kron(jnp.eye(T_e, dtype=dtype), Q) @ Psi.T
     linear, directions, scales = optimal_input(F, Sigma, power)
     centre = _whiten_blocks(L_R, observe(x0, zero_a, zero_w)).reshape(D)

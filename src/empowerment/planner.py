@@ -37,22 +37,16 @@ offered: near upright the objective is flat to the fifth digit and sampling cann
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable, NamedTuple
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import EmpowermentError
 from .discretize import discretize
 from .systems import ControlSystem, DiscreteSystem
 
-if TYPE_CHECKING:  # `controller` imports this module: its classes are for type checkers only
-    from .controller import Controller, Decision
-
-__all__ = ["Planner", "check_plan_decision", "gradient_and_curvature", "held_at_bound", "make_planner",
-           "segment_ends"]
+__all__ = ["Planner", "gradient_and_curvature", "held_at_bound", "make_planner", "segment_ends"]
 
 #: Fractions of the projected Newton step tried in parallel at each iteration.
 STEP_FRACTIONS = (1.0, 0.5, 0.25, 0.1, 0.03, 0.0)
@@ -157,34 +151,59 @@ def gradient_and_curvature(score: Callable[[jax.Array], jax.Array],
     return both
 
 
-def make_planner(system: ControlSystem, controller: Controller,
-                 score: Callable[[jax.Array], jax.Array] | None = None) -> Planner:
-    r"""The planner of `controller` (its `decision.rule` must be "plan") on the JAX model
-    `system` (a `ControlSystem`).
+def projected_trials(u: jax.Array, g: jax.Array, H: jax.Array, bound: float) -> jax.Array:
+    r"""The trial points of one projected Newton iteration from the plan `u` (n,), with the
+    objective's gradient `g` (n,) and curvature `H` (n, n) there, inside the box $\pm b$:
+
+    - the Cauchy step along the gradient (exact on the local quadratic model when H < 0);
+    - an ε-active set (Bertsekas): near a bound, with the gradient pointing out, a component is
+      held;
+    - on the free components the Newton step with $H$'s eigenvalues replaced by
+      $-\max(|\lambda|, \epsilon)$ (an ascent direction even where the objective is not concave);
+    - `STEP_FRACTIONS` of the Newton step and `GRADIENT_FRACTIONS` of the Cauchy step, clipped
+      to the box.
+
+    **Returns:** the trials, (len(STEP_FRACTIONS) + len(GRADIENT_FRACTIONS), n) [action unit]."""
+    curvature = g @ H @ g
+    cauchy = jnp.where(curvature < 0, (g @ g) / jnp.where(curvature < 0, -curvature, 1.0),
+                       bound / (jnp.max(jnp.abs(g)) + 1e-300))
+    eps = jnp.minimum(ACTIVE_MARGIN * bound, jnp.max(jnp.abs(u - jnp.clip(u + cauchy * g, -bound, bound))))
+    free = ~held_at_bound(u, g, bound, eps)
+    M = jnp.where(free[:, None] & free[None, :], H, 0.0)
+    lam, V = jnp.linalg.eigh(0.5 * (M + M.T))
+    floor = EIGEN_FLOOR * jnp.max(jnp.abs(lam)) + 1e-300
+    lam = -jnp.maximum(jnp.abs(lam), floor)
+    g_free = jnp.where(free, g, 0.0)
+    newton = jnp.where(free, -(V @ ((V.T @ g_free) / lam)), 0.0)
+    steps = jnp.concatenate([jnp.asarray(STEP_FRACTIONS)[:, None] * newton[None, :],
+                             jnp.asarray(GRADIENT_FRACTIONS)[:, None] * (cauchy * g)[None, :]])
+    return jnp.clip(u[None, :] + steps, -bound, bound)
+
+
+def make_planner(system: ControlSystem, score: Callable[[jax.Array], jax.Array], *, bound: float, segments: int,
+                 segment_steps: int, rollout_dt: float, objective: str = "sum", iterations: int = 4,
+                 start_iterations: int = 20) -> Planner:
+    r"""The planner on the JAX model `system` (a `ControlSystem`), maximizing `score` along
+    its plans (`rules.Plan.planner` builds it from a rule's settings).
 
     **Arguments:**
 
     - `system`: the model the plans are rolled out on.
-    - `controller`: a `Controller` whose decision gives K (`plan_segments`), the horizon
-      (`plan_horizon` [s]), the objective (`plan_objective`), the iterations (`plan_iterations`
-      per decision, `plan_start_iterations` at the first) and the rollout step (`lookahead_dt`
-      [s]).
-    - `score`: the state function maximized [nats] (default: `controller.measure` bound to
+    - `score`: the state function maximized [nats] (the controller's measure bound to
       `system`; any smooth $x \mapsto$ scalar for tests).
+    - `bound`: $b$, the action box $|u_{k,i}| \le b$ [action unit].
+    - `segments`: K, the plan's segments.
+    - `segment_steps`: rollout steps per segment; τ = `segment_steps` × `rollout_dt` [s].
+    - `rollout_dt`: the rollout's RK4 step [s].
+    - `objective`: "sum" ($w_k = 1$) or "end" ($w_k = [k = K]$).
+    - `iterations`: projected Newton iterations per decision (from the shifted plan).
+    - `start_iterations`: iterations of each of the first decision's starts (−b, 0, +b).
 
     **Returns:** a `Planner`."""
-    from .controller import require_bound
-
-    d = controller.decision
-    if d.rule != "plan":
-        raise EmpowermentError(f"make_planner needs decision rule 'plan', got {d.rule!r}")
-    bound = require_bound(system)
-    score = controller.measure.bind(system) if score is None else score
-    rollout = discretize(system, dt=d.lookahead_dt, method="rk4")
-    K, d_a = d.plan_segments, system.action_dim
-    tau = d.plan_horizon / K
-    m = d.segment_steps()
-    weights = jnp.ones(K) if d.plan_objective == "sum" else jnp.zeros(K).at[-1].set(1.0)
+    rollout = discretize(system, dt=rollout_dt, method="rk4")
+    K, d_a, m = segments, system.action_dim, segment_steps
+    tau = m * rollout_dt
+    weights = jnp.ones(K) if objective == "sum" else jnp.zeros(K).at[-1].set(1.0)
     score_derivatives = jax.vmap(gradient_and_curvature(score))
 
     def ends(x, u):
@@ -200,23 +219,7 @@ def make_planner(system: ControlSystem, controller: Controller,
         g_c, H_c = score_derivatives(X)
         g = jnp.einsum("k,kin,ki->n", weights, S, g_c)
         H = jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S)
-        flat = u.reshape(n)
-        # The Cauchy step along the gradient (exact on the local quadratic model when H < 0).
-        curvature = g @ H @ g
-        cauchy = jnp.where(curvature < 0, (g @ g) / jnp.where(curvature < 0, -curvature, 1.0),
-                           bound / (jnp.max(jnp.abs(g)) + 1e-300))
-        # ε-active set (Bertsekas): near a bound, with the gradient pointing out, a component is held.
-        eps = jnp.minimum(ACTIVE_MARGIN * bound, jnp.max(jnp.abs(flat - jnp.clip(flat + cauchy * g, -bound, bound))))
-        free = ~held_at_bound(flat, g, bound, eps)
-        M = jnp.where(free[:, None] & free[None, :], H, 0.0)
-        lam, V = jnp.linalg.eigh(0.5 * (M + M.T))
-        floor = EIGEN_FLOOR * jnp.max(jnp.abs(lam)) + 1e-300
-        lam = -jnp.maximum(jnp.abs(lam), floor)
-        g_free = jnp.where(free, g, 0.0)
-        newton = jnp.where(free, -(V @ ((V.T @ g_free) / lam)), 0.0)
-        steps = jnp.concatenate([jnp.asarray(STEP_FRACTIONS)[:, None] * newton[None, :],
-                                 jnp.asarray(GRADIENT_FRACTIONS)[:, None] * (cauchy * g)[None, :]])
-        trials = jnp.clip(flat[None, :] + steps, -bound, bound).reshape(steps.shape[0], K, d_a)
+        trials = projected_trials(u.reshape(n), g, H, bound).reshape(-1, K, d_a)
         values = jax.vmap(lambda v: objective(x, v))(trials)
         values = jnp.where(jnp.isfinite(values), values, -jnp.inf)
         best = jnp.argmax(values)
@@ -229,11 +232,11 @@ def make_planner(system: ControlSystem, controller: Controller,
 
     def initial(x):
         starts = jnp.stack([jnp.full((K, d_a), c, dtype=jnp.result_type(x, float)) for c in (-bound, 0.0, bound)])
-        plans, values = jax.vmap(lambda u: solve(x, u, d.plan_start_iterations))(starts)
+        plans, values = jax.vmap(lambda u: solve(x, u, start_iterations))(starts)
         return plans[jnp.argmax(values)]
 
     def decide(x, u):
-        u, value = solve(x, u, d.plan_iterations)
+        u, value = solve(x, u, iterations)
         shifted = jnp.concatenate([u[1:], u[-1:]], axis=0)
         return u[0], value, shifted
 
@@ -252,20 +255,3 @@ def make_planner(system: ControlSystem, controller: Controller,
         return g[:n], 0.5 * (H + H.T)
 
     return Planner(initial, decide, objective, solve, derivatives, K, tau)
-
-
-def check_plan_decision(decision: Decision, decision_dt: float) -> None:
-    """Refuse a planner whose segment τ differs from the decision step.
-
-    **Arguments:**
-
-    - `decision`: a `Decision` with rule "plan".
-    - `decision_dt`: the controller's decision step [s], which must equal
-      τ = `plan_horizon/plan_segments`.
-
-    Raises `EmpowermentError` when it does not."""
-    tau = decision.plan_horizon / decision.plan_segments
-    if not np.isclose(tau, decision_dt, rtol=1e-9, atol=0):
-        raise EmpowermentError(
-            f"rule='plan' decides once per segment: decision_dt must equal plan_horizon/plan_segments = "
-            f"{decision.plan_horizon:g}/{decision.plan_segments} = {tau:g} s, got decision_dt = {decision_dt:g} s")

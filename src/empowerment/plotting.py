@@ -260,7 +260,7 @@ def episode_figure(episode, system, *, title: str | None = None, reached_at=None
 
 def can_animate(system) -> bool:
     """Whether `system` can be drawn: its task gives the links' positions."""
-    task = getattr(system, "task", None)
+    task = system.task
     return task is not None and task.links is not None
 
 

@@ -27,14 +27,16 @@ space, d_t × d_t), and the system is not needed at all.
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from . import _symeig
+from . import _checks, _symeig
 from .linearize import Linearization, step_jacobians
-from .systems._base import DiscreteSystem
+from .systems import DiscreteSystem
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
 #: Time steps per loop iteration of the fused scan: a trade of compile time for speed where few
@@ -42,8 +44,20 @@ UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-cont
 #: swing-up episode at Δt = 1 ms (3 candidates, T = 500) runs in 0.25 s with 5 or 10 and 0.32 s
 #: with 1; a 101×101 landscape is as fast with 1 as with 10 (0.049 s Euler); compiling a
 #: controlled-Lyapunov value at T = 40 takes 0.7 s with 1, 1.8 s with 5 and 3.9 s with 10 (its
-#: gradient 2.3, 6.5 and 13.5 s). Results do not depend on it (tests/test_response.py).
-UNROLL_STEPS = 5
+#: gradient 2.3, 6.5 and 13.5 s). Results do not depend on it (tests/test_response.py). The
+#: environment variable EMPOWERMENT_UNROLL_STEPS, read once at import, sets another (the test
+#: suite runs with 1: it compiles hundreds of small measures, where unrolling only costs time).
+DEFAULT_UNROLL_STEPS = 5
+
+
+def _unroll_steps_from_environment() -> int:
+    text = os.environ.get("EMPOWERMENT_UNROLL_STEPS", str(DEFAULT_UNROLL_STEPS))
+    if not text.strip().isdigit() or int(text) < 1:
+        raise _checks.EmpowermentError(f"EMPOWERMENT_UNROLL_STEPS must be a whole number >= 1, got {text!r}")
+    return int(text)
+
+
+UNROLL_STEPS = _unroll_steps_from_environment()
 #: ... but only for steps of at most this many operations (the pendulum's RK4 step has 105, the
 #: cart-pole's 245): XLA's compile time grows faster than the unrolled program, and a step of ten
 #: RK4 sub-steps (1050) unrolled 5 times took 60 s to compile against 5 s rolled.

@@ -39,6 +39,7 @@ decay, $\rho_{\mathrm{coupled}} < 1$.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from typing import Any, Callable, NamedTuple
 
@@ -51,9 +52,9 @@ from . import _checks
 from ._checks import EmpowermentError
 from .controller import Controller, default_controller
 from .discretize import discretize
-from .planner import held_at_bound, make_planner
-from .systems import ControlSystem
-from .systems.task import require_task
+from .planner import held_at_bound
+from .rules import Gradient, Grid, Parabola, Plan, Rule
+from .systems import ControlSystem, require_task
 
 __all__ = ["Stability", "closed_loop_stability", "feedback", "plant_step", "stability_sweep"]
 
@@ -63,6 +64,8 @@ MARGINAL = 1e-9
 MAXIMIZER_STEPS = 20
 #: Extra projected Newton iterations that converge the plan before it is differentiated.
 PLAN_POLISH_ITERATIONS = 40
+#: The seed of a noisy lookahead's key: with common random numbers the rule is a fixed function of x.
+NOISE_SEED = 0
 
 
 class Stability(NamedTuple):
@@ -132,48 +135,67 @@ def feedback(system: ControlSystem, controller: Controller, score: Callable[[jax
     **Arguments:**
 
     - `system`: the JAX model (a `ControlSystem`).
-    - `controller`: its `Controller` (rule "parabola", "gradient" or "plan"; "grid" is refused).
+    - `controller`: its `Controller` (rule `Parabola`, `Gradient` or `Plan`; `Grid` is refused).
     - `score`: the state function the rule maximizes [nats] (default: the controller's measure
       bound to `system`).
 
     **Returns:** `(action, gain)`: `action(x)` (d_a,) [action unit] and `gain(x)` (d_a, d_x)
     $= \partial a/\partial x$ [action unit per state unit], pure JAX."""
-    from . import control
+    score = controller.measure.bind(system) if score is None else score
+    controller.rule.check(system)
+    return rule_feedback(controller.rule, system, score)
 
-    rule = controller.decision.rule
-    key = jax.random.PRNGKey(0)  # common random numbers: a noisy lookahead is a fixed function of x
-    if rule == "grid":
-        raise EmpowermentError("rule 'grid' is piecewise constant (its gain is zero almost everywhere); "
-                               "the stability analysis needs rule 'parabola', 'gradient' or 'plan'")
-    if rule == "parabola":
-        policy = control.make_policy(system, controller, score=score)
 
-        def action(x):
-            return policy(x, key)[0]
+@functools.singledispatch
+def rule_feedback(rule: Rule, system: ControlSystem, score: Callable) -> tuple[Callable, Callable]:
+    """`feedback` for one rule type (register a new rule with `@rule_feedback.register`)."""
+    raise EmpowermentError(f"the stability analysis has no linearization of rule {rule.name!r}")
 
-        return action, jax.jacfwd(action)
+
+@rule_feedback.register
+def _(rule: Grid, system, score):
+    raise EmpowermentError("rule 'grid' is piecewise constant (its gain is zero almost everywhere); "
+                           "the stability analysis needs rule 'parabola', 'gradient' or 'plan'")
+
+
+@rule_feedback.register
+def _(rule: Parabola, system, score):
+    policy, key = rule.policy(system, score), jax.random.PRNGKey(NOISE_SEED)
+
+    def action(x):
+        return policy(x, key)[0]
+
+    return action, jax.jacfwd(action)
+
+
+@rule_feedback.register
+def _(rule: Gradient, system, score):
     bound = float(system.action_bound)
-    if rule == "gradient":
-        policy = control.make_policy(system, controller, score=score)
-        value = control.make_candidate_score(system, controller, score=score)
+    policy = rule.policy(system, score)
+    value, key = rule.candidate_value(system, score), jax.random.PRNGKey(NOISE_SEED)
 
-        def s(x, a):
-            return value(x, a, key)
+    def s(x, a):
+        return value(x, a, key)
 
-        def action(x):
-            a = policy(x, key)[0]
-            for _ in range(MAXIMIZER_STEPS):
-                g, H = jax.grad(s, 1)(x, a), jax.hessian(s, 1)(x, a)
-                a = jnp.clip(a - jnp.linalg.solve(H, g), -bound, bound)
-            return a
+    def action(x):
+        a = policy(x, key)[0]
+        for _ in range(MAXIMIZER_STEPS):
+            g, H = jax.grad(s, 1)(x, a), jax.hessian(s, 1)(x, a)
+            a = jnp.clip(a - jnp.linalg.solve(H, g), -bound, bound)
+        return a
 
-        def gain(x):
-            a = action(x)
-            grad_a = jax.grad(s, 1)
-            return _implicit_gain(grad_a(x, a), jax.jacfwd(grad_a, 1)(x, a), jax.jacfwd(grad_a, 0)(x, a), a, bound)
+    def gain(x):
+        a = action(x)
+        grad_a = jax.grad(s, 1)
+        return _implicit_gain(grad_a(x, a), jax.jacfwd(grad_a, 1)(x, a), jax.jacfwd(grad_a, 0)(x, a), a, bound)
 
-        return action, gain
-    planner = make_planner(system, controller, score=score)
+    return action, gain
+
+
+@rule_feedback.register
+def _(rule: Plan, system, score):
+    bound = float(system.action_bound)
+    planner = rule.planner(system, score)
 
     def plan(x):
         u0 = planner.initial(x)
@@ -253,7 +275,7 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
     if not isinstance(system, ControlSystem):
         raise EmpowermentError("the stability analysis needs a continuous-time ControlSystem (a JAX model)")
     controller = default_controller(system) if controller is None else controller
-    task = getattr(system, "task", None)
+    task = system.task
     if at is None:
         at = require_task(system, "the default equilibrium (--at)").goal
     x_star = _checks.state_vector(at, system.state_dim, "at")
@@ -266,7 +288,7 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
     eig_cl, eig_ol = np.linalg.eigvals(closed), np.linalg.eigvals(open_)
     return Stability(float(np.max(np.abs(eig_cl))), eig_cl, K, float(np.max(np.abs(eig_ol))), eig_ol,
                      np.asarray(x_star, float), a_star, float(residual), controller.decision_dt,
-                     controller.decision.rule)
+                     controller.rule.name)
 
 
 def _linearized(step, action, gain_fn, x):

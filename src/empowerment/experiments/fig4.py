@@ -71,13 +71,13 @@ def plot(data):
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
     c, tr = data["controller"].measure, data["traversal"]
-    d = data["controller"].decision
+    d = data["controller"].rule
     fig.suptitle(f"Fig. 4: double pendulum, {plotting.MEASURE_LABELS[c.measure]} ($t_e$ = {c.horizon:g} s, "
                  f"$\\Delta t$ = {c.dt:g} s, P = {c.power:g})\nPaper's greedy rule, "
                  f"{plotting.MEASURE_LABELS[tr.measure.measure]} ($t_e$ = {tr.measure.horizon:g} s, observing the "
-                 f"angles, lookahead {tr.decision.lookahead:g} s): pumps up, does not balance (upright: "
+                 f"angles, lookahead {tr.rule.lookahead:g} s): pumps up, does not balance (upright: "
                  f"{fmt_time(data['summary']['reached_at_s'])}, closest {float(err.min()):.2f} rad)\n"
-                 f"Receding-horizon planner (an extension: {d.plan_horizon:g} s, {d.plan_segments} segments, the "
+                 f"Receding-horizon planner (an extension: {d.horizon:g} s, {d.segments} segments, the "
                  f"measure summed, no reward) from {HOLD_START[0]:g} rad: held {data['hold_summary']['held_s']:g} s "
                  f"of {data['hold_s']:g} s", fontsize=10)
     return fig

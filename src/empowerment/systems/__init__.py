@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Callable
 
 from .._checks import EmpowermentError
-from ._base import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem, as_black_box, discrete_map
+from ._base import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem, as_black_box, check_shapes, discrete_map
 from .cart_pole import CartPoleParams, cart_pole
 from .chaos import henon, lorenz
 from .double_pendulum import DoublePendulumParams, double_pendulum
@@ -54,6 +54,6 @@ def get(name: str) -> ControlSystem | DiscreteSystem:
 
 
 __all__ = ["BlackBoxSystem", "CartPoleParams", "CatchCalibration", "ControlSystem", "DiscreteBase",
-           "DiscreteSystem", "DoublePendulumParams", "PendulumParams", "Task", "as_black_box", "cart_pole",
+           "DiscreteSystem", "DoublePendulumParams", "PendulumParams", "Task", "as_black_box", "cart_pole", "check_shapes",
            "discrete_map", "double_pendulum", "get", "henon", "lorenz", "names", "pendulum", "require_task",
            "wrap_angle"]

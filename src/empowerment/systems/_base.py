@@ -108,10 +108,6 @@ class _System:
         """d_y, the number of observed components."""
         return int(np.shape(self.observation)[0])
 
-    def __getstate__(self):
-        # The measures memoized by `MeasureSpec.bind` are local functions: not part of the state.
-        return {k: v for k, v in vars(self).items() if k != "_bound_measures"}
-
     def replace(self, **changes):
         """A copy with some fields changed (e.g. `params=...`, `observation=(0,)`, `name=...`);
         the task travels with it unless `task=` is given."""
@@ -295,7 +291,7 @@ def _traced_shape(system, what: str, fn, *args):
                                f"{type(exc).__name__}{': ' + detail if detail else ''}") from None
 
 
-def check_shapes(system) -> None:
+def check_shapes(system: ControlSystem | DiscreteSystem) -> None:
     """Refuse a system whose functions return the wrong shapes, naming the function: a
     `ControlSystem`'s drift f (d_x,), gain g (d_x, d_a) and noise gain h (d_x, d_w), or a
     `DiscreteSystem`'s step (d_x,). Traced once at a zero state (`jax.eval_shape`: nothing is
@@ -426,6 +422,8 @@ class BlackBoxSystem(DiscreteBase):
     - `action_units`: the unit of the action (default "").
     - `description`: a one-line description (default "").
     - `task`: the swing-up `Task`, or None; it travels with `replace`.
+    - `model_fingerprint`: `model_fingerprint() -> dict`, what identifies the simulator's model
+      by content (see `fingerprint`), or `None` (default): nothing beyond the fields.
 
     `step`, `state_dim`, `action_dim`, `dt` may be given in that order; the rest are keywords.
 
@@ -448,10 +446,14 @@ class BlackBoxSystem(DiscreteBase):
     jacobians: Callable[[np.ndarray, np.ndarray], tuple] | None = dataclasses.field(default=None, kw_only=True)
     tangent_dim: int | None = dataclasses.field(default=None, kw_only=True)
     integrator: str = dataclasses.field(default="black-box", kw_only=True)
+    model_fingerprint: Callable[[], dict] | None = dataclasses.field(default=None, kw_only=True, repr=False)
 
     def __post_init__(self):
         _check_dims(self.state_dim, self.action_dim)
         object.__setattr__(self, "dt", positive_float("dt", self.dt))
+        if self.model_fingerprint is not None and not callable(self.model_fingerprint):
+            raise EmpowermentError("model_fingerprint must be a callable () -> dict or None, "
+                                   f"got {self.model_fingerprint!r}")
         object.__setattr__(self, "fd_step", positive_float("fd_step", self.fd_step))
         if self.tangent_dim is None:
             object.__setattr__(self, "tangent_dim", int(self.state_dim))
@@ -484,6 +486,33 @@ class BlackBoxSystem(DiscreteBase):
     @property
     def noise_like_action(self) -> bool:
         return True
+
+    def fingerprint(self) -> dict:
+        """What identifies this black box's simulator model by content, beyond its fields: a
+        JSON-able dict of str keys, which run keys (`outputs.content_fingerprint`) include, so
+        a result computed on one model is never resumed or completed on another.
+
+        The fields say the rest: `dt` [s] and `description` (a MuJoCo model's frame skip,
+        timestep, derivatives) enter a landscape's key as settings, and the source files
+        defining `step` and `jacobians` (outside this library) by content. What they cannot
+        show, a model held inside the simulator (a MuJoCo model as compiled, its model file),
+        comes from `model_fingerprint()`; without one the fingerprint is `{}`.
+
+        **Returns:** a new dict (the `model_fingerprint()`'s, or `{}`)."""
+        import json
+
+        if self.model_fingerprint is None:
+            return {}
+        fp = self.model_fingerprint()
+        if not isinstance(fp, dict) or not all(isinstance(k, str) for k in fp):
+            got = type(fp).__name__ if not isinstance(fp, dict) else f"keys {sorted(map(repr, fp))}"
+            raise EmpowermentError(f"model_fingerprint() of {self.name!r} must return a dict with str keys, got {got}")
+        try:
+            json.dumps(fp)
+        except (TypeError, ValueError) as exc:
+            raise EmpowermentError(f"model_fingerprint() of {self.name!r} must return a JSON-able dict: "
+                                   f"{exc}") from None
+        return dict(fp)
 
 
 def as_black_box(system: DiscreteSystem, fd_step: float | None = None) -> BlackBoxSystem:

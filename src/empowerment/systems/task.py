@@ -179,7 +179,7 @@ def require_task(system: object, needed_for: str) -> Task:
 
     **Arguments:**
 
-    - `system`: any system object; its `task` attribute (a `Task`, or None / absent) is read.
+    - `system`: any system; its `task` (a `Task`, or None) is read.
     - `needed_for`: what needs the task, for the error message (e.g. "a swing-up episode").
 
     **Returns:** the system's `Task`; raises `EmpowermentError` if it has none.
@@ -188,7 +188,7 @@ def require_task(system: object, needed_for: str) -> Task:
 
         emp.systems.require_task(emp.systems.pendulum(), "a swing-up").goal     # (0.0, 0.0)
     """
-    task = getattr(system, "task", None)
+    task = system.task
     if task is None:
         raise EmpowermentError(
             f"system {system.name!r} has no task (start state, goal equilibrium, tolerance), which "
