@@ -13,10 +13,9 @@ Quick start::
     emp.empowerment(pend, [0.0, 0.0], T_e=pend.steps(0.5), power=1.0)   # nats
 """
 
-from importlib import metadata as _metadata
-
 from . import distributed, sharding, systems
 from ._checks import EmpowermentError, NonFiniteDynamicsError
+from ._version import __version__
 from .capacity import (
     WaterFilling,
     capacity_from_gains,
@@ -52,11 +51,6 @@ from .response import (
 )
 from .systems import BlackBoxSystem, ControlSystem, DiscreteSystem, as_black_box, discrete_map
 from .stability import Stability, closed_loop_stability, stability_sweep
-
-try:
-    __version__ = _metadata.version("empowerment")
-except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
 
 __all__ = [
     "BlackBoxSystem", "ChannelCheck", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",

@@ -69,6 +69,7 @@ from .._checks import EmpowermentError, NonFiniteDynamicsError
 from ..control import Controller, Episode, HostPlant
 from ..systems import BlackBoxSystem, ControlSystem, Task, cart_pole, double_pendulum, pendulum
 from . import require
+from ._mujoco_fingerprint import model_fingerprint
 
 #: Shipped models: name -> (file in empowerment/models, the built-in system it matches, as the
 #: function that makes it).
@@ -475,6 +476,7 @@ def mujoco_system(model_or_path: Any, *, frame_skip: int = 1, observation: tuple
         name=name, state_names=tuple(names), state_units=tuple(units),
         action_units="ctrl", description=desc, jacobians=stepper.jacobians,
         tangent_dim=stepper.nt, integrator=label, task=task,
+        model_fingerprint=model_fingerprint(model, path),
     )
     return system
 
@@ -542,7 +544,7 @@ def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | Non
         measure_model.opt.timestep = dt / measure_substeps
     task = builtin_task(spec)
     measure_sys = mujoco_system(measure_model, frame_skip=int(measure_substeps), name=name, path=path, task=task)
-    lookahead_dt, decision_dt = controller.decision.lookahead_dt, controller.decision_dt
+    lookahead_dt, decision_dt = controller.rule.lookahead_dt, controller.decision_dt
     rollout = mujoco_system(model, frame_skip=_frame_skip("lookahead_dt", lookahead_dt, ts), name=name, path=path)
     plant = mujoco_system(model, frame_skip=_frame_skip("decision_dt", decision_dt, ts), name=name, path=path,
                           task=task)

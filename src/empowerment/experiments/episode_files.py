@@ -15,7 +15,7 @@ EPISODE_FILES = ("episode.nc", "episode.json", "episode.png", "episode.pdf", "ep
 
 def episode_dataset(system, episode, summary: dict, settings: dict):
     """The episode as an `xarray.Dataset` with dims `time` and `step`, units in attrs."""
-    import empowerment as emp
+    from .._version import __version__
 
     xr = outputs.require("xarray")
     t = np.asarray(episode.times)
@@ -31,7 +31,7 @@ def episode_dataset(system, episode, summary: dict, settings: dict):
                                                        "axis": "T"}),
                                   "step": ("step", t[:-1], {"units": "s", "long_name": "start of the decision step"})})
     ds.attrs.update({**outputs.cf_global_attributes(f"episode of {system.name}"), "system": system.name,
-                     "library": "empowerment", "library_version": emp.__version__,
+                     "library": "empowerment", "library_version": __version__,
                      **outputs.flat_attributes(settings), **outputs.flat_attributes(summary, "summary_")})
     return ds
 

@@ -29,12 +29,13 @@ def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 
     files without `force`. An unwritable file raises `outputs.OutputWriteError`."""
     import sys
 
-    import empowerment as emp
+    from .._checks import EmpowermentError
+    from .._version import __version__
 
     names = list(FIGURES) if figures is None else list(figures)
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
-        raise emp.EmpowermentError(f"unknown figure(s) {', '.join(map(str, unknown))}; known: {', '.join(FIGURES)}")
+        raise EmpowermentError(f"unknown figure(s) {', '.join(map(str, unknown))}; known: {', '.join(FIGURES)}")
     stream = progress or sys.stderr
     say = note or (lambda m: print(f"reproduce: {m}", file=stream, flush=True))
     with outputs.output_lock(out_dir, wait=wait, note=say) as out:
@@ -54,7 +55,7 @@ def reproduce(out_dir, *, quick: bool = False, force: bool = False, seed: int = 
         bar(len(names), len(names))
         wall = time.perf_counter() - start
         head = (f"# Reproduced figures{' (--quick: coarse grids, short episodes)' if quick else ''}\n\n"
-                f"`empowerment reproduce {'--quick ' if quick else ''}--out {out}`, empowerment {emp.__version__}, "
+                f"`empowerment reproduce {'--quick ' if quick else ''}--out {out}`, empowerment {__version__}, "
                 f"seed {seed}: {wall:.1f} s in all (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n\n")
         files.append(str(outputs.write_text(out / "report.md", head + "\n".join(sections))))
         files.append(str(outputs.write_json(out / "numbers.json", {"quick": quick, "seed": seed, "wall_s": wall,
