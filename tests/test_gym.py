@@ -116,6 +116,51 @@ def test_acrobot_model_is_the_builtin_double_pendulum_shifted_by_pi():
     np.testing.assert_allclose(theirs, ours, rtol=0, atol=1e-13)
 
 
+# ------------------------------------------------------------------ the env records
+
+@pytest.mark.parametrize("env_id", eg.SUPPORTED_ENVS)
+def test_each_env_record_agrees_with_its_env_and_its_builtin(env_id):
+    record = eg.ENVS[env_id]
+    assert record.env_id == env_id and eg.env_record(f"gym:{env_id}") is record
+    env = gym.make(env_id)
+    u = env.unwrapped
+    # The defaults and the observation width are the env's own.
+    assert record.decision_dt == u.dt and env.observation_space.shape == (record.obs_width,)
+    model = eg.matching_model(env)
+    env.close()
+    assert model.task.controller_settings == record.controller_settings and model.task.catch is None
+    assert record.controller_settings["decision_dt"] == u.dt
+    # The model is the named built-in, with the model's parameters, at the state shifted by `shift`;
+    # the task's goal and start are the built-in's, shifted (angles modulo 2π).
+    builtin = getattr(emp.systems, record.builtin)().replace(params=model.params)
+    rng = np.random.default_rng(5)
+    xs = rng.uniform(-4, 4, (50, model.state_dim))
+    us = rng.uniform(-1, 1, (50, 1))
+    np.testing.assert_allclose(_batched_vector_field(model)(xs, us),
+                               _batched_vector_field(builtin)(eg.to_builtin(env_id, xs), us), rtol=0, atol=1e-12)
+    for field in ("goal", "start"):
+        off = eg.to_builtin(env_id, getattr(model.task, field)) - np.asarray(getattr(builtin.task, field))
+        np.testing.assert_allclose(emp.systems.wrap_angle(off), 0.0, atol=1e-15)
+
+
+def test_the_records_map_continuous_actions_to_the_envs_own():
+    pend, acro = (gym.make(env_id).unwrapped for env_id in ("Pendulum-v1", "Acrobot-v1"))
+    for a in (-2.5, -0.7, -0.5, 0.0, 0.4, 1.9):
+        a = np.array([a])
+        # Pendulum-v1: the torque itself (the env clips it), as a float64 array of one.
+        np.testing.assert_array_equal(eg.ENVS["Pendulum-v1"].applied(pend, a), a)
+        action = eg.ENVS["Pendulum-v1"].to_env(pend, a)
+        assert action.dtype == np.float64 and action.shape == (1,) and action[0] == a[0]
+        # Acrobot-v1: the index of the nearest of the torques (-1, 0, +1) (the first of two equally near).
+        index = eg.ENVS["Acrobot-v1"].to_env(acro, a)
+        nearest = {-2.5: 0, -0.7: 0, -0.5: 0, 0.0: 1, 0.4: 1, 1.9: 2}[float(a[0])]
+        assert index == nearest
+        np.testing.assert_array_equal(eg.ENVS["Acrobot-v1"].applied(acro, a), [acro.AVAIL_TORQUE[nearest]])
+    assert eg.ENVS["Pendulum-v1"].metrics is None
+    with pytest.raises(emp.EmpowermentError, match="supported: Pendulum-v1, Acrobot-v1"):
+        eg.env_record("CartPole-v1")
+
+
 # ------------------------------------------------------------------ one full env step
 
 def test_one_pendulum_env_step_is_the_model_stepped_the_envs_way():

@@ -43,6 +43,14 @@ hanging at rest, goal upright (pendulum |θ| < 0.2 rad; acrobot both links withi
 $|\theta_1 - \pi|$ and $|\theta_1 + \theta_2 - \pi|$ wrapped), and the controller settings found
 by experiment for the env (`decision_dt` is the env's `dt`).
 
+**One record per env.** Everything the adapter knows about an env is its `EnvRecord` in
+`ENVS`, the one place that says which envs are supported (as `systems/` gives each built-in a
+`Task`): the built-in its model is and how to build that model from the env's parameters, the
+shift between the two coordinates, how the observation determines the state, the default
+decision step, episode length and controller settings, how a continuous action becomes the
+env's, and the env's own summary numbers. The functions below look the record up once and read
+its fields; adding an env is adding a record.
+
 gymnasium is an optional extra (`pip install 'empowerment[gym]'`), imported only when a
 function here runs; `EmpowermentReward` and `VectorEmpowermentReward` (for `gymnasium.make_vec`)
 are created on first access, and `register_envs()` registers the intrinsic-reward envs.
@@ -50,6 +58,7 @@ are created on first access, and `register_envs()` registers the intrinsic-rewar
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Callable
 
 import jax
@@ -66,24 +75,174 @@ from ..systems.double_pendulum import gain as book_gain
 from ..systems.double_pendulum import links as book_links
 from . import require
 
-SUPPORTED_ENVS = ("Pendulum-v1", "Acrobot-v1")
 
-#: The shift from each env's state to the coordinates of the built-in its model is.
-_SHIFT = {"Pendulum-v1": np.zeros(2), "Acrobot-v1": np.array([np.pi, 0.0, 0.0, 0.0])}
+@dataclasses.dataclass(frozen=True)
+class EnvRecord:
+    r"""What the adapter knows about one supported Gymnasium env (see the module docstring).
 
-#: Pendulum-v1, from hanging at rest, 30 s: upright (< 0.2 rad) for good from 3.30 s with
-#: empowerment, kicked CEF and controlled Lyapunov alike (mean |a| over the last 5 s < 1e-13);
-#: 16/16 starts perturbed by ±0.3 reach it within 3.6 s. The pendulum's defaults (t_e = 0.5 s,
-#: lookahead 0.4 s) never get above 1.15 rad here; t_e ≤ 0.3 s with lookahead 0.1-0.4 s all work,
-#: and t_e = 0.5 s works with P ≤ 10 and lookahead 0.2 s.
-PENDULUM_CONTROLLER = {"decision_dt": 0.05, "horizon": 0.2, "lookahead": 0.2}
-#: Acrobot-v1: not solved. Torques are the env's {-1, 0, +1}, so "grid" over exactly those.
-#: From hanging at rest, 30 s: closest approach 0.69 rad from upright, env termination
-#: (tip height > 1) first at 28.4 s; in 60 s: closest 0.038 rad (at 54.8 s), in the goal for at
-#: most 0.2 s at a time. Kicked CEF and controlled Lyapunov with these settings never leave
-#: rest, nor does empowerment with t_e = 1.5 or 2.5 s. From 6 starts within ±0.1 of hanging
-#: (the env's own reset range), 5 met the env's termination within 30 s (closest 0.42-1.49 rad).
-ACROBOT_CONTROLLER = {"decision_dt": 0.2, "rule": "grid", "horizon": 2.0, "lookahead": 0.4}
+    **Arguments:**
+
+    - `env_id`: the env's Gymnasium id (e.g. "Pendulum-v1").
+    - `builtin`: the name of the built-in system in `empowerment.systems` that the matching
+      model is, in the built-in's coordinates (e.g. "double_pendulum").
+    - `build(unwrapped) -> ControlSystem`: the matching model in the env's coordinates, its
+      parameters read from `env.unwrapped`, with the task's start, goal and drawing in the env's
+      coordinates (`matching_model` sets the record's controller settings on its task); raises
+      `EmpowermentError` for an env variant it has no model for.
+    - `shift`: env state − `shift` = the built-in's state, (d_x,) [rad, rad/s].
+    - `obs_width`: the number of components of one observation.
+    - `state_from_obs(obs) -> state`: the env's state (..., d_x) from observations
+      (..., `obs_width`) [float64].
+    - `decision_dt`: the env's default `dt`, the controller's decision step [s].
+    - `duration`: the default episode length of `run_controller` [s].
+    - `controller`: the other controller settings found for the env, as flat
+      `Controller.with_settings` keywords (a mapping; stored as a tuple of pairs).
+    - `applied(unwrapped, a) -> a'`: the action the env really applies for the model's action
+      `a` (d_a,), in the model's units (what an episode records).
+    - `to_env(unwrapped, a) -> action`: the env's own action for `a` (for `env.unwrapped.step`).
+    - `metrics(episode) -> dict`: the env's own summary numbers of an episode (its termination,
+      its goal), or None.
+    """
+
+    env_id: str
+    builtin: str
+    build: Callable[[Any], ControlSystem]
+    shift: tuple[float, ...]
+    obs_width: int
+    state_from_obs: Callable[[np.ndarray], np.ndarray]
+    decision_dt: float
+    duration: float
+    controller: tuple[tuple[str, Any], ...]
+    applied: Callable[[Any, np.ndarray], np.ndarray]
+    to_env: Callable[[Any, np.ndarray], Any]
+    metrics: Callable[[Episode], dict] | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "shift", tuple(float(v) for v in self.shift))
+        object.__setattr__(self, "controller", tuple(dict(self.controller).items()))
+
+    @property
+    def controller_settings(self) -> dict[str, Any]:
+        """The default controller settings: `decision_dt` and `controller`, as a fresh dict."""
+        return {"decision_dt": self.decision_dt, **dict(self.controller)}
+
+
+# ------------------------------------------------------------------ Pendulum-v1
+
+def _pendulum_model(u) -> ControlSystem:
+    m, l, g = float(u.m), float(u.l), float(u.g)
+    builtin = pendulum(m=0.75 * m, l=2.0 * l / 3.0, g=g, action_bound=float(u.max_torque))
+    return builtin.replace(
+        name="gym:Pendulum-v1",
+        description=f"Gymnasium Pendulum-v1 (uniform rod m={m}, l={l}, g={g}) as the point-mass pendulum "
+                    f"m'=3m/4, l'=2l/3; theta from upright",
+    )
+
+
+def _pendulum_state(o: np.ndarray) -> np.ndarray:
+    # (cos θ, sin θ, θ̇)
+    return np.stack([np.arctan2(o[..., 1], o[..., 0]), o[..., 2]], axis=-1)
+
+
+def _continuous_action(u, a):
+    return a
+
+
+def _torque_array(u, a) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64).reshape(1)
+
+
+# ------------------------------------------------------------------ Acrobot-v1
+
+#: The env's θ₁ is from hanging; the built-in double pendulum's from upright.
+_ACROBOT_SHIFT = (np.pi, 0.0, 0.0, 0.0)
+
+
+def _acrobot_drift(x, p):
+    return book_drift(x - jnp.array(_ACROBOT_SHIFT, dtype=x.dtype), p)
+
+
+def _acrobot_gain(x, p):
+    return book_gain(x - jnp.array(_ACROBOT_SHIFT, dtype=x.dtype), p)
+
+
+def _acrobot_links(x, params=None):
+    return book_links(np.asarray(x) - np.asarray(_ACROBOT_SHIFT), params)
+
+
+def _acrobot_model(u) -> ControlSystem:
+    if u.book_or_nips != "book":
+        raise EmpowermentError(f"Acrobot-v1 with book_or_nips={u.book_or_nips!r} has no matching model "
+                               "(only the book dynamics)")
+    params = DoublePendulumParams(
+        m1=float(u.LINK_MASS_1), m2=float(u.LINK_MASS_2), l1=float(u.LINK_LENGTH_1), l2=float(u.LINK_LENGTH_2),
+        lc1=float(u.LINK_COM_POS_1), lc2=float(u.LINK_COM_POS_2), I1=float(u.LINK_MOI), I2=float(u.LINK_MOI),
+        g=9.8)  # g is hard-coded in AcrobotEnv._dsdt
+    task = double_pendulum().task.replace(start=(0.0, 0.0, 0.0, 0.0), goal=_ACROBOT_SHIFT, links=_acrobot_links)
+    return ControlSystem(
+        drift=_acrobot_drift, gain=_acrobot_gain, params=params, state_dim=4, action_dim=1,
+        action_bound=float(np.max(np.abs(u.AVAIL_TORQUE))), name="gym:Acrobot-v1",
+        state_names=("theta1", "theta2", "theta1_dot", "theta2_dot"), state_units=("rad", "rad", "rad/s", "rad/s"),
+        action_units="N m", task=task,
+        description="Gymnasium Acrobot-v1 (book dynamics), theta1 from hanging, theta2 relative to link 1: "
+                    "the built-in double pendulum at theta1 - pi",
+    )
+
+
+def _acrobot_state(o: np.ndarray) -> np.ndarray:
+    # (cos θ₁, sin θ₁, cos θ₂, sin θ₂, θ̇₁, θ̇₂)
+    return np.stack([np.arctan2(o[..., 1], o[..., 0]), np.arctan2(o[..., 3], o[..., 2]), o[..., 4], o[..., 5]],
+                    axis=-1)
+
+
+def _nearest_torque(u, a) -> np.ndarray:
+    torques = np.asarray(u.AVAIL_TORQUE, dtype=float)
+    return np.array([torques[torque_index(torques, np.asarray(a)[0])]])
+
+
+def _torque_index_action(u, a) -> int:
+    return torque_index(u.AVAIL_TORQUE, a[0])
+
+
+def _acrobot_metrics(episode) -> dict:
+    """When the env's own termination condition (tip height > 1 m) first held."""
+    states = np.asarray(episode.states)
+    tip = -np.cos(states[:, 0]) - np.cos(states[:, 0] + states[:, 1])
+    hit = np.flatnonzero(tip > 1.0)
+    return {"goal": "upright within 0.3 rad (both links)",
+            "env_terminated_at_s": None if hit.size == 0 else round(float(np.asarray(episode.times)[hit[0]]), 9),
+            "max_tip_height_m": float(np.max(tip))}
+
+
+# ------------------------------------------------------------------ the supported envs
+
+#: Every supported env's record, by env id: the one place that says which envs are supported.
+ENVS: dict[str, EnvRecord] = {record.env_id: record for record in (
+    # Pendulum-v1, from hanging at rest, 30 s: upright (< 0.2 rad) for good from 3.30 s with
+    # empowerment, kicked CEF and controlled Lyapunov alike (mean |a| over the last 5 s < 1e-13);
+    # 16/16 starts perturbed by ±0.3 reach it within 3.6 s. The pendulum's defaults (t_e = 0.5 s,
+    # lookahead 0.4 s) never get above 1.15 rad here; t_e ≤ 0.3 s with lookahead 0.1-0.4 s all
+    # work, and t_e = 0.5 s works with P ≤ 10 and lookahead 0.2 s.
+    EnvRecord(env_id="Pendulum-v1", builtin="pendulum", build=_pendulum_model, shift=(0.0, 0.0), obs_width=3,
+              state_from_obs=_pendulum_state, decision_dt=0.05, duration=30.0,
+              controller={"horizon": 0.2, "lookahead": 0.2}, applied=_continuous_action, to_env=_torque_array),
+    # Acrobot-v1: not solved. Torques are the env's {-1, 0, +1}, so "grid" over exactly those.
+    # From hanging at rest, 30 s: closest approach 0.69 rad from upright, env termination
+    # (tip height > 1) first at 28.4 s; in 60 s: closest 0.038 rad (at 54.8 s), in the goal for
+    # at most 0.2 s at a time. Kicked CEF and controlled Lyapunov with these settings never leave
+    # rest, nor does empowerment with t_e = 1.5 or 2.5 s. From 6 starts within ±0.1 of hanging
+    # (the env's own reset range), 5 met the env's termination within 30 s (closest 0.42-1.49 rad).
+    EnvRecord(env_id="Acrobot-v1", builtin="double_pendulum", build=_acrobot_model, shift=_ACROBOT_SHIFT,
+              obs_width=6, state_from_obs=_acrobot_state, decision_dt=0.2, duration=30.0,
+              controller={"rule": "grid", "horizon": 2.0, "lookahead": 0.4}, applied=_nearest_torque,
+              to_env=_torque_index_action, metrics=_acrobot_metrics),
+)}
+
+SUPPORTED_ENVS = tuple(ENVS)
+
+#: The default controller settings of each env's matching model (its task's), as dicts.
+PENDULUM_CONTROLLER = ENVS["Pendulum-v1"].controller_settings
+ACROBOT_CONTROLLER = ENVS["Acrobot-v1"].controller_settings
 
 
 def _gym():
@@ -110,23 +269,23 @@ def env_id_of(env: Any) -> str:
                                    f"supported: {', '.join(SUPPORTED_ENVS)}")
     if env_id.startswith("gym:"):
         env_id = env_id[4:]
-    if env_id not in SUPPORTED_ENVS:
+    if env_id not in ENVS:
         raise EmpowermentError(f"no matching model for Gymnasium environment {env_id!r}; "
                                f"supported: {', '.join(SUPPORTED_ENVS)}")
     return env_id
 
 
-def _acrobot_drift(x, p):
-    # The env's θ₁ is from hanging; the built-in double pendulum's from upright.
-    return book_drift(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+def env_record(env: Any) -> EnvRecord:
+    """The record of a supported Gymnasium env.
 
+    **Arguments:**
 
-def _acrobot_gain(x, p):
-    return book_gain(x - jnp.array([jnp.pi, 0.0, 0.0, 0.0], dtype=x.dtype), p)
+    - `env`: a Gymnasium env (wrapped or not) or an id string (with or without the `gym:`
+      prefix).
 
-
-def _acrobot_links(x, params=None):
-    return book_links(np.asarray(x) - _SHIFT["Acrobot-v1"], params)
+    **Returns:** its `EnvRecord` from `ENVS`; raises `EmpowermentError` naming the supported ids
+    for another env."""
+    return ENVS[env_id_of(env)]
 
 
 def matching_model(env: Any) -> ControlSystem:
@@ -147,35 +306,9 @@ def matching_model(env: Any) -> ControlSystem:
             return matching_model(made)
         finally:
             made.close()
-    env_id = env_id_of(env)
-    u = env.unwrapped
-    if env_id == "Pendulum-v1":
-        m, l, g = float(u.m), float(u.l), float(u.g)
-        builtin = pendulum(m=0.75 * m, l=2.0 * l / 3.0, g=g, action_bound=float(u.max_torque))
-        return builtin.replace(
-            name="gym:Pendulum-v1", task=builtin.task.replace(controller=PENDULUM_CONTROLLER, catch=None),
-            description=f"Gymnasium Pendulum-v1 (uniform rod m={m}, l={l}, g={g}) as the point-mass pendulum "
-                        f"m'=3m/4, l'=2l/3; theta from upright",
-        )
-    if u.book_or_nips != "book":
-        raise EmpowermentError(f"Acrobot-v1 with book_or_nips={u.book_or_nips!r} has no matching model "
-                               "(only the book dynamics)")
-    params = DoublePendulumParams(
-        m1=float(u.LINK_MASS_1), m2=float(u.LINK_MASS_2), l1=float(u.LINK_LENGTH_1), l2=float(u.LINK_LENGTH_2),
-        lc1=float(u.LINK_COM_POS_1), lc2=float(u.LINK_COM_POS_2), I1=float(u.LINK_MOI), I2=float(u.LINK_MOI),
-        g=9.8)  # g is hard-coded in AcrobotEnv._dsdt
-    book = double_pendulum().task
-    shift = tuple(_SHIFT["Acrobot-v1"])
-    task = book.replace(start=(0.0, 0.0, 0.0, 0.0), goal=shift, controller=ACROBOT_CONTROLLER, catch=None,
-                        links=_acrobot_links)
-    return ControlSystem(
-        drift=_acrobot_drift, gain=_acrobot_gain, params=params, state_dim=4, action_dim=1,
-        action_bound=float(np.max(np.abs(u.AVAIL_TORQUE))), name="gym:Acrobot-v1",
-        state_names=("theta1", "theta2", "theta1_dot", "theta2_dot"), state_units=("rad", "rad", "rad/s", "rad/s"),
-        action_units="N m", task=task,
-        description="Gymnasium Acrobot-v1 (book dynamics), theta1 from hanging, theta2 relative to link 1: "
-                    "the built-in double pendulum at theta1 - pi",
-    )
+    record = env_record(env)
+    model = record.build(env.unwrapped)
+    return model.replace(task=model.task.replace(controller=record.controller_settings, catch=None))
 
 
 def to_builtin(env_id: str, states: ArrayLike) -> np.ndarray:
@@ -189,7 +322,7 @@ def to_builtin(env_id: str, states: ArrayLike) -> np.ndarray:
 
     **Returns:** the states in the built-in's coordinates, same shape: θ₁ − π for Acrobot-v1,
     unchanged for Pendulum-v1."""
-    return np.asarray(states, dtype=float) - _SHIFT[env_id_of(env_id)]
+    return np.asarray(states, dtype=float) - np.asarray(env_record(env_id).shift)
 
 
 def torque_index(torques: ArrayLike, a: float) -> int:
@@ -204,16 +337,6 @@ def torque_index(torques: ArrayLike, a: float) -> int:
     return int(np.argmin(np.abs(np.asarray(torques, dtype=float) - float(a))))
 
 
-def _acrobot_metrics(episode) -> dict:
-    """When the env's own termination condition (tip height > 1 m) first held."""
-    states = np.asarray(episode.states)
-    tip = -np.cos(states[:, 0]) - np.cos(states[:, 0] + states[:, 1])
-    hit = np.flatnonzero(tip > 1.0)
-    return {"goal": "upright within 0.3 rad (both links)",
-            "env_terminated_at_s": None if hit.size == 0 else round(float(np.asarray(episode.times)[hit[0]]), 9),
-            "max_tip_height_m": float(np.max(tip))}
-
-
 def host_plant(env_id: str, controller: Controller) -> HostPlant:
     """The Gymnasium environment `env_id` itself as the plant of `control.run`.
 
@@ -222,7 +345,7 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
     `make_policy(matching_model(env), controller)` scores candidates on the model and the
     action is applied by `env.unwrapped.step` (no time limit; Acrobot keeps going after
     `terminated`; its continuous action is applied as the nearest available torque, and that
-    torque is what the episode records).
+    torque is what the episode records: the record's `applied` and `to_env`).
 
     **Arguments:**
 
@@ -232,7 +355,8 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
 
     **Returns:** the `HostPlant` (it closes the env when `run` is done with it)."""
     gym = _gym()
-    env_id = env_id_of(env_id)
+    record = env_record(env_id)
+    env_id = record.env_id
     if controller.catch is not None:
         raise EmpowermentError("the LQR catch runs in compiled episodes of built-in systems only, not on a "
                                "Gymnasium plant; leave catch unset")
@@ -247,34 +371,25 @@ def host_plant(env_id: str, controller: Controller) -> HostPlant:
     except BaseException:
         env.close()
         raise
-    if env_id == "Acrobot-v1":
-        torques = np.asarray(base.AVAIL_TORQUE, dtype=float)
 
-        def policy(x, key):
-            a, s = raw(x, key)
-            return np.array([torques[torque_index(torques, np.asarray(a)[0])]]), s
+    def policy(x, key):
+        a, s = raw(x, key)
+        return record.applied(base, a), s
 
-        def step(x, a):
-            base.step(torque_index(torques, a[0]))
-            return np.array(base.state, dtype=float)
-    else:
-        policy = raw
-
-        def step(x, a):
-            base.step(np.asarray(a, dtype=np.float64).reshape(1))
-            return np.array(base.state, dtype=float)
+    def step(x, a):
+        base.step(record.to_env(base, a))
+        return np.array(base.state, dtype=float)
 
     def reset(x0, seed):
         env.reset(seed=seed)
         base.state = np.asarray(x0, dtype=float).copy()
 
     return HostPlant(system=model, policy=policy, step=step, decision_dt=float(base.dt), reset=reset,
-                     metrics=_acrobot_metrics if env_id == "Acrobot-v1" else None,
-                     info={"env_id": env_id}, close=env.close, controller=controller)
+                     metrics=record.metrics, info={"env_id": env_id}, close=env.close, controller=controller)
 
 
-def run_controller(env_id: str, *, changes: dict[str, Any] | None = None, duration: float = 30.0, seed: int = 0,
-                   x0: ArrayLike | None = None) -> tuple[Episode, dict[str, Any]]:
+def run_controller(env_id: str, *, changes: dict[str, Any] | None = None, duration: float | None = None,
+                   seed: int = 0, x0: ArrayLike | None = None) -> tuple[Episode, dict[str, Any]]:
     """Run the greedy empowerment controller on the Gymnasium environment `env_id` itself:
     `control.run(host_plant(env_id, controller), ...)` with the matching model's default
     controller and `changes`.
@@ -283,14 +398,16 @@ def run_controller(env_id: str, *, changes: dict[str, Any] | None = None, durati
 
     - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
     - `changes`: flat `Controller.with_settings` names and values (default None: none).
-    - `duration`: the episode's length [s] (default 30).
+    - `duration`: the episode's length [s] (default None: the env record's, 30 s for both).
     - `seed`: the env's reset seed and the noise samples' (default 0).
     - `x0`: the initial state in the env's coordinates (default: the task's start, hanging at
       rest).
 
     **Returns:** `(episode, summary)` as `control.run`; the episode holds the env's states."""
+    record = env_record(env_id)
     controller = default_controller(matching_model(env_id), **(changes or {}))
-    return run(host_plant(env_id, controller), x0=x0, duration=duration, seed=seed)
+    return run(host_plant(env_id, controller), x0=x0, duration=record.duration if duration is None else duration,
+               seed=seed)
 
 
 def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
@@ -305,15 +422,12 @@ def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
 
     **Returns:** the state (..., d_x) in the env's coordinates, angles in (−π, π] (the measures
     are 2π-periodic in them), in float64: exact up to the observation's own float32 rounding."""
-    env_id = env_id_of(env_id)
+    record = env_record(env_id)
     o = np.asarray(obs, dtype=float)
-    width = {"Pendulum-v1": 3, "Acrobot-v1": 6}[env_id]
-    if o.shape[-1:] != (width,):
-        raise EmpowermentError(f"an observation of {env_id} has {width} components, got shape {o.shape}")
-    if env_id == "Pendulum-v1":
-        return np.stack([np.arctan2(o[..., 1], o[..., 0]), o[..., 2]], axis=-1)
-    return np.stack([np.arctan2(o[..., 1], o[..., 0]), np.arctan2(o[..., 3], o[..., 2]), o[..., 4], o[..., 5]],
-                    axis=-1)
+    if o.shape[-1:] != (record.obs_width,):
+        raise EmpowermentError(f"an observation of {record.env_id} has {record.obs_width} components, "
+                               f"got shape {o.shape}")
+    return record.state_from_obs(o)
 
 
 def measure_function(env: Any, spec: MeasureSpec | None = None, **changes: Any) -> Callable[[ArrayLike], jax.Array]:
