@@ -504,12 +504,14 @@ def test_mujoco_parse_errors_are_one_line_naming_the_line(tmp_path, capsys):
 
 
 def test_an_internal_error_is_one_line_exit_1(monkeypatch, capsys):
+    import dataclasses
+
     from empowerment import cli
 
-    def boom(args):
+    def boom(args, report):
         raise ZeroDivisionError("a bug of ours")
 
-    monkeypatch.setitem(cli.COMMANDS["systems"], "run", boom)
+    monkeypatch.setitem(cli.COMMANDS, "systems", dataclasses.replace(cli.COMMANDS["systems"], run=boom))
     monkeypatch.delenv("EMPOWERMENT_DEBUG", raising=False)
     assert main(["systems"]) == 1
     err = capsys.readouterr().err
@@ -563,3 +565,123 @@ def test_every_hostile_input_of_the_campaign_is_one_line_exit_2(tmp_path):
     bad = [(argv, rc, err) for argv, rc, err in bad if not campaign.clean(rc, err)]
     assert not bad, bad[:3]
     assert sum(len(a) for a in groups.values()) > 150
+
+
+# ---------------------------------------------------- issue 18: the SYSTEM grammar and the library's defaults
+
+def test_the_system_grammar_is_parsed_once_into_a_record(tmp_path):
+    from pathlib import Path
+
+    from empowerment import loading
+
+    assert loading.parse("pendulum") == loading.Builtin("pendulum")
+    assert loading.parse("gym:Pendulum-v1") == loading.Gym("Pendulum-v1")
+    assert loading.parse("mujoco:pendulum", frame_skip=10) == loading.Mujoco("pendulum", 10)
+    mine = loading.parse("models/mine.py:system")
+    assert mine == loading.PythonFile("models/mine.py", "system") and mine.input_files == [Path("models/mine.py")]
+    for text in ("pendulum", "gym:Acrobot-v1", "mujoco:x.xml", "models/mine.py:system", "a:b"):
+        assert str(loading.parse(text)) == text  # the record gives back the text it was parsed from
+    # A config file's relative path is taken from the config's folder; absolute paths and names stay.
+    assert str(mine.relative_to(tmp_path)) == f"{tmp_path / 'models/mine.py'}:system"
+    assert loading.parse("/abs/mine.py:system").relative_to(tmp_path) == loading.parse("/abs/mine.py:system")
+    assert loading.parse("pendulum").relative_to(tmp_path) == loading.Builtin("pendulum")
+    # Only a model file that exists is an input whose content keys a run; a shipped name is not.
+    xml = tmp_path / "m.xml"
+    xml.write_text("<mujoco/>")
+    assert loading.parse(f"mujoco:{xml}").input_files == [xml]
+    assert loading.parse("mujoco:pendulum").input_files == [] and loading.parse("pendulum").input_files == []
+    with pytest.raises(emp.EmpowermentError, match="frame_skip is for mujoco:MODEL"):
+        loading.parse("pendulum", frame_skip=3)
+    with pytest.raises(emp.EmpowermentError, match="unknown SYSTEM 'pendel'"):
+        loading.load("pendel")
+
+
+def test_loading_a_file_says_which_file_runs_and_gives_its_system(tmp_path):
+    from empowerment import loading
+
+    f = tmp_path / "user.py"
+    f.write_text(USER_FILE)
+    notes = []
+    system = loading.load(f"{f}:good", note=notes.append)
+    assert isinstance(system, emp.ControlSystem) and system.state_dim == 2
+    assert notes == [f"running the code of {f.resolve()} to load 'good'"]
+    with pytest.raises(emp.EmpowermentError, match="needs_args\\(\\) must take no arguments"):
+        loading.load(f"{f}:needs_args")
+    with pytest.raises(emp.EmpowermentError, match="has no object named 'nothing'"):
+        loading.load(f"{f}:nothing")
+
+
+def test_the_plant_of_control_comes_from_the_same_record():
+    from empowerment import control, loading
+
+    pend = loading.parse("pendulum")
+    system = pend.load()
+    assert pend.plant(system, control.default_controller(system)) is system  # compiled episodes
+    henon = loading.parse("henon")
+    with pytest.raises(emp.EmpowermentError, match="control needs a continuous-time system"):
+        henon.plant(henon.load(), None)
+
+
+def test_the_default_horizon_is_the_librarys():
+    from empowerment.measure_spec import default_horizon
+
+    assert default_horizon(emp.systems.pendulum()) == 0.5
+    assert default_horizon(emp.systems.pendulum(), dt=0.1, integrator="euler") == 0.5
+    assert default_horizon(emp.systems.get("henon")) == 5.0  # 5 of its 1 s steps: 1 s does not divide 0.5 s
+    with pytest.raises(emp.EmpowermentError, match="horizon"):
+        default_horizon(emp.systems.pendulum(), dt=0.003)  # as a horizon given as 0.5 s
+
+
+def test_the_default_grid_is_the_librarys():
+    from empowerment.experiments import landscape_files
+
+    assert landscape_files.default_grid(2) == (201, 201)
+    assert landscape_files.default_grid(4) == (41, 41, 41, 41)
+
+
+@pytest.mark.parametrize("grid, needle", [
+    ("2x99999999999", "grid 2x99999999999 (one block of rows) needs about"),
+    ("99999999999x2", "grid 99999999999x2 (its coordinates) needs about"),
+])
+def test_a_grid_too_large_on_any_axis_is_refused_before_any_work(tmp_path, capsys, grid, needle):
+    # Before: the coordinates of the long axis were allocated first and the run ended "out of
+    # memory", exit 1. Now every grid is sized before anything is allocated, as 100000x100000 is.
+    import time
+
+    start = time.perf_counter()
+    assert main(["landscape", "pendulum", "--grid", grid, "--dt", "0.1", "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err and "choose a coarser grid" in err
+    assert not (tmp_path / "d").exists() and time.perf_counter() - start < 30
+
+
+def test_a_range_wider_than_a_float_is_one_line(tmp_path, capsys):
+    # hi - lo = 2e308 overflows: every coordinate would be inf or nan. Refused once, before any work.
+    assert main(["landscape", "pendulum", "--range=-1e308,1e308,-1e308,1e308", "--grid", "3x3", "--dt", "0.1",
+                 "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "range -1e+308,1e+308 is wider than a float can hold" in err
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("system", ["pendulum", "cart-pole"])
+def test_a_4d_grid_without_slice_is_refused_not_taken_for_the_whole_state(tmp_path, capsys, system):
+    # The default --slice is 0,1 on every system: four sizes are refused, on a 4-D system too.
+    assert main(["landscape", system, "--grid", "41x41x41x41", "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--grid gives 4 sizes for the 2 axes of --slice 0,1" in err
+    assert not (tmp_path / "d").exists()
+
+
+def test_no_hidden_verbosity_state_between_runs(tmp_path, capsys):
+    # The verbosity is the Reporter of one run: a --quiet run leaves nothing behind for the next.
+    f = tmp_path / "user.py"
+    f.write_text(USER_FILE)
+    argv = ["value", f"{f}:good", "--state", "0.5,0", "--dt", "0.1"]
+    assert main(argv + ["--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(argv) == 0
+    assert "running the code of" in capsys.readouterr().err
+    from empowerment import cli
+
+    assert not hasattr(cli, "_VERBOSITY")

@@ -72,7 +72,7 @@ def leftovers(folder):
 # ------------------------------------------------------------------------------ 1. stale resume
 
 def test_resume_is_keyed_on_the_library_version(tmp_path, monkeypatch, fresh):
-    monkeypatch.setattr(emp, "__version__", "0.0.old")
+    monkeypatch.setattr(emp._version, "__version__", "0.0.old")
     store = interrupted_store(tmp_path, monkeypatch)
     monkeypatch.undo()
     notes, counter = [], Counting(monkeypatch)
@@ -499,7 +499,7 @@ def test_oserror_at_any_step_of_a_write_becomes_output_write_error(tmp_path, mon
         target.parent.mkdir()
         with monkeypatch.context() as m:
             if step == "create":
-                m.setattr(outputs, "_new_temporary", at_create)
+                m.setattr(outputs.atomic, "_new_temporary", at_create)
             elif step == "replace":
                 m.setattr(os, "replace", _replace_failing_for("f.json", err))
             with pytest.raises(outputs.OutputWriteError) as info:

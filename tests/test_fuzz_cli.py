@@ -70,21 +70,21 @@ def good_values(option):
     kind = getattr(option.type, "__name__", None)
     if option.choices is not None:
         return st.sampled_from(option.choices)
-    if kind in ("_number", "_nonnegative"):
+    if kind in ("number", "nonnegative"):
         return st.one_of(positive, finite).map(repr)
-    if kind == "_floats":
+    if kind == "floats":
         return st.lists(small, min_size=1, max_size=4).map(lambda xs: ",".join(map(repr, xs)))
-    if kind == "_noise":
+    if kind == "noise":
         return st.one_of(positive.map(repr), st.just("1,0;0,1"), st.just("2"))
-    if kind in ("_positive_int", "_seed", "int"):
+    if kind in ("positive_int", "seed", "int"):
         return st.integers(0, 2**32 - 1).map(str)
-    if kind in ("_indices", "_pair"):
+    if kind in ("indices", "axes"):
         return st.lists(st.integers(0, 3), min_size=1, max_size=3).map(lambda xs: ",".join(map(str, xs)))
-    if kind == "_grid":
+    if kind == "grid":
         return st.tuples(st.integers(2, 300), st.integers(2, 300)).map(lambda t: f"{t[0]}x{t[1]}")
-    if kind == "_folder":
+    if kind == "folder":
         return st.sampled_from(["runs/x", "out", "a b/c", "π"])
-    if kind == "_sweep":
+    if kind == "sweep":
         return st.sampled_from(["horizon=0.5,1", "power=1,40", "measure=kicked-cef,empowerment", "rule=grid"])
     return words
 
@@ -265,21 +265,21 @@ def good_toml(option):
     if option.choices is not None:
         return st.sampled_from(option.choices).map(toml_string)
     floats_ = st.floats(1e-6, 1e6).map(repr)
-    if kind in ("_number", "_nonnegative"):
+    if kind in ("number", "nonnegative"):
         return st.one_of(floats_, st.integers(0, 100).map(str))
-    if kind == "_floats":
+    if kind == "floats":
         return st.lists(floats_, min_size=1, max_size=4).map(lambda xs: "[" + ", ".join(xs) + "]")
-    if kind == "_noise":
+    if kind == "noise":
         return st.one_of(floats_, st.just("[[1.0, 0.0], [0.0, 1.0]]"), st.just('"1,0;0,1"'))
-    if kind in ("_positive_int", "_seed", "int"):
+    if kind in ("positive_int", "seed", "int"):
         return st.integers(0, 2**32 - 1).map(str)
-    if kind in ("_indices", "_pair"):
+    if kind in ("indices", "axes"):
         return st.lists(st.integers(0, 3), min_size=1, max_size=3).map(lambda xs: "[" + ", ".join(map(str, xs)) + "]")
-    if kind == "_grid":
+    if kind == "grid":
         return st.sampled_from(["[3, 3]", '"21x21"', "[2, 5]"])
-    if kind == "_folder":
+    if kind == "folder":
         return st.sampled_from(['"runs/x"', '"out"'])
-    if kind == "_sweep":
+    if kind == "sweep":
         return st.sampled_from(['["horizon=0.5,1"]', '["power=1,40", "rule=grid"]', "[]"])
     return toml_values
 

@@ -19,7 +19,7 @@ The example's P = 40 (N·m)² s and Q = 1 (N·m)²/s are the values of the contr
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable
+from typing import Any
 
 import jax
 import numpy as np
@@ -29,12 +29,12 @@ from . import _checks
 from ._checks import EmpowermentError
 from .capacity import UNITS
 from .discretize import INTEGRATORS, discretize
-from .measures import MEASURES, check_window, generalized_empowerment, named_window
-from .systems._base import BlackBoxSystem, ControlSystem, DiscreteBase
+from .measures import GeneralizedWindow, Window, generalized_empowerment, window_of
+from .systems import BlackBoxSystem, ControlSystem, DiscreteBase
 
 #: The step Δt of a continuous system's discretization when a spec gives none [s].
 DEFAULT_DT = 1e-3
-GENERALIZED = "generalized"
+GENERALIZED = GeneralizedWindow.name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +81,7 @@ class MeasureSpec:
     delta_T: int | None = None
 
     def __post_init__(self):
-        _checks.choice("measure", self.measure, (*MEASURES, GENERALIZED))
+        window_of(self.measure, self.T_a, self.delta_T)  # a named measure, or "generalized" with its window
         _checks.choice("integrator", self.integrator, INTEGRATORS)
         _checks.choice("units", self.units, UNITS)
         _checks.positive_float("horizon", self.horizon)
@@ -95,12 +95,6 @@ class MeasureSpec:
             _checks.positive_float("obs_noise", self.obs_noise)
         if np.ndim(self.process_noise) == 0:
             _checks.nonnegative_float("process_noise", self.process_noise)
-        explicit = (self.T_a is not None, self.delta_T is not None)
-        if self.measure == GENERALIZED and not all(explicit):
-            raise EmpowermentError("measure='generalized' needs its window: T_a and delta_T (in steps)")
-        if self.measure != GENERALIZED and any(explicit):
-            raise EmpowermentError(f"T_a and delta_T are for measure='generalized'; {self.measure!r} fixes its "
-                                   "own window")
 
     def replace(self, **changes: Any) -> MeasureSpec:
         """A copy with the fields in `changes` changed (validated again)."""
@@ -118,42 +112,30 @@ class MeasureSpec:
         if not isinstance(system, DiscreteBase):
             raise EmpowermentError(f"a measure needs a ControlSystem, DiscreteSystem or BlackBoxSystem, "
                                    f"got {type(system).__name__}")
-        if self.dt is not None and abs(self.dt - system.dt) > 1e-12 * system.dt:
-            kind = "black box" if isinstance(system, BlackBoxSystem) else "discrete system"
-            hint = (" (a MuJoCo model's step is frame_skip x timestep: choose the frame skip, not dt)"
-                    if isinstance(system, BlackBoxSystem) else "")
-            raise EmpowermentError(f"dt {self.dt} differs from the {kind}'s own step dt = {system.dt}{hint}")
+        if self.dt is not None:
+            black_box = isinstance(system, BlackBoxSystem)
+            _checks.same_step("the measure's dt", self.dt, system.dt, "the black box" if black_box else
+                              "the discrete system", " (a MuJoCo model's step is frame_skip x timestep: choose the "
+                              "frame skip, not dt)" if black_box else "")
         return system
+
+    @property
+    def window_type(self) -> Window:
+        """The measure's `measures.Window` (which steps carry actions, which are observed)."""
+        return window_of(self.measure, self.T_a, self.delta_T)
 
     def window(self, dt: float) -> tuple[int, int, int]:
         """(T_e, T_a, ΔT) in steps of `dt` seconds."""
-        T_e = _checks.steps_from_seconds("horizon", self.horizon, dt)
-        if self.measure == GENERALIZED:
-            return check_window(T_e, self.T_a, self.delta_T)
-        return (T_e, *named_window(self.measure, T_e))
+        return self.window_type.steps(_checks.steps_from_seconds("horizon", self.horizon, dt))
 
-    def bind(self, system: ControlSystem | DiscreteBase) -> Callable[[ArrayLike], jax.Array]:
-        r"""The one-state function $x \mapsto \mathcal C^{T_e,T_a,\Delta T}(x)$ of `system`.
+    def bind(self, system: ControlSystem | DiscreteBase) -> BoundMeasure:
+        r"""The one-state function $x \mapsto \mathcal C^{T_e,T_a,\Delta T}(x)$ of `system`, a
+        `BoundMeasure`.
 
         Pure JAX for a continuous or discrete system (jit, vmap and grad apply); host code for
-        a black box. The same spec bound to the same system object returns the same function
-        object, so `landscape` reuses its compiled program (the memo lives on the system object
-        and goes with it: a `replace`d copy starts without one)."""
-        memo = vars(system).setdefault("_bound_measures", {}) if hasattr(system, "__dict__") else {}
-        hit = memo.get(self)
-        if hit is not None:
-            return hit
-        model = self.model(system)
-        T_e, T_a, delta_T = self.window(model.dt)
-        obs_noise, process_noise = np.asarray(self.obs_noise, float), np.asarray(self.process_noise, float)
-        power, units = self.power, self.units
-
-        def measure(x):
-            return generalized_empowerment(model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=power,
-                                           obs_noise=obs_noise, process_noise=process_noise, units=units)
-
-        memo[self] = measure
-        return measure
+        a black box. Binding the same spec to the same system object twice gives equal (and
+        equally hashed) functions, so `landscape` reuses its compiled program."""
+        return BoundMeasure(self, system)
 
     def settings(self, system: ControlSystem | DiscreteBase) -> dict[str, Any]:
         """Every setting as bound to `system`, for JSON and netCDF attributes (window in steps,
@@ -167,6 +149,46 @@ class MeasureSpec:
                 "obs_noise": np.asarray(self.obs_noise, float).tolist(),
                 "process_noise": np.asarray(self.process_noise, float).tolist(),
                 "observation": np.asarray(model.observation).tolist()}
+
+
+class BoundMeasure:
+    r"""A `MeasureSpec` bound to one system: called on a state $x$ (d_x,) it gives
+    $\mathcal C^{T_e,T_a,\Delta T}(x)$ [nats or bits].
+
+    Two bound measures are equal (and hash equal) when their specs are equal and their systems
+    are the same object: a compiled program cached by the function (`landscape`) is then
+    reused, and a changed system (`system.replace(...)`) is a new function.
+
+    **Arguments:**
+
+    - `spec`: the `MeasureSpec`.
+    - `system`: the system it is bound to (kept as given).
+
+    Also read: `model` (the discrete system the measure is computed on, `spec.model(system)`)
+    and `steps` ((T_e, T_a, ΔT) in steps of `model.dt`)."""
+
+    __slots__ = ("spec", "system", "model", "steps", "__weakref__")
+
+    def __init__(self, spec: MeasureSpec, system: ControlSystem | DiscreteBase):
+        self.spec, self.system = spec, system
+        self.model = spec.model(system)
+        self.steps = spec.window(self.model.dt)
+
+    def __call__(self, x: ArrayLike) -> jax.Array:
+        T_e, T_a, delta_T = self.steps
+        s = self.spec
+        return generalized_empowerment(self.model, x, T_e=T_e, T_a=T_a, delta_T=delta_T, power=s.power,
+                                       obs_noise=np.asarray(s.obs_noise, float),
+                                       process_noise=np.asarray(s.process_noise, float), units=s.units)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, BoundMeasure) and other.spec == self.spec and other.system is self.system
+
+    def __hash__(self) -> int:
+        return hash((self.spec, id(self.system)))
+
+    def __repr__(self) -> str:
+        return f"BoundMeasure({self.spec!r}, system={self.system.name!r})"
 
 
 def from_script_units(*, power_sum: float, noise_variance: float, dt: float) -> tuple[float, float]:
@@ -206,3 +228,28 @@ def from_script_units(*, power_sum: float, noise_variance: float, dt: float) -> 
     noise_variance = _checks.nonnegative_float("noise_variance", noise_variance)
     dt = _checks.positive_float("dt", dt)
     return power_sum * dt, noise_variance * dt
+
+
+#: The horizon t_e when none is given: 0.5 s, or `DEFAULT_HORIZON_STEPS` steps of a model whose
+#: own step (a map's, a MuJoCo model's frame skip x timestep) does not divide 0.5 s.
+DEFAULT_HORIZON_S, DEFAULT_HORIZON_STEPS = 0.5, 5
+
+
+def default_horizon(system: ControlSystem | DiscreteBase, dt: float | None = None, integrator: str = "rk4") -> float:
+    """The horizon t_e [s] of a measure of `system` when none is given (what `empowerment value`
+    and `landscape` use without `--horizon`).
+
+    **Arguments:**
+
+    - `system`: a `ControlSystem`, `DiscreteSystem` or `BlackBoxSystem`.
+    - `dt`, `integrator`: the `MeasureSpec` fields of the measure's discretization (None: 1 ms
+      for a continuous system, a discrete system's own step).
+
+    **Returns:** `DEFAULT_HORIZON_S` (0.5 s) when it is a whole number of the model's steps, else
+    `DEFAULT_HORIZON_STEPS` (5) of them (the Hénon map's 1 s step: 5 s). A `dt` that is given
+    must divide 0.5 s (an `EmpowermentError` otherwise, as for a horizon given as 0.5 s)."""
+    step = MeasureSpec(horizon=DEFAULT_HORIZON_S, dt=dt, integrator=integrator).model(system).dt
+    ratio = DEFAULT_HORIZON_S / step
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        return DEFAULT_HORIZON_STEPS * step
+    return DEFAULT_HORIZON_S

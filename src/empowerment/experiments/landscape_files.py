@@ -21,9 +21,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .. import outputs
-from .. import _checks
+from .. import _checks, outputs
 from .._checks import EmpowermentError
+from ..landscape import landscape, state_grid
 from ..measure_spec import MeasureSpec
 from ..progress import Progress
 from ..systems import BlackBoxSystem, require_task
@@ -65,13 +65,55 @@ class _Plan:
 
     def states(self, r0: int, r1: int) -> np.ndarray:
         """The states of rows [r0, r1) of the first grid axis, (n, d_x) in C order of the grid."""
-        import empowerment as emp
-
         axes = {self.axes[0]: self.coords[0][r0:r1], **{a: c for a, c in zip(self.axes[1:], self.coords[1:])}}
-        return emp.state_grid(axes, self.base).reshape(-1, self.base.size)
+        return state_grid(axes, self.base).reshape(-1, self.base.size)
 
 
-def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201), base_state=None,
+def default_grid(n_axes: int) -> tuple[int, ...]:
+    """Points per axis when none are given: 201x201 for a 2-D landscape, 41 per axis for three
+    or more (41^4 = 2.8 million states for a 4-D state)."""
+    return (201, 201) if n_axes == 2 else (41,) * n_axes
+
+
+def _grid(grid, axes: tuple) -> tuple[int, ...]:
+    """The grid's sizes, one per axis (None: `default_grid`; one size: the same for every axis)."""
+    grid = default_grid(len(axes)) if grid is None else tuple(int(n) for n in grid)
+    if len(grid) == 1:
+        grid = grid * len(axes)
+    if len(grid) != len(axes) or min(grid) < 2:
+        raise EmpowermentError(f"grid must give one size >= 2 per sliced axis ({len(axes)} here, e.g. "
+                               f"{'x'.join(['41'] * len(axes))}), got {grid}")
+    return grid
+
+
+def _ranges(ranges, axes: tuple, units) -> list[tuple[float, float]]:
+    """One (lo, hi) per axis (None: `default_range` of each axis's unit), lo < hi, hi - lo finite."""
+    if ranges is None:
+        ranges = [default_range(units[i]) for i in axes]
+    ranges = [tuple(float(v) for v in r) for r in ranges]
+    if len(ranges) != len(axes) or any(len(r) != 2 or not r[0] < r[1] for r in ranges):
+        raise EmpowermentError(f"range must be lo,hi for each of the {len(axes)} sliced axes with lo < hi, "
+                               f"got {ranges}")
+    wide = [r for r in ranges if not np.isfinite(r[1] - r[0])]
+    if wide:  # the grid's spacing would overflow: every coordinate inf or nan
+        raise EmpowermentError(f"range {wide[0][0]:g},{wide[0][1]:g} is wider than a float can hold (hi - lo "
+                               "overflows); choose a narrower range")
+    return ranges
+
+
+def _check_sizes(grid: tuple, d: int, chunk_size: int) -> int:
+    """Refuse a grid whose coordinates or one block of rows would not fit in memory, before
+    anything is allocated; returns the rows of a block."""
+    text = "x".join(map(str, grid))
+    rows = landscape_store.block_rows(grid, chunk_size)
+    per_block = rows * math.prod(grid[1:])
+    # A block's states, values and the program's work arrays (a few dozen numbers per state).
+    _checks.fits_in_memory("grid", f"{text} (one block of rows)", per_block * (d + 64) * 8)
+    _checks.fits_in_memory("grid", f"{text} (its coordinates)", sum(grid) * 8)
+    return rows
+
+
+def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=None, base_state=None,
           chunk_size: int = BLOCK_STATES, inputs: Sequence = ()) -> _Plan:
     fn, dsys, settings = spec.bind(system), spec.model(system), spec.settings(system)
     d = dsys.state_dim
@@ -79,27 +121,14 @@ def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201
     if len(axes) < 2 or len(set(axes)) != len(axes) or not all(0 <= i < d for i in axes):
         raise EmpowermentError(f"slice must name two or more different state indices in [0, {d}) "
                                f"({', '.join(dsys.state_names)}), got {axes}")
-    grid = tuple(int(n) for n in grid)
-    if len(grid) == 1:
-        grid = grid * len(axes)
-    if len(grid) != len(axes) or min(grid) < 2:
-        raise EmpowermentError(f"grid must give one size >= 2 per sliced axis ({len(axes)} here, e.g. "
-                               f"{'x'.join(['41'] * len(axes))}), got {grid}")
-    if ranges is None:
-        ranges = [default_range(dsys.state_units[i]) for i in axes]
-    ranges = [tuple(float(v) for v in r) for r in ranges]
-    if len(ranges) != len(axes) or any(len(r) != 2 or not r[0] < r[1] for r in ranges):
-        raise EmpowermentError(f"range must be lo,hi for each of the {len(axes)} sliced axes with lo < hi, "
-                               f"got {ranges}")
+    grid = _grid(grid, axes)
+    ranges = _ranges(ranges, axes, dsys.state_units)
     base = np.zeros(d) if base_state is None else np.asarray(base_state, dtype=float)
     if base.shape != (d,):
         raise EmpowermentError(f"base state needs {d} values, got {base.size}")
-    coords = [np.linspace(lo, hi, n) for (lo, hi), n in zip(ranges, grid)]
     chunk_size = _checks.step_count("chunk_size", chunk_size, 1)
-    rows = landscape_store.block_rows(grid, chunk_size)
-    per_block = rows * math.prod(grid[1:])
-    # A block's states, values and the program's work arrays (a few dozen numbers per state).
-    _checks.fits_in_memory("grid", "x".join(map(str, grid)) + " (one block of rows)", per_block * (d + 64) * 8)
+    rows = _check_sizes(grid, d, chunk_size)
+    coords = [np.linspace(lo, hi, n) for (lo, hi), n in zip(ranges, grid)]
 
     host = isinstance(dsys, BlackBoxSystem)  # stepped on the host: one state at a time
     params = repr(dsys.params) if not host else dsys.description
@@ -115,7 +144,7 @@ def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=(201, 201
 
 
 def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[int, ...] = (0, 1),
-                      ranges=None, grid: tuple[int, ...] = (201, 201), base_state=None,
+                      ranges=None, grid: tuple[int, ...] | None = None, base_state=None,
                       chunk_size: int = BLOCK_STATES, store_path=None,
                       progress: Callable[[int, int], None] | None = None, inputs: Sequence = (),
                       note: Callable[[str], None] | None = None):
@@ -126,7 +155,9 @@ def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[
     `axes` the state indices spanned, two or more (the other components are taken from
     `base_state`, default zeros: a slice as in the paper's Fig. 4; every index for the full
     state space); `ranges` one (lo, hi) per axis in the state's units (default by unit: ±π rad,
-    ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis (one number: the same for every axis);
+    ±8 rad/s, ±2 m, ±4 m/s); `grid` points per axis (one number: the same for every axis; None:
+    `default_grid`, 201x201 in 2-D and 41 per axis for three or more; a grid whose coordinates
+    or one block of rows would not fit in memory is refused before anything is allocated);
     `chunk_size` about how many states make a block (whole rows of the first axis: one compiled
     call per process and one region write); `store_path` a zarr store
     (`landscape_store.LandscapeStore`) that receives each block as it finishes, from which a
@@ -162,7 +193,7 @@ def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[
 
 def _template(plan: _Plan, spec: MeasureSpec):
     """The landscape's Dataset with every value NaN (a zero-stride broadcast: no memory)."""
-    import empowerment as emp
+    from .._version import __version__
 
     xr = outputs.require("xarray")
     dsys, measure, units = plan.dsys, spec.measure, spec.units
@@ -178,7 +209,7 @@ def _template(plan: _Plan, spec: MeasureSpec):
     ds.attrs.update({
         **outputs.cf_global_attributes(f"{measure} landscape of {dsys.name}"),
         "system": dsys.name, "measure": measure,
-        "measure_units": units, "library": "empowerment", "library_version": emp.__version__,
+        "measure_units": units, "library": "empowerment", "library_version": __version__,
         "state_names": ",".join(dsys.state_names), "state_units": ",".join(dsys.state_units),
         "slice_axes": list(plan.axes), "base_state": plan.base.tolist(), "grid": list(plan.grid),
         "params": plan.params,
@@ -194,14 +225,13 @@ def _evaluator(plan: _Plan, processes: int):
     shape however many devices and processes share the work, so the values do not depend on
     the layout (programs of other batch shapes may round differently). The host path takes one
     block at a time."""
-    import empowerment as emp
     from .. import sharding
     from ..landscape import default_mesh
 
     full = plan.rows * math.prod(plan.grid[1:])
     if plan.host:
         def evaluate_host(ranges, inner=None):
-            return [emp.landscape(plan.fn, plan.states(r0, r1), host=True, progress=inner) for r0, r1 in ranges]
+            return [landscape(plan.fn, plan.states(r0, r1), host=True, progress=inner) for r0, r1 in ranges]
 
         return evaluate_host, 1
     mesh = default_mesh(plan.fn, plan.base.size, across_processes=processes > 1)
@@ -212,7 +242,7 @@ def _evaluator(plan: _Plan, processes: int):
         for r0, r1 in ranges:
             states = plan.states(r0, r1)
             parts.append(np.concatenate([states, np.repeat(states[-1:], full - states.shape[0], axis=0)]))
-        values = emp.landscape(plan.fn, np.concatenate(parts), chunk_size=full * len(ranges), mesh=mesh)
+        values = landscape(plan.fn, np.concatenate(parts), chunk_size=full * len(ranges), mesh=mesh)
         return [values[j * full:j * full + (r1 - r0) * math.prod(plan.grid[1:])]
                 for j, (r0, r1) in enumerate(ranges)]
 
@@ -346,8 +376,7 @@ def write_landscape(ds, out_dir, *, force: bool = False, trajectories=(), title:
         run = outputs.begin_outputs(out, LANDSCAPE_FILES, key=_dataset_key(ds, trajectories, title), force=force,
                                     start=False)
         store = landscape_store.InMemoryStore.of(ds) if ds[field_name(ds)].ndim > 2 else None
-        files = _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title,
-                             store)
+        _write_files(ds, run, [n for n in LANDSCAPE_FILES if not run.recorded(n)], trajectories, title, store)
         run.finish()
     return [out / n for n in LANDSCAPE_FILES]
 
@@ -360,6 +389,24 @@ def _load_written(path):
         if k in ds.attrs:
             ds.attrs[k] = np.atleast_1d(ds.attrs[k]).tolist()
     return ds
+
+
+def _check_trajectory(system, spec: MeasureSpec, trajectory_s: float, n_axes: int) -> None:
+    """Refuse an overlaid episode (`trajectory_s` > 0) that cannot be drawn, before the grid is
+    computed: a black box, a landscape of more than two axes, a system without a task, a
+    length that is not a whole number of the controller's decision steps."""
+    if trajectory_s <= 0:
+        return
+    if isinstance(system, BlackBoxSystem):
+        raise EmpowermentError("--trajectory overlays a JAX episode of a built-in system; for a black box run "
+                               "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
+    if n_axes != 2:
+        raise EmpowermentError(f"--trajectory is drawn on a 2-D landscape; --slice names {n_axes} axes")
+    require_task(system, "--trajectory (an episode from the task's start)")
+    from .. import control
+
+    decision_dt = control.default_controller(system, measure=spec.measure).decision_dt
+    _checks.steps_from_seconds("--trajectory", trajectory_s, decision_dt)
 
 
 def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: bool = False,
@@ -398,14 +445,9 @@ def run_landscape(system, out_dir, spec: MeasureSpec = MeasureSpec(), *, force: 
     kept."""
     from .. import distributed
 
-    if trajectory_s > 0 and isinstance(system, BlackBoxSystem):
-        raise EmpowermentError("--trajectory overlays a JAX episode of a built-in system; for a black box run "
-                               "the controller separately (adapters.mujoco.run_controller for a MuJoCo model)")
+    _check_trajectory(system, spec, trajectory_s, len(grid.get("axes", (0, 1))))
     say = note or outputs.note_stderr
     plan = _plan(system, spec, inputs=inputs, **grid)  # every setting checked before the folder is touched
-    if trajectory_s > 0 and len(plan.axes) != 2:
-        raise EmpowermentError("--trajectory is drawn on a 2-D landscape; this one has "
-                               f"{len(plan.axes)} axes")
     _checks.fits_on_disk("grid", "x".join(map(str, plan.grid)), plan.total * 8, out_dir)
     key = outputs.run_key({"landscape": plan.key, "trajectory_s": float(trajectory_s), "seed": int(seed)})
     if distributed.process_index() == 0:
@@ -443,7 +485,6 @@ def _run_in(plan, spec, out: Path, key: str, force, progress, trajectory_s, seed
         if trajectory_s > 0 and any(n != "landscape.nc" for n in missing):
             from .. import control
 
-            require_task(system, "--trajectory (an episode from the task's start)")
             ctl = control.default_controller(system, measure=ds.attrs["measure"])
             ep, _ = control.run(system, ctl, duration=trajectory_s, seed=seed)
             trajectories.append((f"greedy {ds.attrs['measure']} controller, from hanging", np.asarray(ep.states)))
