@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 import empowerment as emp
+import hostile_cases  # tests/hostile_cases.py: the table of malformed inputs
 from empowerment.cli import main
+from hostile_cases import USER_FILE  # a user's model file: objects that fail to load, and `good`
 
 
 def run_cli(*args):
@@ -60,41 +62,6 @@ def test_user_system_from_file(tmp_path, capsys):
     # Discretization error is O(dt) = 1e-2 relative.
     G = (1 - np.exp(-4.0)) / 4
     assert out["value"] == pytest.approx(0.5 * np.log1p(G), rel=2e-2)
-
-
-@pytest.mark.parametrize("args, needle", [
-    (["value", "pendulum", "--state", "0,0", "--dt", "-0.1"], "dt"),
-    (["value", "pendulum", "--state", "0,0", "--dt", "0"], "dt"),
-    (["value", "pendulum", "--state", "0,0", "--horizon", "-1"], "horizon"),
-    (["value", "pendulum", "--state", "0,0", "--horizon", "0.5", "--dt", "0.003"], "whole number of steps"),
-    (["value", "pendulum", "--state", "0,0", "--power", "-1"], "power"),
-    (["value", "pendulum", "--state", "0,0,0"], "--state"),
-    (["value", "pendulum", "--state", "0,0", "--obs-noise", "0"], "obs_noise"),
-    (["value", "pendulum", "--state", "0,0", "--obs-noise", "1,1;1,1"], "singular"),
-    (["value", "pendulum", "--state", "0,0", "--process-noise", "-1"], "process_noise"),
-    (["value", "nosuchsystem", "--state", "0,0"], "unknown SYSTEM"),
-    (["value", "missing.py:obj", "--state", "0,0"], "not found"),
-])
-def test_bad_input_exits_2_with_message(args, needle, capsys):
-    assert main(args) == 2
-    err = capsys.readouterr().err
-    assert needle in err and "Traceback" not in err
-
-
-@pytest.mark.parametrize("args", [
-    ["value", "pendulum", "--state", "a,b"],
-    ["value", "pendulum", "--state", "nan,0"],
-    ["value", "pendulum", "--state", "0,0", "--power", "x"],
-    ["value", "pendulum", "--state", "0,0", "--measure", "nope"],
-    ["value", "pendulum"],
-    ["control", "pendulum", "--out", ""],
-    ["landscape", "pendulum", "--out", " "],
-])
-def test_malformed_cli_values_exit_2(args, capsys):
-    # One line naming what was wrong and pointing to --help; no usage block, no traceback.
-    assert main(args) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--help" in err and "usage:" not in err
 
 
 def test_cli_subprocess_has_no_traceback():
@@ -213,25 +180,6 @@ def test_config_file_gives_the_same_value_as_flags_and_flags_win(tmp_path, capsy
     assert json.loads(capsys.readouterr().out)["measure"] == "empowerment"
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("bogus = 1", "unknown setting 'bogus'"),
-    ("[value]\nstate = 'a'", "state: expected comma-separated numbers"),
-    ("[value]\nmeasure = 'entropy'", "measure must be one of"),
-    ("[value]\njson = 1", "json must be true or false"),
-    ("state = [0, 0", "not valid TOML"),
-])
-def test_bad_config_exits_2_naming_the_setting(tmp_path, text, needle, capsys):
-    cfg = tmp_path / "bad.toml"
-    cfg.write_text(text)
-    assert main(["value", "pendulum", "--state", "0,0", "--config", str(cfg)]) == 2
-    assert needle in capsys.readouterr().err
-
-
-def test_missing_config_file_exits_2(tmp_path, capsys):
-    assert main(["value", "pendulum", "--state", "0,0", "--config", str(tmp_path / "none.toml")]) == 2
-    assert "--config file not found" in capsys.readouterr().err
-
-
 def test_shipped_example_settings_file_runs(capsys):
     from pathlib import Path
 
@@ -252,15 +200,9 @@ def test_control_gym_pendulum_from_the_command_line(tmp_path, capsys):
     assert {p.name for p in out.iterdir()} >= {"episode.nc", "episode.json", "episode.png", "episode.gif"}
 
 
-def test_control_gym_unknown_env_exits_2(capsys):
-    pytest.importorskip("gymnasium")
-    assert main(["control", "gym:CartPole-v1"]) == 2
-    assert "Pendulum-v1" in capsys.readouterr().err
-
-
-def test_config_top_level_keys_are_shared_and_a_table_is_strict(tmp_path, capsys):
-    # `system` at the top level is for the commands that take it; `systems` skips it. An unknown
-    # key inside a command's own table is still an error.
+def test_config_top_level_keys_are_shared_by_the_commands_that_take_them(tmp_path, capsys):
+    # `system` at the top level is for the commands that take it; `systems` skips it (inside the
+    # [systems] table it is an error: a case of tests/hostile_cases.py).
     cfg = tmp_path / "run.toml"
     cfg.write_text('system = "pendulum"\n[control]\nduration = 0.5\nmeasure = "kicked-cef"\n')
     assert main(["systems", "--config", str(cfg), "--json"]) == 0
@@ -268,38 +210,6 @@ def test_config_top_level_keys_are_shared_and_a_table_is_strict(tmp_path, capsys
     assert main(["control", "--config", str(cfg), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["duration_s"] == 0.5 and r["settings"]["measure"]["measure"] == "kicked-cef" and r["system"] == "pendulum"
-    cfg.write_text('[systems]\nsystem = "pendulum"\n')
-    assert main(["systems", "--config", str(cfg)]) == 2
-    assert "unknown setting 'system'" in capsys.readouterr().err
-
-
-def test_config_that_is_not_utf8_or_a_file_exits_2(tmp_path, capsys):
-    bad = tmp_path / "bad.toml"
-    bad.write_bytes(b"\xff\xfe")
-    assert main(["value", "pendulum", "--state", "0,0", "--config", str(bad)]) == 2
-    assert "not valid TOML" in capsys.readouterr().err
-    assert main(["value", "pendulum", "--state", "0,0", "--config", str(tmp_path)]) == 2
-    assert "cannot be read" in capsys.readouterr().err
-
-
-def test_simulator_plants_refuse_settings_they_would_ignore(capsys):
-    pytest.importorskip("gymnasium")
-    assert main(["control", "gym:Pendulum-v1", "--catch", "lqr", "--duration", "1"]) == 2
-    assert "catch" in capsys.readouterr().err
-    assert main(["control", "gym:Pendulum-v1", "--sim-noise", "0.1", "--duration", "1"]) == 2
-    assert "sim_noise" in capsys.readouterr().err
-
-
-def test_mujoco_bad_input_exits_2(tmp_path, capsys):
-    pytest.importorskip("mujoco")
-    assert main(["control", f"mujoco:{tmp_path / 'none.xml'}", "--duration", "1"]) == 2
-    assert "not found" in capsys.readouterr().err
-    broken = tmp_path / "broken.xml"
-    broken.write_text("<mujoco><worldbody><body><joint type='hinge'/></body></mujoco>")
-    assert main(["value", f"mujoco:{broken}", "--state", "0,0"]) == 2
-    assert "MuJoCo could not load" in capsys.readouterr().err
-    assert main(["control", "mujoco:pendulum", "--lookahead", "0.015", "--duration", "1"]) == 2
-    assert "lookahead" in capsys.readouterr().err
 
 
 def test_control_of_a_renamed_builtin_from_a_file_equals_the_builtin(tmp_path, capsys):
@@ -328,33 +238,11 @@ def test_frame_skip_sets_a_mujoco_models_step(capsys):
     out = json.loads(capsys.readouterr().out)
     ref = emp.empowerment(emj.load("pendulum", frame_skip=10), np.array([0.5, 0.0]), T_e=5, power=40.0)
     assert out["settings"]["dt_s"] == pytest.approx(0.1) and out["value"] == pytest.approx(float(ref), rel=1e-12)
-    assert main(["value", "pendulum", "--frame-skip", "10", "--state", "0,0"]) == 2
-    assert "--frame-skip is for mujoco" in capsys.readouterr().err
-
-
-def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_work(tmp_path, capsys):
-    blocker = tmp_path / "a-file"
-    blocker.write_text("")
-    for argv in (["control", "pendulum", "--duration", "30"], ["landscape", "pendulum", "--grid", "3x3"]):
-        assert main([*argv, "--out", str(blocker / "sub")]) == 2
-        err = capsys.readouterr().err
-        assert "cannot be created" in err and str(blocker / "sub") in err and err.count("\n") == 1
 
 
 def test_version_flag_prints_the_package_version():
     r = run_cli("--version")
     assert r.returncode == 0 and r.stdout.strip() == f"empowerment {emp.__version__}"
-
-
-@pytest.mark.parametrize("argv, needle", [
-    (["control", "pendulum", "--duration", "1e308"], "duration"),
-    (["stability", "pendulum", "--sweep", "horizon=1e308"], "horizon"),
-    (["control", "pendulum", "--rule", "plan", "--plan-horizon", "1e308"], "plan segment"),
-])
-def test_durations_past_the_step_limit_are_one_line_exit_2(argv, needle, capsys):
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err and "at most" in err
 
 
 def test_ctrl_c_is_one_line_and_exit_1():
@@ -374,47 +262,25 @@ def test_ctrl_c_is_one_line_and_exit_1():
     assert p.returncode == 1 and err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
 
 
-# ---------------------------------------------------------------- hostile but fair input (issue 9)
+# ---------------------------------------------------------------- hostile but fair input (issues 9, 18)
 
-USER_FILE = '''
-import jax.numpy as jnp
-import empowerment as emp
-
-def needs_args(k):
-    return None
-
-def raises():
-    raise RuntimeError("boom")
-
-wrong_gain = emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((1, 3)), params={},
-                               state_dim=2, action_dim=1)
-wrong_drift = emp.ControlSystem(drift=lambda x, p: jnp.zeros(3), gain=lambda x, p: jnp.ones((2, 1)), params={},
-                                state_dim=2, action_dim=1)
-broken_drift = emp.ControlSystem(drift=lambda x, p: x @ jnp.ones((5, 5)), gain=lambda x, p: jnp.ones((2, 1)),
-                                 params={}, state_dim=2, action_dim=1)
-wrong_step = emp.DiscreteSystem(lambda x, a, w, p: jnp.concatenate([x, a]), {}, 2, 1, 1.0)
-good = emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((2, 1)), params={}, state_dim=2,
-                         action_dim=1)
-'''
+@pytest.mark.parametrize("case", hostile_cases.CASES, ids=[c.id for c in hostile_cases.CASES])
+def test_hostile_input_is_one_line_exit_2(case, tmp_path):
+    # The one campaign of malformed input (tests/hostile_cases.py, also bench/hostile_inputs.py):
+    # exit 2, one error line naming the case's words, no traceback, nothing written, at once.
+    if case.needs:
+        pytest.importorskip(case.needs)
+    hostile_cases.prepare(tmp_path)
+    outcome = hostile_cases.run(case, tmp_path)
+    wrong = hostile_cases.problems(case, outcome, tmp_path)
+    assert not wrong, (wrong, outcome.stderr)
 
 
-@pytest.mark.parametrize("obj, needle", [
-    ("needs_args", "needs_args() must take no arguments"),
-    ("raises", "calling raises() raised RuntimeError: boom"),
-    ("wrong_gain", "gain g(x, params) must return shape (2, 1)"),
-    ("wrong_drift", "drift f(x, params) must return shape (2,)"),
-    ("broken_drift", "drift f(x, params) failed on a zero state"),
-    ("wrong_step", "step(x, a, w, params) must return shape (2,)"),
-])
-def test_user_files_that_fail_are_one_line_exit_2(tmp_path, capsys, obj, needle):
-    f = tmp_path / "user.py"
-    f.write_text(USER_FILE)
-    assert main(["value", f"{f}:{obj}", "--state", "0,0", "--dt", "0.1" if obj != "wrong_step" else "1",
-                 "--horizon", "0.5" if obj != "wrong_step" else "3"]) == 2
-    err = capsys.readouterr().err.splitlines()
-    # The first line says which file's code runs (it is the user's code); the second is the error.
-    assert err[0].startswith("empowerment: running the code of") and str(f) in err[0]
-    assert len(err) == 2 and needle in err[1] and "Traceback" not in err[1]
+def test_the_hostile_table_has_each_case_once():
+    # The same flags in another order, or another fresh --out folder, are the same case.
+    keys = [hostile_cases.key(c) for c in hostile_cases.CASES]
+    assert len(set(keys)) == len(keys)
+    assert all(c.words for c in hostile_cases.CASES)
 
 
 def test_a_wrong_gain_shape_is_refused_by_the_library_too():
@@ -422,64 +288,6 @@ def test_a_wrong_gain_shape_is_refused_by_the_library_too():
                             action_dim=1)
     with pytest.raises(emp.EmpowermentError, match=r"gain g\(x, params\) must return shape \(2, 1\)"):
         emp.discretize(bad, 0.1)
-
-
-@pytest.mark.parametrize("args, needle", [
-    (["value", "pendulum", "--state", "0,,0"], "none left out"),
-    (["value", "pendulum", "--state", "0,0,"], "none left out"),
-    (["control", "pendulum", "--seed", "99999999999999999999"], "--seed"),
-    (["control", "pendulum", "--seed", "-5"], "--seed"),
-    (["control", "gym:Pendulum-v1", "--seed", "-5"], "--seed"),
-    (["landscape", "pendulum", "--chunk", "0", "--out", "unused"], "--chunk"),
-    (["landscape", "pendulum", "--chunk", "-3", "--out", "unused"], "--chunk"),
-    (["landscape", "pendulum", "--trajectory", "-1", "--out", "unused"], "--trajectory"),
-    (["landscape", "pendulum", "--range=-inf,1,-1,1", "--out", "unused"], "--range"),
-    (["validate", "pendulum", "--state", "0,0", "--seed", "4294967296"], "--seed"),
-])
-def test_hostile_flags_are_refused_at_parsing(args, needle, capsys):
-    assert main(args) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err and "Traceback" not in err
-
-
-def test_a_grid_too_large_for_the_disk_is_refused_before_anything_is_written(tmp_path, capsys):
-    # Memory holds one block at a time; 10^6 × 10^6 states need ~7300 GiB of values on disk:
-    # refused at once, naming the grid.
-    assert main(["landscape", "pendulum", "--grid", "1000000x1000000", "--dt", "0.1", "--out", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "grid 1000000x1000000 needs about" in err and "GiB on disk" in err
-    assert not any(tmp_path.iterdir())
-
-
-def test_a_block_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
-    # One row of a 3-D grid 10 × 10^5 × 10^5 is 10^10 states: a block cannot be smaller than a row.
-    assert main(["landscape", "cart-pole", "--slice", "0,1,2", "--grid", "10x100000x100000", "--dt", "0.1",
-                 "--out", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "grid 10x100000x100000 (one block of rows) needs about" in err
-    assert not any(tmp_path.iterdir())
-
-
-def test_a_trajectory_that_cannot_be_drawn_is_refused_before_the_grid(tmp_path, capsys):
-    assert main(["landscape", "lorenz", "--trajectory", "5", "--grid", "3x3", "--dt", "0.01",
-                 "--out", str(tmp_path / "l")]) == 2
-    assert "has no task" in capsys.readouterr().err
-    assert not (tmp_path / "l").exists()
-
-
-@pytest.mark.parametrize("text, needle", [
-    ("[landscape]\nsystem = 'pendulum'\nout = [1, 2]", "out takes one value, not a list"),
-    ("system = 'pendulum'\n[horizon]\na = 1", "[horizon] is not a command"),
-    ("system = 'pendulum'\nhorizon = 100000000000000000000", "at most 1e+08 steps"),
-])
-def test_config_values_of_the_wrong_kind_are_refused(tmp_path, capsys, text, needle):
-    cfg = tmp_path / "c.toml"
-    cfg.write_text(text)
-    command = "landscape" if "landscape" in text else "value"
-    argv = [command, "--config", str(cfg)] + (["--state", "0,0"] if command == "value" else [])
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err
 
 
 def test_a_config_files_system_path_is_relative_to_the_config(tmp_path, monkeypatch, capsys):
@@ -491,16 +299,6 @@ def test_a_config_files_system_path_is_relative_to_the_config(tmp_path, monkeypa
     assert main(["value", "--config", str(tmp_path / "cfg" / "s.toml"), "--json"]) == 0
     captured = capsys.readouterr()
     assert str(tmp_path / "cfg" / "user.py") in captured.err and json.loads(captured.out)["value"] > 0
-
-
-def test_mujoco_parse_errors_are_one_line_naming_the_line(tmp_path, capsys):
-    pytest.importorskip("mujoco")
-    bad = tmp_path / "bad.xml"
-    bad.write_text("<mujoco>\n<worldbody>\n<body>\n<geom type='sphere' size='0.1'/>\n</body>\n<bogus/>\n"
-                   "</worldbody>\n</mujoco>\n")
-    assert main(["value", f"mujoco:{bad}", "--state", "0,0"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and str(bad) in err and "line 6" in err
 
 
 def test_an_internal_error_is_one_line_exit_1(monkeypatch, capsys):
@@ -547,24 +345,6 @@ def test_quiet_prints_the_result_only_and_verbose_adds_settings(tmp_path, capsys
     loud = capsys.readouterr()
     assert "running the code of" in loud.err and "settings {" in loud.err and "wall" in loud.err
     assert loud.out == quiet.out
-    assert main(argv + ["-q", "-v"]) == 2
-
-
-def test_every_hostile_input_of_the_campaign_is_one_line_exit_2(tmp_path):
-    # bench/hostile_inputs.py: ~200 malformed command lines and config files across every
-    # command (the closing note's table); each must be exit 2 with one line, nothing written.
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "bench" / "hostile_inputs.py"
-    spec = importlib.util.spec_from_file_location("hostile_inputs", path)
-    campaign = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(campaign)
-    groups = campaign.cases(tmp_path)
-    bad = [(argv, *campaign.run_case(argv)) for argvs in groups.values() for argv in argvs]
-    bad = [(argv, rc, err) for argv, rc, err in bad if not campaign.clean(rc, err)]
-    assert not bad, bad[:3]
-    assert sum(len(a) for a in groups.values()) > 150
 
 
 # ---------------------------------------------------- issue 18: the SYSTEM grammar and the library's defaults
@@ -637,40 +417,6 @@ def test_the_default_grid_is_the_librarys():
 
     assert landscape_files.default_grid(2) == (201, 201)
     assert landscape_files.default_grid(4) == (41, 41, 41, 41)
-
-
-@pytest.mark.parametrize("grid, needle", [
-    ("2x99999999999", "grid 2x99999999999 (one block of rows) needs about"),
-    ("99999999999x2", "grid 99999999999x2 (its coordinates) needs about"),
-])
-def test_a_grid_too_large_on_any_axis_is_refused_before_any_work(tmp_path, capsys, grid, needle):
-    # Before: the coordinates of the long axis were allocated first and the run ended "out of
-    # memory", exit 1. Now every grid is sized before anything is allocated, as 100000x100000 is.
-    import time
-
-    start = time.perf_counter()
-    assert main(["landscape", "pendulum", "--grid", grid, "--dt", "0.1", "--out", str(tmp_path / "d")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err and "choose a coarser grid" in err
-    assert not (tmp_path / "d").exists() and time.perf_counter() - start < 30
-
-
-def test_a_range_wider_than_a_float_is_one_line(tmp_path, capsys):
-    # hi - lo = 2e308 overflows: every coordinate would be inf or nan. Refused once, before any work.
-    assert main(["landscape", "pendulum", "--range=-1e308,1e308,-1e308,1e308", "--grid", "3x3", "--dt", "0.1",
-                 "--out", str(tmp_path / "d")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "range -1e+308,1e+308 is wider than a float can hold" in err
-    assert not (tmp_path / "d").exists()
-
-
-@pytest.mark.parametrize("system", ["pendulum", "cart-pole"])
-def test_a_4d_grid_without_slice_is_refused_not_taken_for_the_whole_state(tmp_path, capsys, system):
-    # The default --slice is 0,1 on every system: four sizes are refused, on a 4-D system too.
-    assert main(["landscape", system, "--grid", "41x41x41x41", "--out", str(tmp_path / "d")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--grid gives 4 sizes for the 2 axes of --slice 0,1" in err
-    assert not (tmp_path / "d").exists()
 
 
 def test_no_hidden_verbosity_state_between_runs(tmp_path, capsys):

@@ -35,11 +35,12 @@ def fresh():
 
 
 class Counting:
-    """`emp.landscape` counting its calls (blocks computed), optionally interrupted at call `stop`."""
+    """`landscape` as the landscape files call it, counting its calls (blocks computed),
+    optionally interrupted at call `stop`."""
 
     def __init__(self, monkeypatch, stop=None):
-        self.n, self.stop, self.original = 0, stop, emp.landscape
-        monkeypatch.setattr(emp, "landscape", self)
+        self.n, self.stop, self.original = 0, stop, lf.landscape
+        monkeypatch.setattr(lf, "landscape", self)
 
     def __call__(self, fn, states, **kw):
         self.n += 1
@@ -55,7 +56,7 @@ def interrupted_store(tmp_path, monkeypatch, **kw):
     counter = Counting(monkeypatch, stop=3)
     with pytest.raises(KeyboardInterrupt):
         lf.compute_landscape(PEND, SPEC, store_path=store, note=lambda m: None, **GRID, **kw)
-    monkeypatch.setattr(emp, "landscape", counter.original)
+    monkeypatch.setattr(lf, "landscape", counter.original)
     assert np.isfinite(open_store(store)[:]).sum() == 20
     return store
 

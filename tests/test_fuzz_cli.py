@@ -10,15 +10,14 @@ never another exception and never a traceback. Concretely
   one-line `UsageError`; its values, as parser defaults, parse or give a `UsageError` again;
 - `main(argv)` returns 0 or 2, and on 2 stderr is exactly one line without "Traceback".
 
-Inputs that hit a bug this fuzz found are explicit cases at the end of the file (a bare
-`--config`, a TOML integer of 5000 digits, arrays nested 5000 deep), kept as regression tests.
+Inputs that hit a bug this fuzz found (a bare `--config`, a TOML integer of 5000 digits, arrays
+nested 5000 deep, a newline inside an argument) are cases of the one table of malformed input,
+`tests/hostile_cases.py`, run by `test_cli_and_errors.py::test_hostile_input_is_one_line_exit_2`.
 """
 
 import argparse
 import math
-from pathlib import Path
 
-import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import event as _event
 from hypothesis import strategies as st
@@ -30,7 +29,7 @@ FUZZ = settings(max_examples=600, deadline=None, suppress_health_check=[HealthCh
 
 HUGE_INT = "9" * 400  # beyond a float: float() gives inf
 # Python refuses int() of strings over 4300 digits with ValueError; argparse turns that into
-# a usage error on the command line (in TOML it is a bug, see test_toml_with_a_huge_integer).
+# a usage error on the command line (in TOML it was a bug: a case of tests/hostile_cases.py).
 HUGER_INT = "1" + "0" * 5000
 
 # ------------------------------------------------------------------------------ value strategies
@@ -229,8 +228,7 @@ def toml_string(s: str) -> str:
 
 
 # Integers stay under 4300 digits and st.recursive below nests at most 8 levels: past those,
-# tomllib raises ValueError and RecursionError (test_toml_with_a_huge_integer_is_a_usage_error,
-# test_toml_with_deeply_nested_arrays_is_a_usage_error).
+# tomllib raises ValueError and RecursionError (both cases of tests/hostile_cases.py).
 toml_scalars = st.one_of(
     st.integers(-(2**63), 2**63 - 1).map(str),  # TOML's 64-bit range
     st.sampled_from(["0", "-0", "+0", "9223372036854775808", "99999999999999999999999999", HUGE_INT,
@@ -378,13 +376,6 @@ def test_arbitrary_bytes_as_settings_file(tmp_path, data):
         check_usage_error(exc)
 
 
-@pytest.mark.parametrize("name", ["missing.toml", ".", ""])
-def test_settings_path_that_is_no_file(tmp_path, name):
-    with pytest.raises(UsageError) as info:
-        config_defaults(tmp_path / name if name else Path(""), "value")
-    check_usage_error(info.value)
-
-
 # ------------------------------------------------------------------------------ main, end to end
 
 def check_main(argv, capsys):
@@ -504,7 +495,7 @@ def test_value_command_with_random_flags_returns_0_or_one_usage_line(capsys, arg
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.one_of(st.sampled_from(["--json", "--json=1", "--config", "--nope", "-", "--", "--js"]), words),
-                max_size=3).filter(lambda t: not (t and t[-1] == "--config")  # test_config_flag_without_a_value...
+                max_size=3).filter(lambda t: not (t and t[-1] == "--config")  # a case of tests/hostile_cases.py
                                    and not any(a == "--config" and b.startswith("-") for a, b in zip(t, t[1:]))))
 @example([])
 @example(["--json"])
@@ -530,37 +521,3 @@ def test_command_lines_the_parser_refuses_are_one_line_from_main(capsys, argv):
     if parse_outcome(argv) != "usage":
         return
     assert check_main(argv, capsys) == 2
-
-
-# ------------------------------------------------------------------------------ bugs the fuzz found (fixed)
-
-@pytest.mark.parametrize("argv", [
-    ["value", "--config"],
-    ["value", "pendulum", "--state", "0,0", "--config"],
-    ["systems", "--config", "--json"],
-    ["systems", "--conf"],
-])
-def test_config_flag_without_a_value_is_one_usage_line(argv, capsys):
-    check_main(argv, capsys)
-
-
-@pytest.mark.parametrize("text", [f"power = {HUGER_INT}\n", f"[value]\nframe-skip = {HUGER_INT}\n"],
-                         ids=["top-level", "in-a-table"])
-def test_toml_with_a_huge_integer_is_a_usage_error(tmp_path, text):
-    path = tmp_path / "settings.toml"
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(UsageError):
-        config_defaults(path, "value")
-
-
-def test_toml_with_deeply_nested_arrays_is_a_usage_error(tmp_path):
-    path = tmp_path / "settings.toml"
-    path.write_text("state = " + "[" * 5000 + "]" * 5000 + "\n", encoding="utf-8")
-    with pytest.raises(UsageError):
-        config_defaults(path, "value")
-
-
-def test_a_newline_in_an_argument_stays_one_line(capsys):
-    # argparse's "unrecognized arguments: ..." joins the tokens as they are; main joins the lines.
-    assert check_main(["value", "pendulum", "--state", "0,0", "extra\nline"], capsys) == 2
-    assert check_main(["value", "a\nb.py:obj", "--state", "0,0"], capsys) == 2
