@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 
 import empowerment as emp
-from empowerment import (catch, control, controller, host_control, measure_spec, nonlinear, planner, stability,
-                         systems)
+from empowerment import (catch, control, controller, host_control, loading, measure_spec, nonlinear, planner,
+                         rules, stability, systems)
 from empowerment.adapters import gym as gym_adapter
 from empowerment.adapters import mujoco as mujoco_adapter
 
@@ -37,8 +37,8 @@ PRIVATE_MODULES = {p.stem for p in SRC.rglob("_*.py") if not p.stem.startswith("
 
 #: The modules whose public functions and classes are checked. The adapters are imported
 #: without their optional extras (gymnasium and mujoco are imported only when a function runs).
-MODULES = (emp, systems, control, controller, measure_spec, catch, planner, stability, nonlinear, host_control,
-           gym_adapter, mujoco_adapter)
+MODULES = (emp, systems, control, controller, measure_spec, catch, planner, rules, stability, nonlinear, host_control,
+           loading, gym_adapter, mujoco_adapter)
 
 
 def _public_names(module):

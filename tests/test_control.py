@@ -11,7 +11,11 @@ from empowerment import control
 from empowerment.controller import DEFAULT_MEASURE
 
 
-@pytest.mark.parametrize("measure", ["empowerment", "kicked-cef", "controlled-lyapunov"])
+# Each measure is its own compiled 30 s episode: empowerment (the paper's measure) runs in the
+# default suite, the other two with -m slow (the same rule and plant; bench/robustness.py and the
+# README's table cover all three).
+@pytest.mark.parametrize("measure", ["empowerment", pytest.param("kicked-cef", marks=pytest.mark.slow),
+                                     pytest.param("controlled-lyapunov", marks=pytest.mark.slow)])
 def test_pendulum_swings_up_and_balances_with_weak_torque(measure):
     # Acceptance from the hanging state at rest: upright (|θ| < 0.2 rad) for good within 20 s
     # of a 30 s episode, with mean |a| < 0.1 N·m over the last 5 s. |a| <= 1 N·m is a tenth of

@@ -114,7 +114,7 @@ def test_two_processes_resume_one_and_give_its_landscape_bit_for_bit(tmp_path, m
     one = lf.run_landscape(PEND, tmp_path / "one", SPEC, progress=False, **grid)
     assert one["chunks"] == 7 and one["processes"] == 1
     calls = {"n": 0}
-    real = emp.landscape
+    real = lf.landscape  # the function the landscape files call, interrupted below
 
     def interrupted(*a, **kw):
         calls["n"] += 1
@@ -122,7 +122,7 @@ def test_two_processes_resume_one_and_give_its_landscape_bit_for_bit(tmp_path, m
             raise KeyboardInterrupt
         return real(*a, **kw)
 
-    monkeypatch.setattr(emp, "landscape", interrupted)
+    monkeypatch.setattr(lf, "landscape", interrupted)
     with pytest.raises(KeyboardInterrupt):
         lf.run_landscape(PEND, tmp_path / "resumed", SPEC, progress=False, **grid)
     monkeypatch.undo()

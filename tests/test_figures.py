@@ -84,10 +84,8 @@ def test_resume_from_the_store_gives_same_numbers(tmp_path, monkeypatch):
     pend = systems.pendulum()
     fresh = landscapes.compute_landscape(pend, SPEC, **SETTINGS)["empowerment"].values
     store = tmp_path / landscapes.STORE
-    import empowerment as emp
-
     calls = {"n": 0}
-    original = emp.landscape
+    original = landscapes.landscape  # the function the landscape files call, interrupted below
 
     def interrupted(fn, states, **kw):
         calls["n"] += 1
@@ -95,7 +93,7 @@ def test_resume_from_the_store_gives_same_numbers(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return original(fn, states, **kw)
 
-    monkeypatch.setattr(emp, "landscape", interrupted)
+    monkeypatch.setattr(landscapes, "landscape", interrupted)
     with pytest.raises(KeyboardInterrupt):
         landscapes.compute_landscape(pend, SPEC, store_path=store, **SETTINGS)
     values = xr.open_zarr(store, consolidated=False)["empowerment"].values

@@ -249,7 +249,4 @@ def default_horizon(system: ControlSystem | DiscreteBase, dt: float | None = Non
     `DEFAULT_HORIZON_STEPS` (5) of them (the Hénon map's 1 s step: 5 s). A `dt` that is given
     must divide 0.5 s (an `EmpowermentError` otherwise, as for a horizon given as 0.5 s)."""
     step = MeasureSpec(horizon=DEFAULT_HORIZON_S, dt=dt, integrator=integrator).model(system).dt
-    ratio = DEFAULT_HORIZON_S / step
-    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-        return DEFAULT_HORIZON_STEPS * step
-    return DEFAULT_HORIZON_S
+    return DEFAULT_HORIZON_S if _checks.whole_steps(DEFAULT_HORIZON_S, step) else DEFAULT_HORIZON_STEPS * step

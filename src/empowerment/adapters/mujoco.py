@@ -65,7 +65,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .. import _checks
-from .._checks import EmpowermentError, NonFiniteDynamicsError
+from .._checks import EmpowermentError, NonFiniteDynamicsError, whole_steps
 from ..control import Controller, Episode, HostPlant
 from ..systems import BlackBoxSystem, ControlSystem, Task, cart_pole, double_pendulum, pendulum
 from . import require
@@ -484,8 +484,8 @@ def mujoco_system(model_or_path: Any, *, frame_skip: int = 1, observation: tuple
 # ------------------------------------------------------------------------------ control
 
 def _frame_skip(name: str, seconds: float, timestep: float) -> int:
-    n = round(seconds / timestep)
-    if n < 1 or abs(n * timestep - seconds) > 1e-9 * max(1.0, seconds):
+    n = whole_steps(seconds, timestep)
+    if n is None:
         raise EmpowermentError(f"controller {name} = {seconds} s is not a whole number of MuJoCo timesteps "
                                f"({timestep} s)")
     return int(n)
