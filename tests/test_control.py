@@ -228,3 +228,35 @@ def test_batched_episode_devices_follow_the_observation():
     assert lapack == {(0, 1): False, None: False}
     cef = control.default_controller(dp, rule="parabola", measure="kicked-cef")
     assert devices.calls_lapack(_episodes_jit, dp, x0s, keys, controller=cef, n=1)
+
+
+def test_a_new_rule_is_one_more_class():
+    # A user's rule: a Greedy subclass with its own choice (here the worst candidate, which no
+    # one would use, so that it cannot coincide with a built-in rule) runs through the same
+    # controller, policy and candidate scores as the built-ins, with no registration.
+    import dataclasses
+    from typing import ClassVar
+
+    from empowerment.rules import Greedy
+
+    @dataclasses.dataclass(frozen=True)
+    class Lowest(Greedy):
+        name: ClassVar[str] = "lowest"
+
+        @property
+        def candidates_per_axis(self):
+            return 5
+
+        def choose(self, candidates, scores, bound, xp=jnp):
+            return candidates[xp.argmin(scores)], scores[xp.argmin(scores)]
+
+    pend = emp.systems.pendulum()
+    ctl = control.Controller(rule=Lowest(lookahead=0.2))
+    x, key = jnp.array([2.0, 1.0]), jax.random.PRNGKey(0)
+    action, score = jax.jit(control.make_policy(pend, ctl))(x, key)
+    value = control.make_candidate_score(pend, ctl)
+    scores = [float(value(x, jnp.array([a]), key)) for a in np.linspace(-1, 1, 5)]
+    assert float(action[0]) == np.linspace(-1, 1, 5)[int(np.argmin(scores))]
+    assert float(score) == pytest.approx(min(scores), rel=1e-12)
+    assert ctl.with_settings(lookahead=0.1).rule == Lowest(lookahead=0.1)
+    assert ctl.settings()["decision"]["rule"] == "lowest"

@@ -462,7 +462,7 @@ def build_rule(current: Rule, name: str | None, flat: dict[str, Any]) -> Rule:
     from `flat` (flat names), the rest carried over from `current` where the new rule has them.
     A setting the resulting rule does not have is refused, naming the rules that have it."""
     cls = type(current) if name is None else rule_class(name)
-    own = FLAT_NAMES[cls.name]
+    own = _flat_names(cls)  # a user's own Rule subclass too
     for key in flat:
         if key not in own:
             owners = [n for n, names in FLAT_NAMES.items() if key in names]
