@@ -249,14 +249,18 @@ def test_ctrl_c_is_one_line_and_exit_1():
     import signal
     import time
 
-    # The double pendulum's stability compiles for tens of seconds: interrupt it at 5 s. A job
+    # The double pendulum's stability compiles for tens of seconds: interrupt it 3 s into the
+    # command. The child says when the package is imported (on a loaded machine that alone may
+    # take 5 s; an interrupt during the import is Python's own, before the command runs). A job
     # started in the background inherits SIGINT ignored (and Python then keeps it ignored), so
     # the child installs Python's own handler first, as a terminal's foreground process has it.
     child = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+             "import empowerment.cli; print('imported', flush=True); "
              "sys.argv = ['empowerment', 'stability', 'double-pendulum', '--rule', 'parabola']; "
              "runpy.run_module('empowerment.cli', run_name='__main__')")
     p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(5)
+    assert p.stdout.readline().strip() == "imported"
+    time.sleep(3)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 1 and err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
