@@ -1,6 +1,7 @@
 """The command line and the bad-input contract: clear errors that name the parameter, exit 2."""
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -258,7 +259,12 @@ def test_ctrl_c_is_one_line_and_exit_1():
              "import empowerment.cli; print('imported', flush=True); "
              "sys.argv = ['empowerment', 'stability', 'double-pendulum', '--rule', 'parabola']; "
              "runpy.run_module('empowerment.cli', run_name='__main__')")
-    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Compiled cold (no persistent cache: the suite's may hold this program already, and the
+    # command would then finish before the interrupt).
+    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
+    env["JAX_ENABLE_COMPILATION_CACHE"] = "false"
+    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=env)
     assert p.stdout.readline().strip() == "imported"
     time.sleep(3)
     p.send_signal(signal.SIGINT)
