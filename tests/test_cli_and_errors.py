@@ -1,7 +1,6 @@
 """The command line and the bad-input contract: clear errors that name the parameter, exit 2."""
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
@@ -246,25 +245,21 @@ def test_version_flag_prints_the_package_version():
     assert r.returncode == 0 and r.stdout.strip() == f"empowerment {emp.__version__}"
 
 
-def test_ctrl_c_is_one_line_and_exit_1():
+def test_ctrl_c_is_one_line_and_exit_1(tmp_path):
     import signal
     import time
 
-    # The double pendulum's stability compiles for tens of seconds: interrupt it 3 s into the
-    # command. The child says when the package is imported (on a loaded machine that alone may
-    # take 5 s; an interrupt during the import is Python's own, before the command runs). A job
-    # started in the background inherits SIGINT ignored (and Python then keeps it ignored), so
-    # the child installs Python's own handler first, as a terminal's foreground process has it.
+    # A landscape of 4·10⁶ states at Δt = 1 ms (2·10⁹ state-steps: a minute of computing on this
+    # machine, whatever the compilation cache holds), interrupted 3 s into the command. The child
+    # says when the package is imported (on a loaded machine that alone may take 5 s; an
+    # interrupt during the import is Python's own, before the command runs). A job started in
+    # the background inherits SIGINT ignored (and Python then keeps it ignored), so the child
+    # installs Python's own handler first, as a terminal's foreground process has it.
+    argv = ["empowerment", "landscape", "pendulum", "--grid", "2000x2000", "--quiet", "--out", str(tmp_path / "ls")]
     child = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
              "import empowerment.cli; print('imported', flush=True); "
-             "sys.argv = ['empowerment', 'stability', 'double-pendulum', '--rule', 'parabola']; "
-             "runpy.run_module('empowerment.cli', run_name='__main__')")
-    # Compiled cold (no persistent cache: the suite's may hold this program already, and the
-    # command would then finish before the interrupt).
-    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
-    env["JAX_ENABLE_COMPILATION_CACHE"] = "false"
-    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=env)
+             f"sys.argv = {argv!r}; runpy.run_module('empowerment.cli', run_name='__main__')")
+    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert p.stdout.readline().strip() == "imported"
     time.sleep(3)
     p.send_signal(signal.SIGINT)
