@@ -386,8 +386,13 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
         controller = default_controller(system) if controller is None else controller
         duration = _checks.positive_float("duration", duration)
         x = _start(system, x0)
-        episode = run_episode(system, x, controller, duration=duration, seed=seed)
-        jax.block_until_ready(episode)
+        if controller.rule.compiled:
+            episode = run_episode(system, x, controller, duration=duration, seed=seed)
+            jax.block_until_ready(episode)
+        else:
+            episode, policy = simulated_host_episode(system, x, controller, duration=duration, seed=seed,
+                                                     progress=progress)
+            host_report = getattr(policy, "report", dict)()
     wall = time.perf_counter() - start
     summary = summarize(system, episode, controller)
     summary.update({"system": system.name, "x0": np.asarray(x, dtype=float).tolist(), "duration_s": duration,
@@ -396,4 +401,50 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
     if host:
         summary.update(compile_s=round(compile_s, 3), info=plant.info,
                        **({} if plant.metrics is None else plant.metrics(episode)))
+    elif not controller.rule.compiled:
+        summary.update(host_report)
     return episode, summary
+
+
+def simulated_host_episode(system: ControlSystem, x0: ArrayLike, controller: Controller, *, duration: float,
+                           seed: int = 0, progress: bool = False) -> tuple[Episode, Callable]:
+    r"""One episode of a rule that runs on the host (`rule.compiled` False, e.g.
+    `rules.Trajectory`) on the simulated plant `controller.plant` of `system`: the loop
+    "observe, decide, step" in Python (`host_control.run_host_episode`), the plant one jitted
+    step of `decision_dt` seconds with its noise $w \sim \mathcal N(0, q/\Delta t)$ per decision
+    step (drawn from `seed`, independent of the policy's keys). The optional catch is refused.
+
+    **Arguments:**
+
+    - `system`: the `ControlSystem` (the model the rule plans on and the plant).
+    - `x0`: the start (d_x,).
+    - `controller`: the `Controller`.
+    - `duration`: the episode's length [s], a whole number of decision steps.
+    - `seed`: the seed of the policy's keys and the plant's noise.
+    - `progress`: bars on stderr (the rule's own long steps and the decisions).
+
+    **Returns:** `(episode, policy)`: the `Episode` (NumPy arrays) and the policy it ran (its
+    `report()`, where it has one, gives the rule's own figures)."""
+    if controller.catch is not None:
+        raise EmpowermentError(f"rule={controller.rule.name!r} runs on the host: the catch (compiled episodes only) "
+                               "cannot be combined with it")
+    controller.rule.check(system)
+    p = controller.plant
+    plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
+    step = jax.jit(lambda x, a, w: plant.step(x, a, w, plant.params))
+    scale = np.sqrt(p.sim_noise / p.decision_dt)
+    plant_keys = iter(jax.random.split(jax.random.fold_in(jax.random.PRNGKey(_checks.seed("seed", seed)), 1),
+                                       _checks.steps_from_seconds("duration", duration, p.decision_dt)))
+
+    def plant_step(x, a):
+        w = scale * jax.random.normal(next(plant_keys), (system.noise_dim,)) if p.sim_noise > 0 else \
+            jnp.zeros(system.noise_dim)
+        return step(jnp.asarray(x), jnp.asarray(a), w)
+
+    policy = controller.rule.host_policy(system, controller.measure.bind(system), progress=progress)
+    policy.reset(seed)
+    bar = Progress(f"{system.name} episode", unit="decision", enabled=progress)
+    episode = run_host_episode(plant_step, policy, x0, decision_dt=p.decision_dt, duration=duration, seed=seed,
+                               progress=bar)
+    bar.close()
+    return episode, policy

@@ -128,9 +128,8 @@ class Controller:
         fixed = self.rule.decision_step()
         if fixed is not None and not np.isclose(fixed, self.plant.decision_dt, rtol=1e-9, atol=0):
             raise EmpowermentError(
-                f"rule={self.rule.name!r} decides once per segment: decision_dt must equal plan_horizon/plan_segments "
-                f"= {self.rule.horizon:g}/{self.rule.segments} = {fixed:g} s, got decision_dt = "
-                f"{self.plant.decision_dt:g} s")
+                f"rule={self.rule.name!r} decides once per segment: decision_dt must equal its segment "
+                f"{self.rule.segment_source()} = {fixed:g} s, got decision_dt = {self.plant.decision_dt:g} s")
 
     @classmethod
     def from_settings(cls, **settings: Any) -> Controller:
@@ -140,13 +139,14 @@ class Controller:
     def with_settings(self, **settings: Any) -> Controller:
         """A copy with fields changed by their flat names: any field of `MeasureSpec`
         (`measure="kicked-cef"`, `horizon`, `dt`, `power`, ...), `rule` (a name: "grid",
-        "parabola", "gradient", "plan") and the rule's settings (`lookahead`, `n_candidates`,
+        "parabola", "gradient", "plan", "trajectory") and the rule's settings (`lookahead`, `n_candidates`,
         `plan_segments`, ...; `rules.FLAT_NAMES`), any field of `SimulatedPlant`
         (`decision_dt`, `sim_noise`, ...), or a whole part (`measure=MeasureSpec(...)`,
         `rule=rules.Grid(...)`, `plant=...`, `catch=...`).
 
         Changing the rule keeps the settings the new rule shares with the old one. A rule that
-        fixes its decision step (`Plan`: τ = `plan_horizon/plan_segments`) sets the plant's
+        fixes its decision step (`Plan`: τ = `plan_horizon/plan_segments`; `Trajectory`:
+        `trajectory_segment`) sets the plant's
         `decision_dt` to it unless one is given, with the plant's integration step kept (τ must
         be a whole number of it)."""
         whole = {k: v for k, v in settings.items()

@@ -20,7 +20,11 @@ random numbers). They differ in how the scores become the action:
 
 **An extension, not the paper's rule**: `Plan`, the receding-horizon planner of
 `empowerment.planner`, maximizes the measure summed along a plan of K segments of τ seconds
-(no reward) and decides once per segment, so its decision step is τ.
+(no reward) and decides once per segment, so its decision step is τ. `Trajectory` (also an
+extension) maximizes the measure summed along a whole window of tens of seconds with IPOPT
+(`empowerment.trajectory`) and tracks that plan by re-solving from the measured state
+(`empowerment.tracking`); it runs on the host (`Rule.compiled` is False), not in a compiled
+episode. Any rule runs on the host too: `Rule.host_policy`.
 
 `RULES` maps each rule's name (the CLI's `--rule`) to its class; `FLAT_NAMES` lists the flat
 setting names (`Controller.with_settings`) of each.
@@ -43,9 +47,10 @@ from ._checks import EmpowermentError
 from .discretize import discretize
 from .planner import Planner, make_planner
 from .systems import BlackBoxSystem, ControlSystem, DiscreteBase
+from .tracking import HostDecider, Tracker, reused
 
-__all__ = ["FLAT_NAMES", "PLAN_OBJECTIVES", "RULES", "Gradient", "Greedy", "Grid", "Parabola", "Plan", "Rule",
-           "candidate_grid", "lookahead_draws", "require_bound", "rule_class"]
+__all__ = ["FLAT_NAMES", "PLAN_OBJECTIVES", "RULES", "TRAJECTORY_WARM_STARTS", "Gradient", "Greedy", "Grid",
+           "Parabola", "Plan", "Rule", "Trajectory", "candidate_grid", "lookahead_draws", "require_bound", "rule_class"]
 
 Score = Callable[[jax.Array], jax.Array]
 PLAN_OBJECTIVES = ("sum", "end")
@@ -89,6 +94,9 @@ class Rule(abc.ABC):
     `plan_horizon` is `Plan.horizon`)."""
 
     name: ClassVar[str]
+    #: Whether the rule is pure JAX (`decider`) and runs inside a compiled episode; a rule that
+    #: runs on the host (`Trajectory`: IPOPT) has `host_policy` instead.
+    compiled: ClassVar[bool] = True
     flat: ClassVar[dict[str, str]] = {}
     lookahead_dt: float
 
@@ -97,12 +105,24 @@ class Rule(abc.ABC):
         """`(init(x0) -> memory, decide(x, key, memory) -> (action, score, memory))` on the JAX
         model `system`, scoring states by `score` [nats]; pure JAX."""
 
+    def host_policy(self, system: ControlSystem, score: Score, *, progress: bool = False) -> Callable:
+        """The rule as a host decision rule for one episode: `policy(x, key) -> (action, score)`,
+        with `policy.reset(seed)` before the episode; for a compiled rule, `decider` jitted with
+        its memory kept between calls (`HostDecider`). `progress` is for rules that report
+        their own long steps."""
+        init, decide = self.decider(system, score)
+        return HostDecider(init, decide)
+
     def check(self, system: ControlSystem | DiscreteBase) -> None:
         """Refuse a system this rule cannot serve (raises `EmpowermentError`)."""
 
     def decision_step(self) -> float | None:
         """The decision step [s] this rule fixes (None: the plant's own)."""
         return None
+
+    def segment_source(self) -> str:
+        """Where a fixed decision step comes from, in flat names (for messages)."""
+        return ""
 
     def episode_unroll(self, state_dim: int) -> int:
         """Decision steps per loop iteration of a compiled episode. Unrolling cuts loop overhead
@@ -410,6 +430,9 @@ class Plan(Rule):
     def decision_step(self) -> float:
         return self.segment_s
 
+    def segment_source(self) -> str:
+        return f"plan_horizon/plan_segments = {self.horizon:g}/{self.segments}"
+
     def episode_unroll(self, state_dim: int) -> int:
         return 1
 
@@ -431,8 +454,104 @@ class Plan(Rule):
         return planner.initial, (lambda x, key, plan: planner.decide(x, plan))
 
 
+TRAJECTORY_WARM_STARTS = ("greedy", "pumping")
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory(Rule):
+    r"""The whole-trajectory maximizer as a decision rule (an extension, not the paper's rule;
+    `empowerment.trajectory` for the maths, `empowerment.tracking` for the execution). At the
+    first decision it maximizes the measure summed every τ seconds over a window of $W$ seconds,
+    $J = \sum_k \mathcal C^{T_e,T_a,\Delta T}(x_k)$, by IPOPT (the `plan` extra: CasADi); it then
+    follows the plan one segment per decision and every `track_every` seconds re-solves the
+    window from the measured state (a rolling window). **No reward**: the objective is the
+    measure alone, the constraints the dynamics, $|a| \le b$ and the measured start. It runs on
+    the host (each solve is a call to IPOPT), not inside a compiled episode; `control.run` does
+    that for a `ControlSystem`. The flat names of `Controller.with_settings` are in brackets.
+
+    **Arguments:**
+
+    - `window`: $W$ [s], the plan's window (`plan_window`, default 45: the double pendulum's
+      swing-up takes about 38-43 s).
+    - `segment`: τ [s], each action is held this long and the measure summed every τ; the
+      decision step (`trajectory_segment`, default 0.05).
+    - `substeps`: RK4 steps per segment of the plan's model (`trajectory_substeps`, default 5).
+    - `warm`: the first plan's warm start (`trajectory_warm`): "greedy" (default: the paper's
+      greedy rule, parabola or grid, rolled out on the model over the window, as Fig. 4's
+      traversal) or "pumping" (random square waves $\pm b$ drawn from the episode's seed).
+    - `iterations`: IPOPT iterations of the first plan (`trajectory_iterations`, default 300).
+    - `track_every`: seconds between re-solves (`track_every`, default 0.5; a whole number of
+      segments; 0: follow the plan open loop).
+    - `track_iterations`: IPOPT iterations per re-solve (`track_iterations`, default 5).
+    - `lookahead`: the greedy warm start's lookahead $\Delta t'$ [s] (default 0.1).
+    - `lookahead_dt`: the greedy warm start's decision step [s] (default 0.01), integrated by
+      10 RK4 steps per decision."""
+
+    name: ClassVar[str] = "trajectory"
+    compiled: ClassVar[bool] = False
+    flat: ClassVar[dict[str, str]] = {"plan_window": "window", "trajectory_segment": "segment",
+                                      "trajectory_substeps": "substeps", "trajectory_warm": "warm",
+                                      "trajectory_iterations": "iterations"}
+    window: float = 45.0
+    segment: float = 0.05
+    substeps: int = 5
+    warm: str = "greedy"
+    iterations: int = 300
+    track_every: float = 0.5
+    track_iterations: int = 5
+    lookahead: float = 0.1
+    lookahead_dt: float = 0.01
+
+    def __post_init__(self):
+        _checks.positive_float("trajectory_segment", self.segment)
+        _checks.steps_from_seconds("plan_window", _checks.positive_float("plan_window", self.window), self.segment)
+        _checks.step_count("trajectory_substeps", self.substeps, 1)
+        _checks.choice("trajectory_warm", self.warm, TRAJECTORY_WARM_STARTS)
+        _checks.step_count("trajectory_iterations", self.iterations, 0)
+        _checks.nonnegative_float("track_every", self.track_every)
+        if self.track_every > 0:
+            _checks.steps_from_seconds("track_every", self.track_every, self.segment)
+        _checks.step_count("track_iterations", self.track_iterations, 1)
+        self._warm_rule()
+
+    def _warm_rule(self) -> Greedy:
+        return Parabola(lookahead=self.lookahead, lookahead_dt=self.lookahead_dt)
+
+    def decision_step(self) -> float:
+        return self.segment
+
+    def segment_source(self) -> str:
+        return "trajectory_segment"
+
+    def check(self, system):
+        if not isinstance(system, ControlSystem):
+            raise EmpowermentError("rule='trajectory' needs a continuous-time ControlSystem (a JAX model) to make its "
+                                   "plans on; on a simulator that steps itself use rule='parabola' or 'grid'")
+        require_bound(system)
+
+    def decider(self, system, score):
+        raise EmpowermentError("rule='trajectory' solves its plans with IPOPT on the host, not inside a compiled "
+                               "episode: run it with empowerment.control.run, or use Trajectory.host_policy")
+
+    def host_policy(self, system: ControlSystem, score: Score, *, progress: bool = False) -> Callable:
+        """A fresh `tracking.Tracker` for one episode on the model `system`: `policy(x, key) ->
+        (action, score)`, called once per segment, stateful (`policy.reset(seed)` first)."""
+        self.check(system)
+        warm_rule = self._warm_rule() if system.action_dim == 1 else Grid(lookahead=self.lookahead,
+                                                                         lookahead_dt=self.lookahead_dt)
+        warm_policy = None if self.warm != "greedy" else reused(("policy", system, score, warm_rule),
+                                                                 lambda: warm_rule.policy(system, score))
+        every = 0 if self.track_every == 0 else _checks.steps_from_seconds("track_every", self.track_every,
+                                                                          self.segment)
+        return Tracker(system, score, segments=_checks.steps_from_seconds("plan_window", self.window, self.segment),
+                       segment_s=self.segment, substeps=self.substeps, bound=require_bound(system), warm=self.warm,
+                       warm_policy=warm_policy, warm_dt=self.lookahead_dt, warm_substeps=10,
+                       plan_iterations=self.iterations, track_every=every, track_iterations=self.track_iterations,
+                       progress=progress)
+
+
 #: Each rule's class by its name (the CLI's `--rule`).
-RULES_BY_NAME: dict[str, type[Rule]] = {cls.name: cls for cls in (Grid, Parabola, Gradient, Plan)}
+RULES_BY_NAME: dict[str, type[Rule]] = {cls.name: cls for cls in (Grid, Parabola, Gradient, Plan, Trajectory)}
 RULES = tuple(RULES_BY_NAME)
 
 
@@ -450,7 +569,7 @@ def rule_class(name: str) -> type[Rule]:
 
     **Arguments:**
 
-    - `name`: "grid", "parabola", "gradient" or "plan" (`RULES`).
+    - `name`: "grid", "parabola", "gradient", "plan" or "trajectory" (`RULES`).
 
     **Returns:** the `Rule` subclass."""
     _checks.choice("rule", name, RULES)

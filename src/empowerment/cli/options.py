@@ -12,6 +12,7 @@ from typing import Any, Callable
 from ..controller import PLAN_OBJECTIVES, RULES
 from ..measure_spec import MeasureSpec
 from ..measures import MEASURES
+from ..rules import TRAJECTORY_WARM_STARTS
 from . import values
 
 #: The library's defaults of a measure's settings, which the measure flags take.
@@ -97,6 +98,16 @@ CONTROLLER = (
                             "step)", values.positive_int),
     Option("plan-objective", "sum: the measure summed over the segment ends (default); end: the last only",
            choices=PLAN_OBJECTIVES),
+    Option("plan-window", "W, the window of the whole-trajectory plan [s] (rule trajectory; default 45)",
+           values.number),
+    Option("trajectory-warm", "the first plan's warm start (rule trajectory): greedy (the paper's rule rolled "
+                              "out, default) or pumping (random ±b square waves from --seed)",
+           choices=TRAJECTORY_WARM_STARTS),
+    Option("trajectory-iterations", "IPOPT iterations of the first plan (rule trajectory; default 300)",
+           values.nonnegative_int),
+    Option("track-every", "seconds between the re-solves from the measured state (rule trajectory; default "
+                          "0.5; 0: follow the plan open loop)", values.number),
+    Option("track-iterations", "IPOPT iterations per re-solve (rule trajectory; default 5)", values.positive_int),
 )
 #: The true plant's flags of `control`: its noise (a flat controller setting) and the catch.
 SIM_NOISE = Option("sim-noise", "process-noise intensity of the true plant", values.number)

@@ -52,6 +52,16 @@ def positive_int(text: str) -> int:
     return v
 
 
+def nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return v
+
+
 def seed(text: str) -> int:
     """A random seed: an integer in [0, 2^32 - 1], what NumPy, JAX and Gymnasium all accept."""
     from .._checks import SEED_MAX
