@@ -221,12 +221,14 @@ def test_batched_episode_devices_follow_the_observation():
     from empowerment.control import _episodes_jit
 
     dp = emp.systems.double_pendulum()
-    ctl = control.default_controller(dp, rule="parabola")
+    # The task's default measure (controlled Lyapunov, the angles observed) replaced by
+    # empowerment observing what the system says.
+    ctl = control.default_controller(dp, rule="parabola", measure="empowerment", observation=None)
     x0s, keys = jnp.zeros((1, 4)), jax.vmap(jax.random.PRNGKey)(jnp.zeros(1, int))
     lapack = {obs: devices.calls_lapack(_episodes_jit, dp.replace(observation=obs), x0s, keys, controller=ctl, n=1)
               for obs in ((0, 1), None)}
     assert lapack == {(0, 1): False, None: False}
-    cef = control.default_controller(dp, rule="parabola", measure="kicked-cef")
+    cef = control.default_controller(dp, rule="parabola", measure="kicked-cef", observation=None)
     assert devices.calls_lapack(_episodes_jit, dp, x0s, keys, controller=cef, n=1)
 
 

@@ -1,12 +1,15 @@
 """Fig. 4: the double pendulum's landscape in 2-D slices through its 4-D state (the other
 components at 0), the paper's greedy rule traversing it from hanging, and the library's
-receding-horizon planner holding upright.
+receding-horizon planner holding upright, and (full run only) the library's default, the
+whole-trajectory rule, swinging up from hanging and holding.
 
 Paper's claim: the measure is maximal at the upright state in every slice, and climbing it
 drives the double pendulum upright. The paper's greedy rule does not balance the double
 pendulum (its closed loop at upright is unstable: `empowerment stability double-pendulum
---rule parabola`); the planner (rule "plan", the system's default, an extension) holds it
-from 0.005 rad. Both episodes are drawn as they are (README, "Double pendulum")."""
+--rule parabola`); the planner (rule "plan", an extension) holds it from 0.005 rad; the
+whole-trajectory rule (rule "trajectory", the system's default, an extension: the measure
+summed over a 45 s window by IPOPT, tracked by re-solves, no reward) swings it up from hanging
+and holds it. Every episode is drawn as it is (README, "Double pendulum")."""
 
 from __future__ import annotations
 
@@ -26,19 +29,26 @@ TRAVERSAL = control.Controller.from_settings(measure="controlled-lyapunov", hori
 #: Where the planner's hold starts: 0.005 rad off upright at rest.
 HOLD_START = (0.005, 0.0, 0.0, 0.0)
 
+#: The planner of the hold (20 segments of 0.1 s over 2 s) and the measure of the slices: the
+#: library's default measure (empowerment, t_e = 0.5 s).
+HOLD = control.Controller.from_settings(rule="plan")
+
+#: The whole-trajectory swing-up's length [s] (full run only: it costs minutes of IPOPT).
+SWING_UP_S = 60.0
+
 
 def compute(quick: bool = False, seed: int = 0) -> dict:
     dp = systems.double_pendulum()
-    ctl = control.default_controller(dp)
     grid = (21, 21) if quick else (101, 101)
-    slices = [controller_landscape(dp, ctl, axes=ax, grid=grid) for ax in SLICES]
+    slices = [controller_landscape(dp, HOLD, axes=ax, grid=grid) for ax in SLICES]
     duration = 30.0 if quick else 60.0
     ep, summary, wall = episode(dp, TRAVERSAL, duration, seed)
     hold_s = 5.0 if quick else 20.0
-    hold, hold_summary = control.run(dp, ctl, x0=HOLD_START, duration=hold_s, seed=seed)
-    return {"system": dp, "controller": ctl, "slices": slices, "episode": ep, "summary": summary,
+    hold, hold_summary = control.run(dp, HOLD, x0=HOLD_START, duration=hold_s, seed=seed)
+    swing = None if quick else episode(dp, control.default_controller(dp), SWING_UP_S, seed)
+    return {"system": dp, "controller": HOLD, "slices": slices, "episode": ep, "summary": summary,
             "duration": duration, "traversal": TRAVERSAL, "hold": hold, "hold_summary": hold_summary,
-            "hold_s": hold_s}
+            "hold_s": hold_s, "swing_up": swing, "swing_controller": control.default_controller(dp)}
 
 
 def plot(data):
@@ -55,6 +65,12 @@ def plot(data):
     axes[1, 0].semilogy(ep.times, err, lw=1, label="greedy rule (paper) from hanging")
     axes[1, 0].semilogy(np.asarray(hold.times), np.asarray(task.distance(hold.states)), lw=1.2, color="tab:green",
                         label=f"planner from {HOLD_START[0]:g} rad")
+    swing = data["swing_up"]
+    if swing is not None:
+        axes[1, 0].semilogy(swing[0].times, np.asarray(task.distance(swing[0].states)), lw=1.2, color="tab:purple",
+                            label="whole-trajectory rule from hanging")
+        axes[1, 2].step(swing[0].times[:-1], swing[0].actions[:, 0], where="post", lw=0.8, color="tab:purple",
+                        label="whole-trajectory rule")
     axes[1, 0].axhline(task.goal_tolerance, color="k", ls="--", lw=0.8, label="goal tolerance")
     axes[1, 0].set_ylabel("distance from upright [rad]")
     axes[1, 0].legend(fontsize=7)
@@ -79,8 +95,17 @@ def plot(data):
                  f"{fmt_time(data['summary']['reached_at_s'])}, closest {float(err.min()):.2f} rad)\n"
                  f"Receding-horizon planner (an extension: {d.horizon:g} s, {d.segments} segments, the "
                  f"measure summed, no reward) from {HOLD_START[0]:g} rad: held {data['hold_summary']['held_s']:g} s "
-                 f"of {data['hold_s']:g} s", fontsize=10)
+                 f"of {data['hold_s']:g} s\n{_swing_line(data)}", fontsize=10)
     return fig
+
+
+def _swing_line(data) -> str:
+    if data["swing_up"] is None:
+        return "Whole-trajectory rule (the default, an extension): not run with --quick (minutes of IPOPT)"
+    s, r = data["swing_up"][1], data["swing_controller"].rule
+    return (f"Whole-trajectory rule (the default, an extension: the measure summed over {r.window:g} s by IPOPT, "
+            f"re-solved every {r.track_every:g} s, no reward) from hanging: upright {fmt_time(s['reached_at_s'])}, "
+            f"held {s['held_s']:g} s")
 
 
 def run(out, quick: bool = False, seed: int = 0) -> dict:
@@ -106,10 +131,12 @@ def run(out, quick: bool = False, seed: int = 0) -> dict:
               "hanging). **Not reproduced:** the paper's greedy rule does not balance the double pendulum "
               "in any setting tried; the episode is drawn as it is (its closed loop at upright is unstable: "
               "`empowerment stability double-pendulum --rule parabola`).\n\n"
-              f"Planner (the library's default for this system, an extension, not the paper's rule: 20 segments "
+              f"Planner (an extension, not the paper's rule: 20 segments "
               f"of 0.1 s, the measure summed, no reward) from {HOLD_START[0]:g} rad at rest: held "
               f"{data['hold_summary']['held_s']:g} s of {data['hold_s']:g} s, final distance from upright "
               f"{float(np.asarray(data['system'].task.distance(data['hold'].states))[-1]):.2e} rad.\n\n"
+              f"{_swing_line(data)}.\n\n"
               "![Fig. 4](fig4.png)\n")
+    swing = None if data["swing_up"] is None else data["swing_up"][1]
     return {"files": files, "report": report, "numbers": {"summary": s, "min_upright_error_rad": float(err.min()),
-                                                          "planner_hold": data["hold_summary"]}}
+                                                          "planner_hold": data["hold_summary"], "swing_up": swing}}

@@ -127,14 +127,19 @@ def links(x: ArrayLike, params: DoublePendulumParams | None = None) -> np.ndarra
 #: The swing-up task: from both links hanging at rest to both upright, each link's absolute
 #: angle (θ₁ and θ₁ + θ₂) within 0.3 rad. The paper's greedy rule cannot hold upright in any
 #: setting analysed (its closed loop is unstable there: `empowerment stability double-pendulum
-#: --rule parabola`), so the default controller is the receding-horizon planner (rule "plan",
-#: an extension: 20 segments of 0.1 s, the measure summed, no reward), which holds it (README,
-#: "Double pendulum"). The catch level is the LQR region's at the default parameters, bound 1,
-#: decision step 0.01 s.
+#: --rule parabola`), and the receding-horizon planner (rule "plan") holds upright but never
+#: leaves hanging, so the default controller is the whole-trajectory rule (rule "trajectory",
+#: an extension: the measure summed over a 45 s window by IPOPT, re-solved from the measured
+#: state, no reward), which swings up and holds (README, "Double pendulum"). Its measure is the
+#: one whose summed value prefers the held swing-up most (`bench/measure_map.py`): controlled
+#: Lyapunov, t_e = 1 s, the angles observed, Q = 0.1 (N·m)²/s, P = 40 (N·m)² s, with the greedy
+#: warm start's lookahead 0.1 s (Fig. 4's traversal; `--rule parabola` is that traversal). The catch level is
+#: the LQR region's at the default parameters, bound 1, decision step 0.01 s.
 TASK = Task(
     start=(np.pi, 0.0, 0.0, 0.0), goal=(0.0, 0.0, 0.0, 0.0), angles=(0, 1),
     link_angles=((1.0, 0.0, 0.0, 0.0), (1.0, 1.0, 0.0, 0.0)), goal_tolerance=0.3,
-    controller={"rule": "plan"},
+    controller={"rule": "trajectory", "measure": "controlled-lyapunov", "horizon": 1.0, "observation": (0, 1),
+                "process_noise": 0.1, "lookahead": 0.1},
     catch=CatchCalibration(level=51.2, decision_dt=0.01, action_bound=1.0, params=tuple(DoublePendulumParams())),
     links=links,
 )
