@@ -12,6 +12,10 @@ P = 4, Q = 0.1 for the authors' script's channel (`measure_spec.from_script_unit
     python bench/robustness.py [--systems pendulum] [--episodes 64] [--map]
     python bench/robustness.py --systems pendulum --power 4 --process-noise 0.1
     python bench/robustness.py --systems cart-pole --measures empowerment --rules plan
+    python bench/robustness.py --systems double-pendulum --measures controlled-lyapunov --episodes 16 --hold-s 10
+
+A rule that runs on the host (the double pendulum's default, the whole-trajectory rule) runs its
+episodes one after another, each printed as it ends (minutes each).
 """
 
 from __future__ import annotations
@@ -49,18 +53,38 @@ def random_starts(system, k, rng):
     return x0
 
 
+HOLD_S = 5.0  #: seconds held at the end that count as success (double pendulum, cart-pole); --hold-s
+
+
 def success(name, m, duration):
     if m["reached_at_s"] is None:
         return False
     if name == "pendulum":
         return m["reached_at_s"] < 20.0 and m["mean_abs_action_last_5s"] < 0.1
-    return duration - m["reached_at_s"] >= 5.0
+    return duration - m["reached_at_s"] >= HOLD_S
+
+
+def host_rate(system, ctl, x0s, seeds, duration):
+    """A rule that runs on the host (`rule.compiled` False: the whole-trajectory rule): one
+    `control.run` per start, each printed as it ends (an episode costs minutes)."""
+    ms = []
+    for k, (x0, seed) in enumerate(zip(x0s, seeds)):
+        _, m = control.run(system, ctl, x0=x0, duration=duration, seed=int(seed))
+        ms.append(m)
+        print(f"  start {k}: x0 = {np.round(x0, 3).tolist()}, reached {m['reached_at_s']}, held {m['held_s']:g} s, "
+              f"closest {m['closest_to_upright_rad']:.3g} rad, wall {m['wall_s']:.0f} s (plan {m.get('plan_s')} s), "
+              f"success {success(system.name, m, duration)}", flush=True)
+    ok = [success(system.name, m, duration) for m in ms]
+    reached = [m["reached_at_s"] for m, o in zip(ms, ok) if o]
+    return float(np.mean(ok)), (float(np.median(reached)) if reached else None), ms
 
 
 def rate(system, ctl, x0s, seeds, duration):
     """Success rate over the episodes. In P processes each runs its share (every P-th episode,
     padded to equal shares) on one SPMD program over all of them (`run_episodes(...,
     across_processes=True)`), and the summaries are gathered to every process."""
+    if not ctl.rule.compiled:
+        return host_rate(system, ctl, x0s, seeds, duration)
     n, P, me = len(seeds), jax.process_count(), jax.process_index()
     share = -(-n // P)
     mine = np.arange(me, share * P, P) % n  # padded with repeats; only the first n positions count
@@ -95,10 +119,17 @@ def main():
                    help="the measure's action energy P [(N m)^2 s or N^2 s] (default: the system's own)")
     p.add_argument("--process-noise", type=float, default=None,
                    help="the measure's process-noise intensity Q [(N m)^2 s^-1 or N^2 s^-1] (default: the system's own)")
+    p.add_argument("--hold-s", type=float, default=HOLD_S,
+                   help="seconds held to the end that count as success (double pendulum, cart-pole; default 5)")
+    p.add_argument("--duration", type=float, default=None, help="episode length [s] (default: each system's)")
     p.add_argument("--map", action="store_true")
     p.add_argument("--processes", type=int, default=1,
                    help="run as N local processes on JAX's distributed runtime, the cores shared out (default 1)")
     args = p.parse_args()
+    global HOLD_S
+    HOLD_S = args.hold_s
+    if args.duration is not None:
+        DURATION.update(dict.fromkeys(DURATION, args.duration))
     if args.processes > 1 and not IN_GROUP:
         sys.exit(distributed.launch(sys.argv[1:], args.processes, program=[__file__]))
     say = print if jax.process_index() == 0 else (lambda *a, **k: None)
