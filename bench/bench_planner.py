@@ -52,8 +52,10 @@ def main(argv=None):
     p.add_argument("--duration", type=float, default=60.0)
     args = p.parse_args(argv)
     dp = emp.systems.double_pendulum()
-    rows = {"planner (default)": control.default_controller(dp),
-            "greedy parabola (paper)": control.default_controller(dp, rule="parabola")}
+    # The library's default measure (empowerment, t_e 0.5 s), not the task's (its default rule
+    # is now the whole-trajectory one, with controlled Lyapunov): the figures stay comparable.
+    rows = {"planner (rule plan)": control.Controller.from_settings(rule="plan"),
+            "greedy parabola (paper)": control.Controller.from_settings(rule="parabola")}
     print(f"double pendulum, {args.duration:g} s episode from {X0}, jax {jax.__version__}, "
           f"{jax.local_devices()[0].platform}")
     print(f"{'rule':26s} {'compile_s':>10s} {'wall_s':>8s} {'x real time':>12s} {'decisions/s':>12s} "

@@ -107,6 +107,7 @@ def rate(system, ctl, x0s, seeds, duration):
 
 
 def main():
+    global HOLD_S
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--systems", default="pendulum,double-pendulum,cart-pole")
     p.add_argument("--episodes", type=int, default=64)
@@ -126,7 +127,6 @@ def main():
     p.add_argument("--processes", type=int, default=1,
                    help="run as N local processes on JAX's distributed runtime, the cores shared out (default 1)")
     args = p.parse_args()
-    global HOLD_S
     HOLD_S = args.hold_s
     if args.duration is not None:
         DURATION.update(dict.fromkeys(DURATION, args.duration))

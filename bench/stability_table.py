@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 r"""The README's stability table: can each controller hold upright? (`empowerment.stability`)
 
-For each system: its default controller, the paper's greedy rule and the planner, then the
-greedy rule across settings (sweeps). Each row is `closed_loop_stability` at the task's goal:
+For each system: its default controller, the paper's greedy rule and the planner (the double
+pendulum's rows over the library's default measure, `DP_BASE`: its own default rule, the
+whole-trajectory rule, has no linearization), then the greedy rule across settings (sweeps). Each row is `closed_loop_stability` at the task's goal:
 the closed loop's spectral radius ρ per decision step (< 1: it holds small offsets; modes at
 exactly 1, such as the cart's velocity that nothing depends on, are counted apart), the open
 loop's, and the e-folding time of offsets (1/|ln ρ| decision steps, in seconds; "grows" where
@@ -31,8 +32,15 @@ ROWS = {
     "cart-pole": [("default (controlled Lyapunov, parabola)", {}),
                   ("empowerment, parabola", {"measure": "empowerment"}),
                   ("empowerment, planner", {"measure": "empowerment", "rule": "plan"})],
-    "double-pendulum": [("default (planner)", {}), ("paper's rule (parabola)", {"rule": "parabola"})],
+    "double-pendulum": [("planner, empowerment t_e 0.5 s", {"rule": "plan"}),
+                        ("paper's rule (parabola)", {"rule": "parabola"}),
+                        ("planner, the default's measure (controlled Lyapunov, t_e 1 s, angles, Q 0.1)",
+                         {"rule": "plan", "own": True})],
 }
+#: The double pendulum's rows are over the library's default measure (empowerment, t_e 0.5 s,
+#: the full state observed, Q 1, lookahead 0.4 s), not its task's (controlled Lyapunov for the
+#: whole-trajectory rule, which has no linearization), unless a row says "own".
+DP_BASE = {"measure": "empowerment", "horizon": 0.5, "process_noise": 1.0, "observation": None, "lookahead": 0.4}
 #: The greedy rule of the double pendulum across settings: (label, settings).
 SWEEPS = [
     *[(f"parabola, t_e {te:g} s, lookahead {la:g} s", {"rule": "parabola", "horizon": te, "lookahead": la})
@@ -47,6 +55,9 @@ SWEEPS = [
 
 
 def row(system, label, settings):
+    settings = dict(settings)
+    if system.name == "double-pendulum" and not settings.pop("own", False):
+        settings = {**DP_BASE, **settings}
     ctl = control.default_controller(system, **settings)
     t = time.perf_counter()
     r = stability.closed_loop_stability(system, ctl)

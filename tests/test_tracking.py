@@ -121,3 +121,45 @@ def test_a_second_episode_reuses_the_compiled_problem_and_the_greedy_policy():
     copy = emp.systems.pendulum()
     other = ctl.rule.host_policy(copy, ctl.measure.bind(copy))  # another system object: its own
     assert other.problem is not first.problem
+
+
+def test_a_users_rule_keeps_the_task_settings_it_shares():
+    # default_controller(system, rule=<a user's Rule>) keeps the task's rule settings that the
+    # user's class has (the cart-pole's lookahead 0.1 s), not only for built-in rules.
+    import dataclasses
+    from typing import ClassVar
+
+    from empowerment.rules import Grid
+
+    @dataclasses.dataclass(frozen=True)
+    class Mine(Grid):
+        name: ClassVar[str] = "mine"
+
+    ctl = default_controller(emp.systems.cart_pole(), rule=Mine())
+    assert isinstance(ctl.rule, Mine) and ctl.rule.lookahead == 0.1
+
+
+def test_a_compiled_rule_on_the_host_loop_matches_its_compiled_episode():
+    # One rule, two rollouts: the compiled lax.scan episode and the host loop
+    # (Rule.host_policy, HostDecider with the plan as its memory, the jitted plant step) take
+    # the same actions and reach
+    # the same states. Both are float64 on the same operations, so they agree to rounding
+    # (1e-9 allows for XLA fusing differently inside and outside the scan).
+    system = emp.systems.pendulum()
+    ctl = default_controller(system, rule="plan", plan_horizon=0.3, plan_segments=3, horizon=0.2, lookahead_dt=0.05)
+    x0 = np.array([2.5, 0.3])
+    compiled = control.run_episode(system, x0, ctl, duration=0.6)
+    host, _ = control.simulated_host_episode(system, x0, ctl, duration=0.6)
+    np.testing.assert_allclose(np.asarray(host.actions), np.asarray(compiled.actions), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(host.states), np.asarray(compiled.states), rtol=1e-9, atol=1e-9)
+
+
+def test_without_the_plan_extra_the_cli_names_it_before_any_work(monkeypatch, capsys):
+    import sys
+
+    from empowerment import cli
+
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    code = cli.main(["control", "double-pendulum", "--duration", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "pip install empowerment[plan]" in err[0]

@@ -32,7 +32,17 @@ from ._checks import EmpowermentError
 from .catch import Catch
 from .discretize import INTEGRATORS
 from .measure_spec import MeasureSpec
-from .rules import FLAT_NAMES, PLAN_OBJECTIVES, RULES, Parabola, Rule, build_rule, candidate_grid, require_bound
+from .rules import (
+    FLAT_NAMES,
+    PLAN_OBJECTIVES,
+    RULES,
+    Parabola,
+    Rule,
+    build_rule,
+    candidate_grid,
+    flat_names,
+    require_bound,
+)
 from .systems import ControlSystem, DiscreteBase
 
 __all__ = ["DEFAULT_MEASURE", "PLAN_OBJECTIVES", "RULES", "SCRIPT_MEASURE", "Controller", "Episode",
@@ -203,8 +213,9 @@ def default_controller(system: ControlSystem | DiscreteBase | None = None, **cha
 
 
 def _rule_names(rule: Any) -> tuple[str, ...]:
-    name = rule.name if isinstance(rule, Rule) else rule
-    return FLAT_NAMES.get(name, ())
+    if isinstance(rule, Rule):  # a user's own Rule subclass too
+        return flat_names(type(rule))
+    return FLAT_NAMES.get(rule, ())
 
 
 # ------------------------------------------------------------------------------- episodes

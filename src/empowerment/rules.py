@@ -20,11 +20,9 @@ random numbers). They differ in how the scores become the action:
 
 **An extension, not the paper's rule**: `Plan`, the receding-horizon planner of
 `empowerment.planner`, maximizes the measure summed along a plan of K segments of τ seconds
-(no reward) and decides once per segment, so its decision step is τ. `Trajectory` (also an
-extension) maximizes the measure summed along a whole window of tens of seconds with IPOPT
-(`empowerment.trajectory`) and tracks that plan by re-solving from the measured state
-(`empowerment.tracking`); it runs on the host (`Rule.compiled` is False), not in a compiled
-episode. Any rule runs on the host too: `Rule.host_policy`.
+(no reward) and decides once per segment, so its decision step is τ. `Trajectory` sums it over a
+window of tens of seconds (IPOPT) and re-solves from the measured state, on the host
+(`compiled` False; `empowerment.tracking`). Any rule runs on the host: `Rule.host_policy`.
 
 `RULES` maps each rule's name (the CLI's `--rule`) to its class; `FLAT_NAMES` lists the flat
 setting names (`Controller.with_settings`) of each.
@@ -45,12 +43,14 @@ from jax.typing import ArrayLike
 from . import _checks
 from ._checks import EmpowermentError
 from .discretize import discretize
+from .measures import MEASURES
 from .planner import Planner, make_planner
 from .systems import BlackBoxSystem, ControlSystem, DiscreteBase
-from .tracking import HostDecider, Tracker, reused
+from .tracking import HostDecider, Tracker, greedy_warm_policy
 
 __all__ = ["FLAT_NAMES", "PLAN_OBJECTIVES", "RULES", "TRAJECTORY_WARM_STARTS", "Gradient", "Greedy", "Grid",
-           "Parabola", "Plan", "Rule", "Trajectory", "candidate_grid", "lookahead_draws", "require_bound", "rule_class"]
+           "Parabola", "Plan", "Rule", "Trajectory", "candidate_grid", "flat_names", "lookahead_draws",
+           "require_bound", "rule_class"]
 
 Score = Callable[[jax.Array], jax.Array]
 PLAN_OBJECTIVES = ("sum", "end")
@@ -479,19 +479,22 @@ class Trajectory(Rule):
     - `warm`: the first plan's warm start (`trajectory_warm`): "greedy" (default: the paper's
       greedy rule, parabola or grid, rolled out on the model over the window, as Fig. 4's
       traversal) or "pumping" (random square waves $\pm b$ drawn from the episode's seed).
-    - `iterations`: IPOPT iterations of the first plan (`trajectory_iterations`, default 300).
-    - `track_every`: seconds between re-solves (`track_every`, default 0.5; a whole number of
-      segments; 0: follow the plan open loop).
+    - `iterations`: IPOPT iterations of the first plan (`trajectory_iterations`, 300).
+    - `track_every`: seconds between re-solves (default 0.5, whole segments; 0: open loop).
     - `track_iterations`: IPOPT iterations per re-solve (`track_iterations`, default 5).
-    - `lookahead`: the greedy warm start's lookahead $\Delta t'$ [s] (default 0.1).
-    - `lookahead_dt`: the greedy warm start's decision step [s] (default 0.01), integrated by
-      10 RK4 steps per decision."""
+    - `warm_measure`: the measure the greedy warm start climbs (`trajectory_warm_measure`; None,
+      the default: the controller's own). Only the initial guess changes; the plan maximizes the
+      controller's measure. E.g. "controlled-lyapunov" for the cart-pole with empowerment, whose
+      greedy rule does not leave hanging.
+    - `lookahead`: the greedy warm start's lookahead $\Delta t'$ [s] (default 0.1);
+    - `lookahead_dt`: its decision step [s] (default 0.01), 10 RK4 steps per decision."""
 
     name: ClassVar[str] = "trajectory"
     compiled: ClassVar[bool] = False
     flat: ClassVar[dict[str, str]] = {"plan_window": "window", "trajectory_segment": "segment",
                                       "trajectory_substeps": "substeps", "trajectory_warm": "warm",
-                                      "trajectory_iterations": "iterations"}
+                                      "trajectory_iterations": "iterations",
+                                      "trajectory_warm_measure": "warm_measure"}
     window: float = 45.0
     segment: float = 0.05
     substeps: int = 5
@@ -499,12 +502,13 @@ class Trajectory(Rule):
     iterations: int = 300
     track_every: float = 0.5
     track_iterations: int = 5
+    warm_measure: str | None = None
     lookahead: float = 0.1
     lookahead_dt: float = 0.01
 
     def __post_init__(self):
-        _checks.positive_float("trajectory_segment", self.segment)
-        _checks.steps_from_seconds("plan_window", _checks.positive_float("plan_window", self.window), self.segment)
+        _checks.steps_from_seconds("plan_window", _checks.positive_float("plan_window", self.window),
+                                   _checks.positive_float("trajectory_segment", self.segment))
         _checks.step_count("trajectory_substeps", self.substeps, 1)
         _checks.choice("trajectory_warm", self.warm, TRAJECTORY_WARM_STARTS)
         _checks.step_count("trajectory_iterations", self.iterations, 0)
@@ -512,10 +516,13 @@ class Trajectory(Rule):
         if self.track_every > 0:
             _checks.steps_from_seconds("track_every", self.track_every, self.segment)
         _checks.step_count("track_iterations", self.track_iterations, 1)
-        self._warm_rule()
+        if self.warm_measure is not None:
+            _checks.choice("trajectory_warm_measure", self.warm_measure, MEASURES)
+        self.warm_rule(1)
 
-    def _warm_rule(self) -> Greedy:
-        return Parabola(lookahead=self.lookahead, lookahead_dt=self.lookahead_dt)
+    def warm_rule(self, action_dim: int) -> Greedy:
+        """The greedy rule of the warm start: parabola for a 1-D action, else grid."""
+        return (Parabola if action_dim == 1 else Grid)(lookahead=self.lookahead, lookahead_dt=self.lookahead_dt)
 
     def decision_step(self) -> float:
         return self.segment
@@ -537,12 +544,9 @@ class Trajectory(Rule):
         """A fresh `tracking.Tracker` for one episode on the model `system`: `policy(x, key) ->
         (action, score)`, called once per segment, stateful (`policy.reset(seed)` first)."""
         self.check(system)
-        warm_rule = self._warm_rule() if system.action_dim == 1 else Grid(lookahead=self.lookahead,
-                                                                         lookahead_dt=self.lookahead_dt)
-        warm_policy = None if self.warm != "greedy" else reused(("policy", system, score, warm_rule),
-                                                                 lambda: warm_rule.policy(system, score))
-        every = 0 if self.track_every == 0 else _checks.steps_from_seconds("track_every", self.track_every,
-                                                                          self.segment)
+        warm_policy = None if self.warm != "greedy" else greedy_warm_policy(
+            self.warm_rule(system.action_dim), system, score, self.warm_measure)
+        every = self.track_every and _checks.steps_from_seconds("track_every", self.track_every, self.segment)
         return Tracker(system, score, segments=_checks.steps_from_seconds("plan_window", self.window, self.segment),
                        segment_s=self.segment, substeps=self.substeps, bound=require_bound(system), warm=self.warm,
                        warm_policy=warm_policy, warm_dt=self.lookahead_dt, warm_substeps=10,
@@ -555,13 +559,14 @@ RULES_BY_NAME: dict[str, type[Rule]] = {cls.name: cls for cls in (Grid, Parabola
 RULES = tuple(RULES_BY_NAME)
 
 
-def _flat_names(cls: type[Rule]) -> tuple[str, ...]:
+def flat_names(cls: type[Rule]) -> tuple[str, ...]:
+    """The flat setting names (`Controller.with_settings`) of a rule class, built-in or a user's."""
     back = {field: name for name, field in cls.flat.items()}
     return tuple(back.get(f.name, f.name) for f in dataclasses.fields(cls))
 
 
 #: The flat setting names (`Controller.with_settings`) of each rule.
-FLAT_NAMES: dict[str, tuple[str, ...]] = {name: _flat_names(cls) for name, cls in RULES_BY_NAME.items()}
+FLAT_NAMES: dict[str, tuple[str, ...]] = {name: flat_names(cls) for name, cls in RULES_BY_NAME.items()}
 
 
 def rule_class(name: str) -> type[Rule]:
@@ -581,7 +586,7 @@ def build_rule(current: Rule, name: str | None, flat: dict[str, Any]) -> Rule:
     from `flat` (flat names), the rest carried over from `current` where the new rule has them.
     A setting the resulting rule does not have is refused, naming the rules that have it."""
     cls = type(current) if name is None else rule_class(name)
-    own = _flat_names(cls)  # a user's own Rule subclass too
+    own = flat_names(cls)  # a user's own Rule subclass too
     for key in flat:
         if key not in own:
             owners = [n for n, names in FLAT_NAMES.items() if key in names]

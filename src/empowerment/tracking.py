@@ -36,12 +36,13 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from . import _checks, trajectory
+from . import _checks, _ipopt, trajectory
 from .discretize import discretize
+from .measure_spec import BoundMeasure
 from .progress import Progress
 from .systems import ControlSystem
 
-__all__ = ["TRACK_OPTIONS", "HostDecider", "Tracker", "greedy_rollout", "pumping_actions", "reused", "shifted_plan"]
+__all__ = ["TRACK_OPTIONS", "HostDecider", "Tracker", "greedy_rollout", "greedy_warm_policy", "pumping_actions", "reused", "shifted_plan"]
 
 #: IPOPT options of a tracking re-solve from a warm start: a small initial barrier parameter and
 #: bound push keep the warm start (bang-bang actions at ±b included) where it is.
@@ -136,6 +137,7 @@ class Tracker:
     def __init__(self, system: ControlSystem, score: Callable, *, segments: int, segment_s: float, substeps: int,
                  bound: float, warm: str, warm_policy: Callable | None, warm_dt: float, warm_substeps: int,
                  plan_iterations: int, track_every: int, track_iterations: int, progress: bool = False):
+        _ipopt.casadi()  # the plan extra, named before any work
         self.system, self.score = system, score
         self.problem = reused(("problem", system, score, segments, segment_s, substeps, bound),
                                lambda: trajectory.build(system, score, segments=segments, segment_s=segment_s,
@@ -237,6 +239,18 @@ def greedy_rollout(system: ControlSystem, policy: Callable, x0: np.ndarray, *, s
         if progress is not None:
             progress(k + 1, segments)
     return np.asarray(jax.device_get(states)), np.asarray(jax.device_get(actions))
+
+
+def greedy_warm_policy(rule, system: ControlSystem, score: Callable, measure: str | None = None) -> Callable:
+    """`rule.policy(system, score)` (a greedy rule), reused across episodes (`reused`); with
+    `measure`, the score's measure replaced by that one (the warm start may climb another
+    measure than the plan maximizes; `score` must then be a `BoundMeasure`)."""
+    if measure is not None:
+        if not isinstance(score, BoundMeasure):
+            raise _checks.EmpowermentError("trajectory_warm_measure needs the score as a MeasureSpec bound to the "
+                                           "system (MeasureSpec(...).bind(system)), to replace its measure")
+        score = score.spec.replace(measure=measure).bind(system)
+    return reused(("policy", system, score, rule), lambda: rule.policy(system, score))
 
 
 def _decide_and_step(system: ControlSystem, policy: Callable, decision_dt: float, substeps: int) -> Callable:

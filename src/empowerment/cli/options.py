@@ -91,8 +91,8 @@ CONTROLLER = (
     Option("process-noise", "process-noise intensity Q of the measure", values.number),
     Option("observation", "state indices the measure observes, e.g. 0,1 (default: the whole state)", values.indices),
     Option("lookahead", "Δt', how long a candidate is held before scoring [s] (greedy rules)", values.number),
-    Option("rule", "decision rule: the paper's greedy rules (grid, parabola, gradient) or the receding-"
-                   "horizon planner (plan, an extension)", choices=RULES),
+    Option("rule", "decision rule: the paper's greedy rules (grid, parabola, gradient), the receding-horizon "
+                   "planner (plan) or the whole-trajectory rule (trajectory; both extensions)", choices=RULES),
     Option("plan-horizon", "the planner's horizon K·τ [s] (rule plan; default 2)", values.number),
     Option("plan-segments", "K, the planner's action segments (rule plan; default 20; τ is the decision "
                             "step)", values.positive_int),
@@ -103,6 +103,8 @@ CONTROLLER = (
     Option("trajectory-warm", "the first plan's warm start (rule trajectory): greedy (the paper's rule rolled "
                               "out, default) or pumping (random ±b square waves from --seed)",
            choices=TRAJECTORY_WARM_STARTS),
+    Option("trajectory-warm-measure", "the measure the greedy warm start climbs (rule trajectory; default: the "
+                                      "controller's; the plan maximizes the controller's)", choices=MEASURES),
     Option("trajectory-iterations", "IPOPT iterations of the first plan (rule trajectory; default 300)",
            values.nonnegative_int),
     Option("track-every", "seconds between the re-solves from the measured state (rule trajectory; default "

@@ -65,14 +65,17 @@ CONTROL = Command(
     help="swing up a system with the empowerment-maximizing controller",
     description="Run one episode of the empowerment-maximizing controller from the task's start (hanging at rest) "
                 "and report when the system reaches upright. The rule is the paper's greedy one (eq. EmpOptAction; "
-                "--rule parabola) or, where the system's default says so (the double pendulum), the receding-"
-                "horizon planner (--rule plan, an extension: the measure summed along a plan, no reward).",
+                "--rule parabola), the receding-horizon planner (--rule plan, an extension: the measure summed "
+                "along a 2 s plan, no reward) or, the double pendulum's default, the whole-trajectory rule (--rule "
+                "trajectory, an extension: the measure summed along a 45 s window by IPOPT, re-solved from the "
+                "measured state, no reward; minutes per episode, needs empowerment[plan]).",
     examples=("empowerment control pendulum --json",
               "empowerment control pendulum --measure kicked-cef --duration 30 --seed 3",
               "empowerment control gym:Pendulum-v1 --json            (Gymnasium steps the pendulum)",
               "empowerment control mujoco:pendulum --out runs/mj     (MuJoCo's physics; or mujoco:path/to/model.xml)",
-              "empowerment control double-pendulum --x0 0.005,0,0,0 --duration 20   (the planner)",
-              "empowerment control double-pendulum --rule parabola   (the paper's greedy rule)",
+              "empowerment control double-pendulum --duration 60 --json   (swing-up and hold; about 8 min)",
+              "empowerment control double-pendulum --rule plan --x0 0.005,0,0,0 --duration 20   (the planner)",
+              "empowerment control double-pendulum --rule parabola   (the paper's greedy rule: Fig. 4's traversal)",
               "empowerment control cart-pole --measure empowerment --rule plan --plan-horizon 2 --plan-segments 20",
               "empowerment control --config examples/settings.toml --seed 1   (flags override the file)"),
     options=(
