@@ -134,7 +134,7 @@ def test_plan_decision_settings_are_checked():
         control.Controller().with_settings(rule="plan", decision_dt=0.01)
     with pytest.raises(EmpowermentError, match="plan_objective"):
         control.Plan(objective="mean")
-    with pytest.raises(EmpowermentError, match="keeps its plan"):
+    with pytest.raises(EmpowermentError, match="keeps a plan between decisions"):
         control.make_policy(emp.systems.pendulum(), control.Controller().with_settings(rule="plan"))
 
 

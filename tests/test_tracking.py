@@ -163,3 +163,11 @@ def test_without_the_plan_extra_the_cli_names_it_before_any_work(monkeypatch, ca
     code = cli.main(["control", "double-pendulum", "--duration", "1"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "pip install empowerment[plan]" in err[0]
+
+
+def test_the_stability_analysis_refuses_the_rule_and_names_the_planner():
+    from empowerment import stability
+
+    dp = emp.systems.double_pendulum()
+    with pytest.raises(EmpowermentError, match="--rule plan"):
+        stability.closed_loop_stability(dp, default_controller(dp))

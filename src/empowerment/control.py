@@ -99,9 +99,9 @@ def make_policy(system: ControlSystem, controller: Controller, score: Callable[[
 
 def _greedy(controller: Controller) -> Greedy:
     if not isinstance(controller.rule, Greedy):
-        raise EmpowermentError(f"rule={controller.rule.name!r} keeps its plan between decisions and runs in compiled "
-                               "episodes on a JAX model (a ControlSystem); use empowerment.control.run on the "
-                               "model, or make_decider")
+        raise EmpowermentError(f"rule={controller.rule.name!r} keeps a plan between decisions, so it is not a policy "
+                               "of the state alone: run it with empowerment.control.run on a JAX model (a "
+                               "ControlSystem); a simulator that steps itself takes rule='parabola' or 'grid'")
     return controller.rule
 
 

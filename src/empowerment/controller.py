@@ -224,7 +224,8 @@ class Episode(NamedTuple):
     """One episode: `times` (n+1,) [s], `states` (n+1, d_x), `actions` (n, d_a) applied over
     each decision step, `scores` (n,) the best candidate's expected measure [nats]
     (for "gradient", that of the final action; for "plan", the plan's objective $J$, the
-    measure summed over its segment ends)."""
+    measure summed over its segment ends; for "trajectory", the measure at the state the plan
+    reaches at the segment's end)."""
 
     times: jax.Array
     states: jax.Array

@@ -53,7 +53,7 @@ from ._checks import EmpowermentError
 from .controller import Controller, default_controller
 from .discretize import discretize
 from .planner import held_at_bound
-from .rules import Gradient, Grid, Parabola, Plan, Rule
+from .rules import Gradient, Grid, Parabola, Plan, Rule, Trajectory
 from .systems import ControlSystem, require_task
 
 __all__ = ["Stability", "closed_loop_stability", "feedback", "plant_step", "stability_sweep"]
@@ -150,6 +150,13 @@ def feedback(system: ControlSystem, controller: Controller, score: Callable[[jax
 def rule_feedback(rule: Rule, system: ControlSystem, score: Callable) -> tuple[Callable, Callable]:
     """`feedback` for one rule type (register a new rule with `@rule_feedback.register`)."""
     raise EmpowermentError(f"the stability analysis has no linearization of rule {rule.name!r}")
+
+
+@rule_feedback.register
+def _(rule: Trajectory, system, score):
+    raise EmpowermentError("rule 'trajectory' re-solves its plan with IPOPT iterations, which have no closed-form "
+                           "linearization; its hold is a rolling-window maximum of the summed measure: analyse the "
+                           "receding-horizon planner instead (--rule plan)")
 
 
 @rule_feedback.register
