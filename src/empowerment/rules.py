@@ -46,7 +46,7 @@ from .discretize import discretize
 from .measures import MEASURES
 from .planner import Planner, make_planner
 from .systems import BlackBoxSystem, ControlSystem, DiscreteBase
-from .tracking import HostDecider, Tracker, greedy_warm_policy
+from .tracking import TRAJECTORY_WARM_STARTS, HostDecider, Tracker, greedy_warm_policy
 
 __all__ = ["FLAT_NAMES", "PLAN_OBJECTIVES", "RULES", "TRAJECTORY_WARM_STARTS", "Gradient", "Greedy", "Grid",
            "Parabola", "Plan", "Rule", "Trajectory", "candidate_grid", "flat_names", "lookahead_draws",
@@ -454,9 +454,6 @@ class Plan(Rule):
         return planner.initial, (lambda x, key, plan: planner.decide(x, plan))
 
 
-TRAJECTORY_WARM_STARTS = ("greedy", "pumping")
-
-
 @dataclasses.dataclass(frozen=True)
 class Trajectory(Rule):
     r"""The whole-trajectory maximizer as a decision rule (an extension, not the paper's rule;
@@ -560,7 +557,9 @@ RULES = tuple(RULES_BY_NAME)
 
 
 def flat_names(cls: type[Rule]) -> tuple[str, ...]:
-    """The flat setting names (`Controller.with_settings`) of a rule class, built-in or a user's."""
+    """The flat setting names of `cls`, any `Rule` subclass (**Arguments:** `cls`).
+
+    **Returns:** one name per field, as `Controller.with_settings` takes them (`cls.flat`)."""
     back = {field: name for name, field in cls.flat.items()}
     return tuple(back.get(f.name, f.name) for f in dataclasses.fields(cls))
 

@@ -42,7 +42,10 @@ from .measure_spec import BoundMeasure
 from .progress import Progress
 from .systems import ControlSystem
 
-__all__ = ["TRACK_OPTIONS", "HostDecider", "Tracker", "greedy_rollout", "greedy_warm_policy", "pumping_actions", "reused", "shifted_plan"]
+__all__ = ["TRACK_OPTIONS", "TRAJECTORY_WARM_STARTS", "HostDecider", "Tracker", "greedy_rollout", "greedy_warm_policy", "pumping_actions", "reused", "shifted_plan"]
+
+#: The first plan's warm starts: the greedy rule rolled out on the model, or random pumping.
+TRAJECTORY_WARM_STARTS = ("greedy", "pumping")
 
 #: IPOPT options of a tracking re-solve from a warm start: a small initial barrier parameter and
 #: bound push keep the warm start (bang-bang actions at ±b included) where it is.
