@@ -15,8 +15,8 @@ import pytest
 
 import empowerment as emp
 from empowerment import catch, control, tracking
-from empowerment.controller import Controller, SimulatedPlant, default_controller
 from empowerment._checks import EmpowermentError
+from empowerment.controller import Controller, SimulatedPlant, default_controller
 from empowerment.rules import Trajectory
 
 TARGET = 0.5
@@ -171,3 +171,21 @@ def test_the_stability_analysis_refuses_the_rule_and_names_the_planner():
     dp = emp.systems.double_pendulum()
     with pytest.raises(EmpowermentError, match="--rule plan"):
         stability.closed_loop_stability(dp, default_controller(dp))
+
+
+def test_the_warm_start_can_climb_another_measure_and_refuses_a_plain_score():
+    # trajectory_warm_measure replaces only the warm start's measure: the greedy policy is built
+    # on controlled Lyapunov while the plan keeps the controller's empowerment.
+    system = emp.systems.pendulum()
+    ctl = default_controller(system, rule="trajectory", plan_window=1.0, trajectory_warm_measure="controlled-lyapunov")
+    score = ctl.measure.bind(system)
+    tracker = ctl.rule.host_policy(system, score)
+    x = jnp.array([0.4, 0.2])
+    own = ctl.rule.replace(warm_measure=None).host_policy(system, score)
+    cl = ctl.measure.replace(measure="controlled-lyapunov").bind(system)
+    a_warm, s_warm = tracker.warm_policy(x, None)
+    assert tracker.problem is own.problem  # the plan's objective is the controller's measure
+    np.testing.assert_allclose(float(s_warm), float(ctl.rule.warm_rule(1).policy(system, cl)(x, None)[1]), rtol=1e-12)
+    assert float(s_warm) != pytest.approx(float(own.warm_policy(x, None)[1]), rel=1e-3)
+    with pytest.raises(EmpowermentError, match="trajectory_warm_measure needs"):
+        ctl.rule.host_policy(system, lambda x: -jnp.sum(x ** 2))
