@@ -263,17 +263,20 @@ def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note, fresh: 
             raise EmpowermentError("a landscape in several processes needs a store (store_path) to write to")
         store = landscape_store.InMemoryStore(template, name, plan.rows)
     else:
-        store = landscape_store.LandscapeStore(store_path, name, template[name].dims, plan.grid, plan.rows)
-        if process == 0 and (fresh or store.key() != plan.key):
-            if store.path.exists() and not fresh:
-                say(f"{store.path} was made by another run (other settings, inputs or library version) or is "
-                    "damaged; starting afresh")
-            store.create(template, plan.key)
+        store = landscape_store.LandscapeStore(store_path, name, template[name].dims, plan.grid, plan.rows, plan.key)
+        if process == 0:
+            why = None if fresh else store.unusable(template, plan.key)
+            if fresh or why is not None:
+                if not fresh and store.path.exists():
+                    say(f"{store.path} {why}; starting afresh")
+                store.create(template, plan.key)
         distributed.barrier("landscape-store-ready")
-    todo = store.todo()
+    todo, damaged = store.audit()
     distributed.barrier("landscape-todo-read")  # nobody writes before everyone has read what is done
     blocks = store.blocks
     total = plan.total
+    if damaged and process == 0:
+        say(_damage_note(store_path, damaged, len(blocks)))
     resumed_chunks = len(blocks) - len(todo)
     done_states = total - sum(store.block_states(i) for i in todo)
     if resumed_chunks and process == 0:
@@ -311,6 +314,12 @@ def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note, fresh: 
     ds = store.dataset()
     ds.attrs.update({"wall_s": wall, "chunks": len(blocks), "resumed_chunks": resumed_chunks})
     return ds, store
+
+
+def _damage_note(store_path, damaged, n_blocks: int) -> str:
+    """The one note on the blocks of a store that failed their check and are computed again."""
+    reasons = ", ".join(f"{n} {landscape_store.DAMAGE[why]}" for why, n in sorted(damaged.items()))
+    return f"recomputing {sum(damaged.values())} of {n_blocks} blocks of {store_path}: {reasons}"
 
 
 def field_name(ds) -> str:

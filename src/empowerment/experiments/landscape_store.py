@@ -6,16 +6,29 @@ attributes. It is cut into **blocks**: runs of whole rows along the first grid a
 `block_rows` at a time, which are also the zarr chunks. So a block is one region write of whole
 chunks, and processes that write different blocks never touch the same file.
 
-Not yet computed values are the store's fill value, NaN; a block is **done** when it reads back
-entirely finite (landscapes refuse non-finite values before they are written, and a chunk file
-cut short by a kill fails to read and counts as not done). Resume therefore needs no other
-record, works with any number of processes, and reads one block at a time: memory stays
-bounded by a block whatever the grid.
+**What a resume trusts.** Not yet computed values are the store's fill value, NaN. A store is
+resumed from only when its metadata is exactly what this run would write (`metadata_problem`:
+every node's zarr metadata — dtype, shape, chunks, fill value, codecs, dimension names and
+attributes such as `_FillValue`, `units`, `scale_factor` — the same, and the coordinates'
+values the same bit for bit; only the time-stamped `history` attribute may differ), and the
+run key in its attributes is this run's. A block is then **done** when it reads back, is
+entirely finite, and its digest file `NAME/.blocks/I.sha256` holds `block_digest(run key, I,
+values)`: SHA-256 over the run key, the block's index and its values' dtype, shape and bytes,
+written (atomically) after the block's data, one file per block, so processes writing
+different blocks never share one. A block from another run, another place in the grid or cut
+short by a kill fails that and is computed again (`audit` says why). This is integrity, not
+authentication: someone who knows the run key can forge a digest.
+
+Resume therefore needs no other record, works with any number of processes, and reads one
+block at a time: memory stays bounded by a block whatever the grid.
 """
 
 from __future__ import annotations
 
+import collections
 import contextlib
+import hashlib
+import json
 import math
 import shutil
 from pathlib import Path
@@ -26,6 +39,14 @@ import numpy as np
 from .. import outputs
 
 KEY_ATTR = "empowerment_run_key"
+#: The folder, inside the variable's, of the blocks' digest files (`I.sha256` for block I).
+DIGESTS = ".blocks"
+#: Group attributes that differ between runs of the same computation (not what was computed).
+VOLATILE_ATTRS = ("history",)
+#: Why a block that holds something is computed again, as the resume's note says it.
+DAMAGE = {"unreadable": "unreadable", "no digest": "without a digest",
+          "wrong digest": "whose digest does not match (another run's or another block's values)",
+          "not finite": "with non-finite values"}
 
 
 @contextlib.contextmanager
@@ -43,15 +64,50 @@ def block_rows(grid: Sequence[int], block_states: int) -> int:
     return max(1, min(int(grid[0]), block_states // per_row))
 
 
+def block_digest(key: str, i: int, values: np.ndarray) -> str:
+    """SHA-256 (hex) of block `i` of the run `key`: over a version tag, the key, the index and
+    the values' dtype and shape, each length-prefixed (so no two inputs run together), then
+    the values' bytes (little-endian float64, C order)."""
+    a = np.ascontiguousarray(values, dtype="<f8")
+    h = hashlib.sha256()
+    for part in (b"empowerment landscape block 1", key.encode("utf-8", "surrogateescape"), str(int(i)).encode(),
+                 f"{a.dtype.str}{a.shape}".encode()):
+        h.update(len(part).to_bytes(8, "little"))
+        h.update(part)
+    h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _canonical(obj):
+    """Zarr metadata as plain JSON values (tuples as lists, NaN as zarr spells it)."""
+    return json.loads(json.dumps(obj, sort_keys=True, default=str))
+
+
+def _first_difference(node: str, got: dict, want: dict) -> str | None:
+    """The first field (or attribute) of zarr node `node` whose value differs, in words."""
+    for field in sorted(set(got) | set(want)):
+        g, w = got.get(field), want.get(field)
+        if field == "attributes" and isinstance(g, dict) and isinstance(w, dict):
+            for attr in sorted(set(g) | set(w)):
+                if g.get(attr) != w.get(attr):
+                    return (f"{node}'s attribute {attr} is {json.dumps(g.get(attr))}, this run writes "
+                            f"{json.dumps(w.get(attr))}")
+        elif g != w:
+            return f"{node}'s {field} is {json.dumps(g)}, this run writes {json.dumps(w)}"
+    return None
+
+
 class LandscapeStore:
     """A landscape's zarr store (see the module docstring).
 
     `path` the store's folder; `name` the variable; `dims`, `grid` its dimensions and sizes;
-    `rows` the block height along `dims[0]`."""
+    `rows` the block height along `dims[0]`; `key` the run's key, which the blocks' digests
+    prove (None: the key the store was made for, read from it)."""
 
-    def __init__(self, path, name: str, dims: Sequence[str], grid: Sequence[int], rows: int):
+    def __init__(self, path, name: str, dims: Sequence[str], grid: Sequence[int], rows: int, key: str | None = None):
         self.path, self.name = (None if path is None else Path(path)), name
         self.dims, self.grid, self.rows = tuple(dims), tuple(int(n) for n in grid), int(rows)
+        self.run_key = key
         self._array = None
 
     # ------------------------------------------------------------------ layout
@@ -68,6 +124,9 @@ class LandscapeStore:
 
     # ------------------------------------------------------------------ create / open
 
+    def _encoding(self) -> dict:
+        return {self.name: {"chunks": (self.rows, *self.grid[1:]), "fill_value": np.nan}}
+
     def create(self, template, key: str) -> None:
         """Write the empty store (coordinates, attributes, no chunk files) from `template`: an
         xarray Dataset whose variable `name` may be a zero-stride broadcast of NaN."""
@@ -76,11 +135,10 @@ class LandscapeStore:
         with _writing(self.path):
             if self.path.is_dir():
                 shutil.rmtree(self.path)
-            elif self.path.exists():
+            elif self.path.exists() or self.path.is_symlink():
                 self.path.unlink()
-            ds.to_zarr(self.path, mode="w", consolidated=False,
-                       encoding={self.name: {"chunks": (self.rows, *self.grid[1:]), "fill_value": np.nan}})
-        self._array = None
+            ds.to_zarr(self.path, mode="w", consolidated=False, encoding=self._encoding())
+        self.run_key, self._array = key, None
 
     def key(self) -> str | None:
         """The run key the store was made for, None if there is no readable store."""
@@ -94,6 +152,53 @@ class LandscapeStore:
             return None
         return group.attrs.get(KEY_ATTR)
 
+    def _nodes(self, group) -> dict[str, dict]:
+        """Every node of a zarr group ("/" the group itself) as its metadata in plain JSON, less
+        the `VOLATILE_ATTRS`; every array but the variable with the sha256 of its values."""
+        docs = {"/": _canonical(group.metadata.to_dict())}
+        for attr in VOLATILE_ATTRS:
+            docs["/"].get("attributes", {}).pop(attr, None)
+        for name, node in group.members(max_depth=None):
+            docs[name] = _canonical(node.metadata.to_dict())
+            if name != self.name and hasattr(node, "dtype"):
+                docs[name]["values_sha256"] = hashlib.sha256(np.ascontiguousarray(node[...]).tobytes()).hexdigest()
+        return docs
+
+    def metadata_problem(self, template, key: str) -> str | None:
+        """None when the store's metadata is exactly what `create(template, key)` writes (see
+        `_nodes`), else the first difference in words. An unreadable store is a difference."""
+        zarr = outputs.require("zarr")
+        reference = template.copy()
+        reference.attrs[KEY_ATTR] = key
+        memory = zarr.storage.MemoryStore()
+        reference.to_zarr(memory, mode="w", consolidated=False, encoding=self._encoding())
+        want = self._nodes(zarr.open_group(memory, mode="r"))
+        try:
+            got = self._nodes(zarr.open_group(self.path, mode="r"))
+        except Exception as exc:  # noqa: BLE001 - missing, foreign or damaged metadata or coordinates
+            return f"is not a readable zarr store ({type(exc).__name__})"
+        for node in sorted(set(got) | set(want)):
+            if node not in want:
+                return f"holds {node}, which this run does not write"
+            if node not in got:
+                return f"lacks {node}"
+            diff = _first_difference(node, got[node], want[node])
+            if diff:
+                return f"has metadata this run would not write ({diff})"
+        return None
+
+    def unusable(self, template, key: str) -> str | None:
+        """Why this run may not resume from the store (as the rest of a sentence naming it), or
+        None: a missing or unreadable store, another run's key, metadata this run would not write."""
+        if not self.path.exists():
+            return "does not exist"
+        stored = self.key()
+        if stored is None:
+            return "is not a readable landscape store of this grid (damaged, or made for another grid)"
+        if stored != key:
+            return "was made by another run (other settings, inputs or library version)"
+        return self.metadata_problem(template, key)
+
     def _values(self):
         if self._array is None:
             zarr = outputs.require("zarr")
@@ -101,6 +206,15 @@ class LandscapeStore:
         return self._array
 
     # ------------------------------------------------------------------ blocks
+
+    def _digest_path(self, i: int) -> Path:
+        return self.path / self.name / DIGESTS / f"{int(i)}.sha256"
+
+    def _proving_key(self) -> str:
+        key = self.run_key if self.run_key is not None else self.key()
+        if key is None:
+            raise outputs.OutputWriteError(self.path, "no run key to prove its blocks with (not a landscape store)")
+        return key
 
     def read_block(self, i: int) -> np.ndarray | None:
         """Block `i`'s values, None if its chunk cannot be read (cut short by a kill)."""
@@ -110,21 +224,54 @@ class LandscapeStore:
         except Exception:
             return None
 
+    def block_problem(self, i: int) -> str | None:
+        """None when block `i` is done (module docstring), else why it is computed: "empty"
+        (never written: all fill value, no digest), or a key of `DAMAGE`."""
+        values = self.read_block(i)
+        try:
+            stored = self._digest_path(i).read_text(encoding="ascii").strip()
+        except (OSError, UnicodeDecodeError):
+            stored = None
+        if values is None:  # a chunk file that exists but does not decode (a missing one reads as fill)
+            return "unreadable"
+        if stored is None:
+            return "empty" if np.isnan(values).all() else "no digest"
+        if stored != block_digest(self._proving_key(), i, values):
+            return "wrong digest"
+        return None if np.isfinite(values).all() else "not finite"
+
     def done(self, i: int) -> bool:
-        block = self.read_block(i)
-        return block is not None and bool(np.isfinite(block).all())
+        return self.block_problem(i) is None
+
+    def audit(self) -> tuple[list[int], collections.Counter]:
+        """(the blocks not done, in order; how many of them are damaged, by `DAMAGE` key),
+        reading the store one block at a time."""
+        todo, damaged = [], collections.Counter()
+        for i in range(len(self.blocks)):
+            problem = self.block_problem(i)
+            if problem is not None:
+                todo.append(i)
+                if problem != "empty":
+                    damaged[problem] += 1
+        return todo, damaged
 
     def todo(self) -> list[int]:
         """The blocks not done, in order (reads the store one block at a time)."""
-        return [i for i in range(len(self.blocks)) if not self.done(i)]
+        return self.audit()[0]
 
     def write_block(self, i: int, values: np.ndarray) -> None:
-        """Write block `i` (its states' values in C order of the grid) as whole zarr chunks;
-        a refused write raises `outputs.OutputWriteError` naming the store and the reason."""
+        """Write block `i` (its states' values in C order of the grid) as whole zarr chunks,
+        then its digest file; a refused write raises `outputs.OutputWriteError` naming the
+        store and the reason. The old digest goes first: a kill in between leaves a block
+        without one, which a resume computes again."""
         r0, r1 = self.blocks[i]
         block = np.asarray(values, dtype=float).reshape((r1 - r0, *self.grid[1:]))
+        digest = self._digest_path(i)
+        key = self._proving_key()
         with _writing(self.path):
+            digest.unlink(missing_ok=True)
             self._values()[r0:r1] = block
+        outputs.write_text(digest, block_digest(key, i, block) + "\n")
 
     def iter_blocks(self) -> Iterator[tuple[int, np.ndarray]]:
         for i in range(len(self.blocks)):
@@ -180,6 +327,14 @@ class InMemoryStore(LandscapeStore):
         store = cls(ds, name, ds[name].shape[0])
         store._array = np.asarray(ds[name].values, dtype=float)
         return store
+
+    def block_problem(self, i: int) -> str | None:
+        """None when block `i` is all finite (written), else "empty"."""
+        return None if np.isfinite(self.read_block(i)).all() else "empty"
+
+    def write_block(self, i: int, values: np.ndarray) -> None:
+        r0, r1 = self.blocks[i]
+        self._array[r0:r1] = np.asarray(values, dtype=float).reshape((r1 - r0, *self.grid[1:]))
 
     def dataset(self):
         ds = self._template.copy()
