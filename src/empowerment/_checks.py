@@ -72,6 +72,35 @@ def nonnegative_scalar(name: str, value):
     return nonnegative_float(name, value)
 
 
+def finite_array(name: str, value) -> None:
+    """Refuse a concrete array `value` (parameter `name`) with a NaN or ±inf entry. A tracer
+    (inside jit/vmap/grad) is let through unchecked: there a non-finite entry propagates."""
+    if not is_concrete(value):
+        return
+    arr = np.asarray(value)
+    if not np.all(np.isfinite(arr)):
+        bad = arr[~np.isfinite(arr)].ravel()[0]
+        raise EmpowermentError(f"{name} must be finite, got {bad} among its {arr.size} entries")
+
+
+#: Relative tolerance of a gain "≥ 0": eigenvalues of a PSD matrix from `eigvalsh` may come out
+#: negative by rounding, about n·ε·max|g| (1e-13 for n ~ 500); one below -GAIN_RTOL·max|g| is no
+#: rounding of zero but a wrong gain.
+GAIN_RTOL = 1e-9
+
+
+def nonnegative_gains(name: str, value) -> None:
+    """Refuse concrete channel gains `value` (parameter `name`) that are non-finite or negative
+    beyond rounding (`GAIN_RTOL` of the largest |g|). A tracer is let through unchecked."""
+    if not is_concrete(value):
+        return
+    finite_array(name, value)
+    arr = np.asarray(value, dtype=float)
+    if arr.size and arr.min() < -GAIN_RTOL * np.max(np.abs(arr)):
+        raise EmpowermentError(f"{name} must be >= 0 (channel gains, signal-to-noise per unit power), got "
+                               f"{arr.min():.6g}")
+
+
 def step_count(name: str, value, minimum: int = 0) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise EmpowermentError(f"{name} must be an integer number of steps, got {value!r}")

@@ -24,6 +24,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from . import _symeig
+from . import _checks
 from ._checks import EmpowermentError
 
 LN2 = float(np.log(2.0))
@@ -77,6 +78,14 @@ def water_filling(gains: ArrayLike, power: ArrayLike) -> WaterFilling:
     **Returns:** a `WaterFilling`: the capacity $C$ [nats], the powers $\sigma_i$ in the order of
     `gains` (summing to P), the water level $\nu$ and the number of active channels.
 
+    **Refused** (`EmpowermentError` naming the argument) on concrete input: a gain that is not
+    finite or is negative beyond rounding (below $-10^{-9}\max|\rho|$; `_checks.GAIN_RTOL`:
+    the rounding of an `eigvalsh` zero, which is treated as 0), and a power that is not a
+    finite number ≥ 0. Under `jit`/`vmap`/`grad` (tracers) nothing is checked, at no cost to
+    the compiled program: a NaN or ±inf gain makes the capacity NaN (never a plausible
+    number), a negative gain counts as 0 (never active), and a negative or NaN power gives
+    meaningless powers.
+
     **Example:**
 
         wf = emp.water_filling(jnp.array([4.0, 0.25]), 1.0)
@@ -84,6 +93,8 @@ def water_filling(gains: ArrayLike, power: ArrayLike) -> WaterFilling:
         wf.powers        # [1.0, 0.0]
         wf.capacity      # ½ ln(1 + 4·1) ≈ 0.805 nats
     """
+    _checks.nonnegative_gains("gains", gains)
+    power = _checks.nonnegative_scalar("power", power)
     gains = jnp.asarray(gains)
     if gains.ndim != 1:
         raise EmpowermentError(f"gains must be 1-D, got shape {gains.shape}")
@@ -134,7 +145,8 @@ def capacity_from_gains(gains: ArrayLike, power: ArrayLike, units: str = "nats")
     - `power`: the total power budget P ≥ 0.
     - `units`: "nats" (default) or "bits".
 
-    **Returns:** the capacity (a scalar) in `units`.
+    **Returns:** the capacity (a scalar) in `units`. Refused as in `water_filling` (concrete
+    input only; under `jit` a NaN or ±inf gain gives NaN).
 
     **Example:**
 
@@ -154,11 +166,21 @@ def whitened_gains(F: ArrayLike, noise_cov: ArrayLike) -> jax.Array:
 
     **Returns:** the min(n_out, n_in) gains (eigenvalues of $F^\top N^{-1}F$), largest first.
 
+    **Refused** (`EmpowermentError` naming the argument) on concrete input: `F` with a NaN or
+    ±inf entry, and `noise_cov` that is not a finite symmetric positive-definite matrix of shape
+    (n_out, n_out) (`_checks.covariance`). Under `jit`/`vmap`/`grad` (tracers) nothing is
+    checked: a non-finite `F` gives NaN gains, and a `noise_cov` that is not positive definite
+    a NaN Cholesky factor, so NaN gains.
+
     **Example:**
 
         F = jnp.array([[2.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
         emp.whitened_gains(F, 0.5 * jnp.eye(3))     # [8.0, 2.0]: s_i² / 0.5
     """
+    _checks.finite_array("F", F)
+    if _checks.is_concrete(noise_cov) and np.ndim(F) == 2:
+        _checks.covariance("noise_cov", noise_cov, np.shape(F)[0], allow_zero=False,
+                           scalar_meaning="noise variance")
     L = jnp.linalg.cholesky(noise_cov)
     Fw = jax.scipy.linalg.solve_triangular(L, F, lower=True)
     s = jnp.linalg.svd(Fw, compute_uv=False)

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import EmpowermentError, step_count
+from ._checks import EmpowermentError, finite_array, step_count
 from . import sharding
 from .devices import devices_for
 
@@ -36,6 +36,11 @@ def state_grid(axes: Mapping[int, ArrayLike], base_state: ArrayLike) -> np.ndarr
     **Returns:** a NumPy array of shape (len(axes[i0]), len(axes[i1]), ..., d_x), in the order
     the axes are given (`indexing="ij"`).
 
+    **Refused** (`EmpowermentError` naming the argument): a `base_state` that is not 1-D or has
+    a NaN or ±inf entry, an axis that is not a state index, and axis values that are not 1-D
+    or not finite. The grid is built with NumPy on the host, so the inputs are always concrete
+    (a tracer cannot be turned into a NumPy grid and raises JAX's own error).
+
     **Example:**
 
         grid = emp.state_grid({0: np.linspace(-np.pi, np.pi, 5), 1: np.linspace(-2, 2, 3)},
@@ -49,7 +54,12 @@ def state_grid(axes: Mapping[int, ArrayLike], base_state: ArrayLike) -> np.ndarr
     for i in dims:
         if not 0 <= i < base.size:
             raise EmpowermentError(f"grid axis {i} is not a state index in [0, {base.size})")
+    finite_array("base_state", base)
     values = [np.asarray(axes[i], dtype=float) for i in dims]
+    for i, v in zip(dims, values):
+        if v.ndim != 1:
+            raise EmpowermentError(f"axes[{i}] must be 1-D values, got shape {v.shape}")
+        finite_array(f"axes[{i}]", v)
     mesh = np.meshgrid(*values, indexing="ij")
     out = np.broadcast_to(base, mesh[0].shape + (base.size,)).copy()
     for i, m in zip(dims, mesh):
