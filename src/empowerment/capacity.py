@@ -23,8 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from . import _symeig
-from . import _checks
+from . import _checks, _symeig
 from ._checks import EmpowermentError
 
 LN2 = float(np.log(2.0))
