@@ -26,7 +26,10 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import functools
 import importlib.util
+import sys
+import sysconfig
 from pathlib import Path
 from typing import Any, Callable
 
@@ -91,9 +94,57 @@ class Builtin(SystemSource):
         return systems.get(self.name)
 
 
+#: The files of the user's code that each `PythonFile` imported when last loaded, by the
+#: resolved path of its file: the file itself first, then every other module it loaded that is
+#: neither this library, the standard library nor an installed package.
+_IMPORTED: dict[Path, tuple[Path, ...]] = {}
+
+
+def _installed_roots() -> tuple[Path, ...]:
+    """The folders of the standard library and of installed packages (this interpreter's
+    `sysconfig` paths, and any folder of `sys.path` named site-packages or dist-packages)."""
+    roots = {sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")}
+    roots |= {p for p in sys.path if Path(p).name in ("site-packages", "dist-packages")}
+    return tuple(Path(r).resolve() for r in roots if r)
+
+
+def _user_code(modules) -> list[Path]:
+    """The source files of `modules` that are the user's code: not this library, not the
+    standard library, not an installed package (sorted, resolved)."""
+    excluded = (*_installed_roots(), Path(__file__).resolve().parent)
+    files = set()
+    for module in modules:
+        origin = getattr(module, "__file__", None)
+        if not origin:
+            continue
+        path = Path(origin).resolve()
+        if path.is_file() and not any(root == path or root in path.parents for root in excluded):
+            files.add(path)
+    return sorted(files)
+
+
+def _user_failure(what: str, exc: BaseException) -> EmpowermentError:
+    """The one-line error for the user's code failing while `what` (importing the file,
+    calling the function): an exception, or `sys.exit` / `GeneratorExit`, which must not end
+    the command silently or with a traceback."""
+    if isinstance(exc, SystemExit):
+        return EmpowermentError(f"{what} called sys.exit({exc.code!r}); a SYSTEM file must define the system, "
+                                "not end the program")
+    return EmpowermentError(f"{what} raised {type(exc).__name__}" + (f": {exc}" if str(exc) else ""))
+
+
 @dataclasses.dataclass(frozen=True)
 class PythonFile(SystemSource):
     """An object of a Python file: a system, or a function of no arguments returning one.
+
+    The file is imported as `python file.py` runs it: its folder first on `sys.path`, so it can
+    import the modules beside it. Each load imports it, and the user's modules it imported,
+    afresh; `input_files` then names every file of the user's code the import loaded (not this
+    library, the standard library or installed packages), so an edit to any of them changes a
+    resumable run's key.
+
+    A black box's `step` and `jacobians` from such a file are wrapped so that an exception in
+    them is one `EmpowermentError` naming the function (the user's code, not a failure of ours).
 
     **Arguments:**
 
@@ -108,7 +159,7 @@ class PythonFile(SystemSource):
 
     @property
     def input_files(self) -> list[Path]:
-        return [Path(self.path)]
+        return list(_IMPORTED.get(_resolved(self.path), (Path(self.path),)))
 
     def relative_to(self, folder) -> SystemSource:
         if Path(self.path).is_absolute():
@@ -117,20 +168,39 @@ class PythonFile(SystemSource):
 
     def load(self, note: Note | None = None):
         file = Path(self.path)
-        if not file.is_file():
-            raise EmpowermentError(f"SYSTEM file not found: {self.path}")
+        if not _is_file(file, "SYSTEM file"):
+            raise EmpowermentError(f"SYSTEM file not found: {_shown(self.path)}")
         # A SYSTEM file is Python code and runs with the user's rights: say which file, always.
         if note is not None:
             note(f"running the code of {file.resolve()} to load {self.name!r}")
+        module = self._import(file.resolve())
+        if not hasattr(module, self.name):
+            raise EmpowermentError(f"{self.path} has no object named {self.name!r}")
+        return self._system(getattr(module, self.name))
+
+    def _import(self, file: Path):
+        """Run `file` as a module, as `python file` would (its folder first on `sys.path`),
+        recording the user's files it loaded in `_IMPORTED`."""
+        folder = str(file.parent)
+        for stale in _IMPORTED.pop(file, ())[1:]:  # the user's modules of an earlier load: afresh
+            for name, module in list(sys.modules.items()):
+                if getattr(module, "__file__", None) and Path(module.__file__).resolve() == stale:
+                    del sys.modules[name]
+        if folder in sys.path:
+            sys.path.remove(folder)
+        sys.path.insert(0, folder)
+        before = set(sys.modules)
         module_spec = importlib.util.spec_from_file_location(file.stem, file)
         module = importlib.util.module_from_spec(module_spec)
         try:
             module_spec.loader.exec_module(module)
-        except Exception as exc:  # the user's file failed to import
-            raise EmpowermentError(f"could not import {self.path}: {type(exc).__name__}: {exc}") from None
-        if not hasattr(module, self.name):
-            raise EmpowermentError(f"{self.path} has no object named {self.name!r}")
-        return self._system(getattr(module, self.name))
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # the user's file failed to import (or called sys.exit)
+            raise _user_failure(f"importing {self.path}", exc) from None
+        loaded = _user_code(sys.modules[name] for name in set(sys.modules) - before)
+        _IMPORTED[file] = (file, *(p for p in loaded if p != file))
+        return module
 
     def _system(self, obj):
         if callable(obj) and not isinstance(obj, SYSTEM_KINDS):
@@ -139,12 +209,63 @@ class PythonFile(SystemSource):
             except TypeError as exc:
                 raise EmpowermentError(f"{self}: {self.name}() must take no arguments and return a system "
                                        f"({exc})") from None
-            except Exception as exc:  # the user's function failed
-                raise EmpowermentError(f"{self}: calling {self.name}() raised {type(exc).__name__}: {exc}") from None
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:  # the user's function failed
+                raise _user_failure(f"{self}: calling {self.name}()", exc) from None
         if not isinstance(obj, SYSTEM_KINDS):
             raise EmpowermentError(f"{self} is a {type(obj).__name__}, not a ControlSystem, DiscreteSystem or "
                                    "BlackBoxSystem")
+        if isinstance(obj, systems.BlackBoxSystem):
+            obj = _guarded_black_box(obj, str(self))
         return obj
+
+
+def _guarded(fn: Callable, what: str) -> Callable:
+    """`fn` with any exception it raises turned into one `EmpowermentError` naming `what`
+    (`functools.wraps`: the run key still finds `fn`'s own source file)."""
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except EmpowermentError:
+            raise
+        except Exception as exc:
+            raise _user_failure(what, exc) from None
+    return call
+
+
+def _guarded_black_box(box, source: str):
+    """`box` with its `step` and `jacobians` guarded (`_guarded`), once."""
+    if getattr(box.step, "_empowerment_guarded", False):
+        return box
+    step = _guarded(box.step, f"{source}: the black box's step(x, a)")
+    step._empowerment_guarded = True
+    jac = None if box.jacobians is None else _guarded(box.jacobians, f"{source}: the black box's jacobians(x, a)")
+    return dataclasses.replace(box, step=step, jacobians=jac)
+
+
+def _resolved(path: str) -> Path:
+    try:
+        return Path(path).resolve()
+    except OSError:
+        return Path(path)
+
+
+def _shown(text: str, limit: int = 120) -> str:
+    """A path for a one-line message: itself, or its first and last characters when long."""
+    text = str(text)
+    return repr(text) if len(text) <= limit else repr(f"{text[:limit // 2]}...{text[-limit // 2:]}") + \
+        f" ({len(text)} characters)"
+
+
+def _is_file(path: Path, what: str) -> bool:
+    """Whether `path` is a file; a path the system cannot even look up (too long, ...) is one
+    `EmpowermentError` naming `what`."""
+    try:
+        return path.is_file()
+    except OSError as exc:
+        raise EmpowermentError(f"{what} {_shown(str(path))}: {exc.strerror or exc}") from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,7 +311,7 @@ class Mujoco(SystemSource):
     @property
     def input_files(self) -> list[Path]:
         path = Path(self.model)
-        return [path] if path.suffix in (".xml", ".mjb") and path.is_file() else []
+        return [path] if path.suffix in (".xml", ".mjb") and _is_file(path, "MuJoCo model file") else []
 
     def load(self, note: Note | None = None):
         from .adapters import mujoco

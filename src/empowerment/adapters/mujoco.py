@@ -58,6 +58,7 @@ when a function here is called.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -67,7 +68,14 @@ from jax.typing import ArrayLike
 from .. import _checks
 from .._checks import EmpowermentError, NonFiniteDynamicsError, whole_steps
 from ..control import Controller, Episode, HostPlant
-from ..systems import BlackBoxSystem, ControlSystem, Task, cart_pole, double_pendulum, pendulum
+from ..systems import (
+    BlackBoxSystem,
+    ControlSystem,
+    Task,
+    cart_pole,
+    double_pendulum,
+    pendulum,
+)
 from . import require
 from ._mujoco_fingerprint import model_fingerprint
 
@@ -77,10 +85,24 @@ SHIPPED = {"pendulum": ("pendulum.xml", pendulum), "acrobot": ("acrobot.xml", do
            "cart-pole": ("cart-pole.xml", cart_pole)}
 ALIASES = {"double-pendulum": "acrobot", "cartpole": "cart-pole"}
 DERIVATIVES = ("auto", "transitionFD", "fd")
+#: The largest `frame_skip`: the steps of one `mj_step(m, d, nstep)` call are a C int.
+MAX_FRAME_SKIP = 2**31 - 1
 
 
 def _mujoco():
-    return require("mujoco", "mujoco")
+    mujoco = require("mujoco", "mujoco")
+    if mujoco.get_mju_user_warning() is not _warning:
+        mujoco.set_mju_user_warning(_warning)
+    return mujoco
+
+
+def _warning(text: str) -> None:
+    """MuJoCo's warnings, instead of its own stderr line: a NaN/Inf/huge state is dropped here
+    (the stepper turns its warning counter into an error that says more); any other warning is
+    one note "empowerment: MuJoCo warning: ..." on stderr."""
+    text = " ".join(str(text).split())
+    if "Nan, Inf or huge value" not in text:
+        print(f"empowerment: MuJoCo warning: {text}", file=sys.stderr)
 
 
 # ------------------------------------------------------------------------------ models
@@ -116,7 +138,12 @@ def model_path(spec: str | Path) -> Path:
     if ALIASES.get(text, text) in SHIPPED:
         return shipped_model_path(text)
     path = Path(text).expanduser()
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as exc:  # a path the system cannot look up (a name too long, ...)
+        shown = text if len(text) <= 120 else f"{text[:60]}...{text[-60:]} ({len(text)} characters)"
+        raise EmpowermentError(f"MuJoCo model file {shown!r}: {exc.strerror or exc}") from None
+    if not found:
         raise EmpowermentError(f"MuJoCo model file not found: {text!r} (or give a shipped model: "
                                f"{', '.join(SHIPPED)})")
     return path
@@ -456,6 +483,9 @@ def mujoco_system(model_or_path: Any, *, frame_skip: int = 1, observation: tuple
         model, path = load_model(model_or_path)
     if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) or frame_skip < 1:
         raise EmpowermentError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+    if frame_skip > MAX_FRAME_SKIP:
+        raise EmpowermentError(f"frame_skip must be at most {MAX_FRAME_SKIP} (MuJoCo's mj_step takes a C int of "
+                               f"steps), got {frame_skip}")
     eps = _checks.positive_float("eps", eps)
     derivatives = resolve_derivatives(model, derivatives)
     bound = _default_bound(model) if isinstance(action_bound, str) and action_bound == "ctrlrange" else action_bound

@@ -280,15 +280,20 @@ for _cls in (ControlSystem, DiscreteSystem):
 
 def _traced_shape(system, what: str, fn, *args):
     """The output shape of `fn(*args)` by tracing it (no computation); a failure in the user's
-    function becomes one `EmpowermentError` naming it."""
+    function, or an output that is not real (complex numbers, which the state cannot hold),
+    becomes one `EmpowermentError` naming it."""
     try:
-        return tuple(jax.eval_shape(fn, *args).shape)
+        out = jax.eval_shape(fn, *args)
     except EmpowermentError:
         raise
     except Exception as exc:  # the user's function, traced on a zero state
         detail = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         raise EmpowermentError(f"{system.name}: {what} failed on a zero state of shape ({system.state_dim},): "
                                f"{type(exc).__name__}{': ' + detail if detail else ''}") from None
+    if jnp.issubdtype(out.dtype, jnp.complexfloating) or out.dtype == jnp.bool_:
+        raise EmpowermentError(f"{system.name}: {what} must return real numbers (a float array); it returns "
+                               f"{out.dtype}")
+    return tuple(out.shape)
 
 
 def check_shapes(system: ControlSystem | DiscreteSystem) -> None:
