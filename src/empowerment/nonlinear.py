@@ -271,6 +271,28 @@ def _sample_counts(samples, batches, noise_paths, with_process_noise):
     return samples // batches, batches, noise_paths if with_process_noise else 1
 
 
+def _batch_bytes(per_batch: int, noise_paths: int, T_e: int, state_dim: int, observed: int) -> int:
+    r"""About how many bytes one batch of `channel_estimate` holds at once (float64): the
+    $n \times nK$ squared distances and their log-densities ($2n^2K$ numbers; K = 1 without
+    process noise), the $nK$ noise means of D = `observed` numbers and the $nK$ rollouts of
+    T_e states of `state_dim`. The batches run one after the other, so this is the peak."""
+    n, K = per_batch, noise_paths
+    return 8 * (2 * n * n * K + n * K * (observed + (T_e + 1) * state_dim))
+
+
+def _fits_in_memory(samples: int, n: int, batches: int, K: int, T_e: int, model, D: int) -> None:
+    """Refuse sample counts whose batch would not fit in half the available memory, before
+    anything is traced (a count of 10^20 once failed inside JAX's shapes, one of 10^11 paths
+    ran out of device memory after 14 s)."""
+    need = _batch_bytes(n, K, T_e, model.state_dim, D) + 32 * batches  # and a key and two estimates per batch
+    free = _checks.available_memory()
+    if free is not None and need > free / 2:
+        raise EmpowermentError(
+            f"samples = {samples} in {batches} batches with noise_paths = {K} needs about {need / 2**30:.3g} "
+            f"GiB per batch ({n} samples per batch: n²·K = {n * n * K:.3g} log-densities), more than half the "
+            f"{free / 2**30:.3g} GiB available; lower samples (or raise batches) or noise_paths")
+
+
 def _noises(model, spec: MeasureSpec):
     R, _ = _checks.covariance("obs_noise", spec.obs_noise, model.observed_dim, allow_zero=False,
                               scalar_meaning="observation-noise variance")
@@ -317,6 +339,7 @@ def nonlinear_channel(system: ControlSystem | DiscreteSystem, x: ArrayLike, spec
     x = _checks.state_vector(x, model.state_dim)
     R, Q = _noises(model, spec)
     n, batches, noise_paths = _sample_counts(samples, batches, noise_paths, Q is not None)
+    _fits_in_memory(samples, n, batches, noise_paths, T_e, model, (T_e - T_a - delta_T + 1) * model.observed_dim)
     key = jax.random.PRNGKey(_checks.seed("seed", seed))
     linear, upper, lower = _estimate_jit(model, jnp.asarray(x, float), key, T_e=T_e, T_a=T_a, delta_T=delta_T,
                                          power=spec.power, R=R, Q=Q, per_batch=n, batches=batches,
@@ -365,6 +388,7 @@ def relative_gap_function(system: ControlSystem | DiscreteSystem, spec: MeasureS
     model, (T_e, T_a, delta_T) = _model_and_window(system, spec)
     R, Q = _noises(model, spec)
     n, batches, noise_paths = _sample_counts(samples, batches, noise_paths, Q is not None)
+    _fits_in_memory(samples, n, batches, noise_paths, T_e, model, (T_e - T_a - delta_T + 1) * model.observed_dim)
     key = jax.random.PRNGKey(_checks.seed("seed", seed))
 
     def gap(x):
