@@ -137,8 +137,8 @@ def _user_failure(what: str, exc: BaseException) -> EmpowermentError:
 class PythonFile(SystemSource):
     """An object of a Python file: a system, or a function of no arguments returning one.
 
-    The file is imported as `python file.py` runs it: its folder first on `sys.path`, so it can
-    import the modules beside it. Each load imports it, and the user's modules it imported,
+    The file is imported as `python file.py` runs it: its folder first on `sys.path` (while the
+    system is made, then `sys.path` is restored), so it can import the modules beside it. Each load imports it, and the user's modules it imported,
     afresh; `input_files` then names every file of the user's code the import loaded (not this
     library, the standard library or installed packages), so an edit to any of them changes a
     resumable run's key.
@@ -173,23 +173,24 @@ class PythonFile(SystemSource):
         # A SYSTEM file is Python code and runs with the user's rights: say which file, always.
         if note is not None:
             note(f"running the code of {file.resolve()} to load {self.name!r}")
-        module = self._import(file.resolve())
-        if not hasattr(module, self.name):
-            raise EmpowermentError(f"{self.path} has no object named {self.name!r}")
-        return self._system(getattr(module, self.name))
+        file = file.resolve()
+        _forget_modules(_IMPORTED.pop(file, ())[1:])  # the user's modules of an earlier load: afresh
+        folder, saved_path = str(file.parent), list(sys.path)
+        sys.path.insert(0, folder)  # as `python file.py` does; restored once the system is made
+        before = set(sys.modules)
+        try:
+            module = self._import(file)
+            if not hasattr(module, self.name):
+                raise EmpowermentError(f"{self.path} has no object named {self.name!r}")
+            system = self._system(getattr(module, self.name))
+        finally:
+            sys.path[:] = saved_path
+            loaded = _user_code(sys.modules[name] for name in set(sys.modules) - before)
+            _IMPORTED[file] = (file, *(p for p in loaded if p != file))
+        return system
 
     def _import(self, file: Path):
-        """Run `file` as a module, as `python file` would (its folder first on `sys.path`),
-        recording the user's files it loaded in `_IMPORTED`."""
-        folder = str(file.parent)
-        for stale in _IMPORTED.pop(file, ())[1:]:  # the user's modules of an earlier load: afresh
-            for name, module in list(sys.modules.items()):
-                if getattr(module, "__file__", None) and Path(module.__file__).resolve() == stale:
-                    del sys.modules[name]
-        if folder in sys.path:
-            sys.path.remove(folder)
-        sys.path.insert(0, folder)
-        before = set(sys.modules)
+        """Run `file` as a module (the user's failure to import it is one error)."""
         module_spec = importlib.util.spec_from_file_location(file.stem, file)
         module = importlib.util.module_from_spec(module_spec)
         try:
@@ -198,8 +199,6 @@ class PythonFile(SystemSource):
             raise
         except BaseException as exc:  # the user's file failed to import (or called sys.exit)
             raise _user_failure(f"importing {self.path}", exc) from None
-        loaded = _user_code(sys.modules[name] for name in set(sys.modules) - before)
-        _IMPORTED[file] = (file, *(p for p in loaded if p != file))
         return module
 
     def _system(self, obj):
@@ -243,6 +242,16 @@ def _guarded_black_box(box, source: str):
     step._empowerment_guarded = True
     jac = None if box.jacobians is None else _guarded(box.jacobians, f"{source}: the black box's jacobians(x, a)")
     return dataclasses.replace(box, step=step, jacobians=jac)
+
+
+def _forget_modules(files) -> None:
+    """Drop the modules loaded from `files` from `sys.modules`, so the next import reads them
+    again (an edited helper of the user's model is then seen)."""
+    files = set(files)
+    for name, module in list(sys.modules.items()):
+        origin = getattr(module, "__file__", None)
+        if origin and Path(origin).resolve() in files:
+            del sys.modules[name]
 
 
 def _resolved(path: str) -> Path:
