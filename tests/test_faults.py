@@ -27,6 +27,7 @@ from empowerment.measure_spec import MeasureSpec  # noqa: E402
 SPEC = MeasureSpec(dt=0.1, horizon=0.5)
 GRID = dict(grid=(7, 5), chunk_size=10)  # 35 states: blocks of 2 rows (10 states), 10, 10, 5
 PEND = systems.pendulum()  # one object: its bound measure (and compiled program) is reused
+LANDSCAPE_MANIFEST = outputs.manifest_name(lf.LANDSCAPE_FILES)  # the landscape's own record of its files
 
 
 @pytest.fixture(scope="module")
@@ -290,7 +291,7 @@ def test_rerun_completes_outputs_of_a_run_killed_between_netcdf_and_figures(tmp_
     with pytest.raises(KeyboardInterrupt):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == sorted([outputs.MANIFEST, "landscape.nc", lf.STORE]), names  # no lock, no temporary
+    assert names == sorted([LANDSCAPE_MANIFEST, "landscape.nc", lf.STORE]), names  # no lock, no temporary
 
     # other settings: the files are not theirs
     monkeypatch.setattr(outputs, "save_figure", real)
@@ -322,7 +323,7 @@ def test_rerun_after_a_kill_during_the_netcdf_write_resumes_every_block_from_the
     monkeypatch.setattr(outputs, "write_netcdf", killed)
     with pytest.raises(KeyboardInterrupt):
         lf.run_landscape(PEND, tmp_path, SPEC, progress=False, **GRID)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([outputs.MANIFEST, lf.STORE])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([LANDSCAPE_MANIFEST, lf.STORE])
     monkeypatch.setattr(outputs, "write_netcdf", real)
     counter = Counting(monkeypatch)
     r = lf.run_landscape(PEND, tmp_path, SPEC, progress=False, note=lambda m: None, **GRID)
@@ -477,7 +478,7 @@ def test_disk_full_is_one_clear_error_and_the_rerun_completes(tmp_path, monkeypa
     assert str(info.value) == f"cannot write {out / 'landscape.pdf'}: No space left on device"
     assert info.value.errno == errno.ENOSPC and isinstance(info.value.__cause__, OSError)
     assert leftovers(out) == [] and not (out / outputs.LOCK).exists()
-    assert (out / outputs.MANIFEST).exists() and not (out / "landscape.pdf").exists()
+    assert (out / LANDSCAPE_MANIFEST).exists() and not (out / "landscape.pdf").exists()
     monkeypatch.undo()
     counter = Counting(monkeypatch)
     r = lf.run_landscape(PEND, out, SPEC, progress=False, **GRID)  # no --force needed
@@ -561,7 +562,7 @@ def test_episode_rerun_completes_an_interrupted_write(tmp_path, monkeypatch):
     monkeypatch.setattr(outputs, "save_figure", killed)
     with pytest.raises(KeyboardInterrupt):
         episode_files.write_episode(PEND, ep, summary, settings, tmp_path, gif=False)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["episode.nc", "episode.json", outputs.MANIFEST])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["episode.nc", "episode.json", outputs.manifest_name(episode_files.EPISODE_FILES)])
     monkeypatch.setattr(outputs, "save_figure", real)
     with pytest.raises(outputs.OutputExistsError):  # another run's key: refused
         episode_files.write_episode(PEND, ep, summary, settings, tmp_path, gif=False, key="another run")

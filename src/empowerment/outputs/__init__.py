@@ -9,8 +9,9 @@
   `OutputWriteError` naming the file and the reason (`atomic`);
 - `output_lock` keeps two runs from writing into one folder at the same time (`lock`);
 - `check_targets` refuses existing targets unless `force=True`; `begin_outputs` records in
-  the folder (`MANIFEST`) which run is writing it, so a rerun of the same run (same `key`)
-  completes the outputs an interrupted one left, without `force` (`targets`);
+  the folder which run is writing it, so a rerun of the same run (same `key`) completes the
+  outputs an interrupted one left, without `force`; each output set has its own manifest
+  (`manifest_name`), so a command never reads or removes another's record (`targets`);
 - `run_key` / `command_key` name a run by its settings and, by content, its inputs: the
   library version, input files, a user model's source, a black box's `fingerprint()` (`keys`);
 - `cf_global_attributes`, `flat_attributes` and `write_netcdf`: CF netCDF files (`netcdf`);
@@ -37,12 +38,20 @@ from .keys import command_key, content_fingerprint, file_sha256, run_key, tree_s
 from .lock import LOCK, OutputLockedError, output_lock
 from .netcdf import REFERENCE, cf_global_attributes, flat_attributes, write_netcdf
 from .resume import load_partial, save_partial
-from .targets import MANIFEST, OutputExistsError, OutputSet, begin_outputs, check_targets, ensure_folder
+from .targets import (
+    MANIFEST,
+    OutputExistsError,
+    OutputSet,
+    begin_outputs,
+    check_targets,
+    ensure_folder,
+    manifest_name,
+)
 
 __all__ = [
     "LOCK", "MANIFEST", "REFERENCE", "TMP_PREFIX", "OutputExistsError", "OutputLockedError", "OutputSet",
     "OutputWriteError", "atomic_write", "begin_outputs", "cf_global_attributes", "check_targets", "command_key",
     "content_fingerprint", "ensure_folder", "file_sha256", "flat_attributes", "is_temporary", "load_partial",
-    "note_stderr", "output_lock", "remove_stale_temporaries", "require", "run_key", "save_figure", "save_partial",
-    "tree_sha256", "write_json", "write_netcdf", "write_npz", "write_text",
+    "manifest_name", "note_stderr", "output_lock", "remove_stale_temporaries", "require", "run_key", "save_figure",
+    "save_partial", "tree_sha256", "write_json", "write_netcdf", "write_npz", "write_text",
 ]

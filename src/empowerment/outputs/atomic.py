@@ -34,7 +34,7 @@ class OutputWriteError(EmpowermentError):
     """A file could not be written (disk full, read-only file system, no permission, ...).
 
     The message names the file and the reason; `path` and `errno` hold them. The temporary
-    file is removed; files this run already finished stay, with its `MANIFEST`, so a rerun of
+    file is removed; files this run already finished stay, with their manifest, so a rerun of
     the same command completes them."""
 
     def __init__(self, path, reason: str, errno: int | None = None):
