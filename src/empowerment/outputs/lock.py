@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Callable
 
 from .._checks import EmpowermentError
-from ._common import failure_reason, note_stderr
+from ._common import failure_reason, file_problem, note_stderr
 from .atomic import OutputWriteError, remove_stale_temporaries
 from .targets import ensure_folder
 
@@ -94,6 +94,16 @@ def _wait_for(out: Path, holder: dict, wait: bool, waiting: bool, say, poll_s: f
     return True
 
 
+def _open_error(path: Path, exc: OSError) -> EmpowermentError:
+    """The error of a lock file that cannot be opened: the user's to fix when the path itself
+    is wrong (a directory, a dangling symlink, a symlink loop: `EmpowermentError` saying so),
+    else the file system's refusal (`OutputWriteError`)."""
+    problem = file_problem(path)
+    if problem is not None:
+        return EmpowermentError(f"the lock file {problem}: remove it")
+    return OutputWriteError(path, failure_reason(exc), exc.errno)
+
+
 def _acquire_flock(fcntl, out: Path, info: dict, wait: bool, say, poll_s: float) -> int:
     path = out / LOCK
     waiting = False
@@ -101,7 +111,7 @@ def _acquire_flock(fcntl, out: Path, info: dict, wait: bool, say, poll_s: float)
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
         except OSError as exc:
-            raise OutputWriteError(path, failure_reason(exc), exc.errno) from None
+            raise _open_error(path, exc) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -157,7 +167,7 @@ def _acquire_exclusive(out: Path, info: dict, wait: bool, say, poll_s: float) ->
             waiting = _wait_for(out, holder, wait, waiting, say, poll_s)
             continue
         except OSError as exc:
-            raise OutputWriteError(path, failure_reason(exc), exc.errno) from None
+            raise _open_error(path, exc) from None
         try:
             os.write(fd, json.dumps(info).encode())
         finally:
