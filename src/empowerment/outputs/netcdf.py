@@ -35,11 +35,22 @@ def cf_global_attributes(title: str) -> dict:
     import sys
 
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    command = " ".join(["empowerment" if Path(sys.argv[0]).as_posix().endswith(
+    command = " ".join(_representable(a) for a in ["empowerment" if Path(sys.argv[0]).as_posix().endswith(
         ("empowerment", "empowerment/__main__.py", "empowerment/cli/__main__.py")) else Path(sys.argv[0]).name,
                         *sys.argv[1:]])
     return {"Conventions": "CF-1.10", "title": title, "source": f"empowerment {__version__}",
             "history": f"{now}: {command}", "references": REFERENCE}
+
+
+def _representable(text: str) -> str:
+    r"""`text` as valid Unicode, which a netCDF attribute must be: the bytes of an argument that
+    are not UTF-8 (which Python keeps as lone surrogates, `os.fsdecode`'s surrogateescape) and
+    any other lone surrogate as backslash escapes (the byte 0xff as the four characters \xff)."""
+    try:
+        raw = text.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:  # a surrogate that no byte escapes
+        raw = text.encode("utf-8", "backslashreplace")
+    return raw.decode("utf-8", "backslashreplace")
 
 
 def flat_attributes(settings: dict, prefix: str = "") -> dict:
