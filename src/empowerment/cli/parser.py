@@ -3,11 +3,32 @@
 from __future__ import annotations
 
 import argparse
+import itertools
+import re
 from pathlib import Path
 
 from .options import VERBOSITY, Option
 from .reporting import UsageError
 from .table import COMMANDS
+
+#: A value that argparse takes for an option because it starts with '-': a negative number or
+#: number list (-1,0 -1e308 -.5 -inf), or a negative size (-5x5).
+_DASHED_VALUE = re.compile(r"-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def dashed_value_hint(argv: list[str], message: str) -> str:
+    """`message` of "argument --FLAG: expected one argument" with how to give the value that
+    followed --FLAG when it starts with '-' (`--state -1,0` → write `--state=-1,0`)."""
+    m = re.match(r"argument (--[\w-]+)(?:/-\w)?: expected one argument", message)
+    if m is None:
+        return message
+    flag = m.group(1)
+    for given, value in itertools.pairwise(argv):
+        if given == flag and _DASHED_VALUE.match(value):
+            hint = f"; a value starting with '-' must be joined to its flag: write {flag}={value}"
+            head, see, tail = message.partition(" (see ")
+            return head + hint + see + tail
+    return message
 
 
 class Parser(argparse.ArgumentParser):
@@ -15,6 +36,14 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message):
         raise UsageError(f"{message} (see {self.prog} --help)")
+
+    def parse_args(self, args=None, namespace=None):
+        try:
+            return super().parse_args(args, namespace)
+        except UsageError as exc:
+            if args is None:
+                raise
+            raise UsageError(dashed_value_hint(list(args), str(exc))) from None
 
     def _get_values(self, action, arg_strings):
         # Python 3.11's argparse drops a "--" given as an option's value (`--measure=--`) and
