@@ -9,6 +9,9 @@ value goes through the same function as its flag (`values.py`).
 from __future__ import annotations
 
 import argparse
+import errno
+import os
+import stat
 import tomllib
 from pathlib import Path
 
@@ -30,10 +33,32 @@ def _text(value) -> str:
     return str(value)
 
 
+#: The largest settings file read [bytes]: a settings file is a few lines; more is no settings file
+#: (a /dev/zero would be read until memory ran out).
+MAX_CONFIG_BYTES = 2**20
+
+
+def _bytes(path: Path) -> bytes:
+    """The bytes of the regular file `path`, at most `MAX_CONFIG_BYTES`. Opened without blocking
+    and checked on the open file, so a FIFO (which would wait for a writer), a device or a
+    socket is refused, and a folder says so as before."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as fh:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+        if not stat.S_ISREG(mode):
+            raise UsageError(f"--config {path} is not a regular file (a FIFO, device or socket); give a TOML file")
+        data = fh.read(MAX_CONFIG_BYTES + 1)
+    if len(data) > MAX_CONFIG_BYTES:
+        raise UsageError(f"--config {path} is larger than {MAX_CONFIG_BYTES // 2**20} MiB; a settings file is a "
+                         "few lines of TOML")
+    return data
+
+
 def _read(path: Path) -> dict:
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        return tomllib.loads(_bytes(path).decode("utf-8"))
     except FileNotFoundError:
         raise UsageError(f"--config file not found: {path}") from None
     except OSError as exc:
@@ -45,10 +70,28 @@ def _read(path: Path) -> dict:
                          f"{str(exc).splitlines()[0][:200]}") from None
 
 
+def _one_spelling(path: Path, table: dict, where: str) -> None:
+    """Refuse a setting given under two spellings in one table (`obs-noise` and `obs_noise`):
+    one would silently win."""
+    seen: dict[str, str] = {}
+    for key in table:
+        dest = key.replace("-", "_")
+        if dest in seen:
+            raise UsageError(f"--config {path}: {seen[dest]!r} and {key!r} in {where} are the same setting; give it "
+                             "once")
+        seen[dest] = key
+
+
 def _load(path: Path, command: str) -> tuple[dict, dict]:
     """Settings for `command` from a TOML file: `(shared, own)`, the top-level keys (shared by
     every command) and those of the command's table, which win."""
     data = _read(path)
+    tables = {"the top level": data, **{f"[{k}]": v for k, v in data.items() if isinstance(v, dict)}}
+    for where, table in tables.items():
+        if "config" in table:
+            raise UsageError(f"--config {path}: 'config' in {where}: a settings file cannot name another; give "
+                             "one --config")
+        _one_spelling(path, table, where)
     shared = {k: v for k, v in data.items() if not isinstance(v, dict)}
     tables = [k for k, v in data.items() if isinstance(v, dict) and k not in COMMANDS]
     if tables:
@@ -96,7 +139,7 @@ def config_defaults(path: Path, command: str) -> dict[str, dict]:
     table (e.g. `[control]`) wins and may hold only the command's options."""
     shared, own = _load(path, command)
     options = {o.dest: o for o in [*OPTIONS[command], *VERBOSITY]}
-    anywhere = {o.dest for opts in OPTIONS.values() for o in opts} | {"config", "quiet", "verbose"}
+    anywhere = {o.dest for opts in OPTIONS.values() for o in opts} | {"quiet", "verbose"}
     for key in shared:
         if key.replace("-", "_") not in anywhere:
             raise UsageError(f"--config {path}: unknown setting {key!r} (no command takes it)")
