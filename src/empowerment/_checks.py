@@ -231,6 +231,12 @@ def state_vector(value, dim: int, name: str = "state"):
     return jax.numpy.asarray(arr)
 
 
+#: The smallest variance that is inverted (observation noise): 1/v overflows float64 below
+#: 1/max_float ≈ 5.6e-309 (the subnormals, e.g. 1e-320). Every command's measure goes through
+#: `covariance`, so `value`, `control` and `stability` refuse the same values.
+SMALLEST_VARIANCE = 1.0 / float(np.finfo(float).max)
+
+
 def covariance(name: str, value, dim: int, *, allow_zero: bool, scalar_meaning: str):
     """Turn a scalar variance or a (dim, dim) matrix into a covariance matrix.
 
@@ -252,6 +258,9 @@ def covariance(name: str, value, dim: int, *, allow_zero: bool, scalar_meaning: 
         if not math.isfinite(s) or s < 0 or (s == 0 and not allow_zero):
             allowed = "non-negative" if allow_zero else "positive"
             raise EmpowermentError(f"{name} ({scalar_meaning}) must be {allowed}, got {s!r}")
+        if not allow_zero and s < SMALLEST_VARIANCE:
+            raise EmpowermentError(f"{name} ({scalar_meaning}) = {s!r} is too small to invert: the channel is "
+                                   f"whitened by 1/{name}, which overflows below {SMALLEST_VARIANCE:.3g}")
         return jnp.asarray(s * np.eye(dim)), s == 0
     if arr.shape != (dim, dim):
         raise EmpowermentError(
