@@ -252,6 +252,52 @@ def plant_step(system: ControlSystem, controller: Controller) -> Callable[[jax.A
     return step
 
 
+#: The largest relative residual of an equilibrium (`equilibrium_residual`): a state within about
+#: 1e-5·max(1, |x|) of one, i.e. agreeing with it to some 5 significant digits (π written as
+#: 3.14159 is 2.7e-6 off, a relative residual of 8e-7). The round-off of an exact equilibrium
+#: (sin(π) = 1.2e-16) is ten orders below; a point that is no equilibrium (the pendulum at 1 rad:
+#: 1.5) is five above.
+EQUILIBRIUM_RTOL = 1e-5
+
+
+def equilibrium_residual(system: ControlSystem, x: ArrayLike) -> tuple[float, float]:
+    r"""How far `x` is from an equilibrium of the free dynamics $\dot x = f(x)$ (zero action):
+    `(|f(x)|, r)` with the relative residual
+
+    $$r = \frac{|f(x)|}{\lVert \partial f/\partial x\rVert_2 \, \max(1, |x|)},$$
+
+    to first order the distance $|\delta|$ to the nearest equilibrium ($f(x) \approx J\delta$)
+    relative to the state's size (a lower bound on it: $|J\delta| \le \lVert J\rVert|\delta|$).
+    r = 0 where f vanishes, inf where f does not but J does, and a non-finite f (dynamics that
+    overflow at x) gives r = inf."""
+    x = jnp.asarray(x, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):  # a norm that overflows is inf, said below
+        f = np.asarray(system.drift(x, system.params), dtype=float)
+        size = float(np.linalg.norm(f))
+        if not np.isfinite(size):
+            return size, float("inf")
+        if size == 0:
+            return 0.0, 0.0
+        J = np.asarray(jax.jacfwd(lambda y: system.drift(y, system.params))(x), dtype=float)
+        scale = float(np.linalg.norm(J, 2)) * max(1.0, float(np.linalg.norm(x))) if np.all(np.isfinite(J)) else 0.0
+    return size, size / scale if np.isfinite(scale) and scale > 0 else float("inf")
+
+
+def require_equilibrium(system: ControlSystem, x: ArrayLike, name: str = "at") -> None:
+    """Refuse a state `x` (parameter `name`) that is not an equilibrium of `system`'s free
+    dynamics to the relative residual `EQUILIBRIUM_RTOL` (`equilibrium_residual`): the
+    linearized closed loop's ρ says whether small offsets from an equilibrium decay, and means
+    nothing at a point the system leaves by itself."""
+    size, r = equilibrium_residual(system, x)
+    if not r <= EQUILIBRIUM_RTOL:
+        state = ", ".join(f"{v:g}" for v in np.asarray(x, dtype=float))
+        why = "|f(x)| is not finite: the dynamics overflow there" if not np.isfinite(size) else \
+            f"|f(x)| = {size:.3g}, relative residual {r:.3g} > {EQUILIBRIUM_RTOL:g}"
+        raise EmpowermentError(f"{name} = ({state}) is not an equilibrium of {system.name} ({why}); the stability "
+                               "analysis linearizes at an equilibrium, where the free dynamics vanish (default: the "
+                               "task's goal)")
+
+
 def closed_loop_stability(system: ControlSystem, controller: Controller | None = None, at: ArrayLike | None = None,
                           score: Callable[[jax.Array], jax.Array] | None = None) -> Stability:
     r"""The linearized closed loop of `controller` on `system` at the equilibrium `at`.
@@ -262,7 +308,8 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
     - `controller`: the `Controller` (default: `default_controller(system)`); rule
       "parabola", "gradient" or "plan".
     - `at`: the equilibrium $x^\star$ (d_x,) in the system's units (default: the task's goal,
-      upright).
+      upright); one that is not an equilibrium of the free dynamics (`require_equilibrium`)
+      is refused.
     - `score`: the state function the rule maximizes [nats] (default: the controller's measure;
       a test may give a closed-form one).
 
@@ -286,6 +333,7 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
     if at is None:
         at = require_task(system, "the default equilibrium (--at)").goal
     x_star = _checks.state_vector(at, system.state_dim, "at")
+    require_equilibrium(system, x_star)
     kept = np.arange(system.state_dim) if task is None else task.kept
     action, gain_fn = feedback(system, controller, score=score)
     step = plant_step(system, controller)
