@@ -33,8 +33,10 @@ from .controller import (
     Controller,
     Episode,
     SimulatedPlant,
+    angle_limit,
     default_controller,
     episode_metrics,
+    first_unplaceable,
     summarize,
 )
 from .devices import devices_for
@@ -158,6 +160,7 @@ def run_episode(system: ControlSystem, x0: ArrayLike | None = None, controller: 
     x0 = _start(system, x0)
     n = _checks.steps_from_seconds("duration", duration, controller.decision_dt)
     _check_catch(system, controller)
+    _check_plant_noise(system, x0, controller.plant)
     return _episode_jit(system, x0, _key(seed), controller=controller, n=n)
 
 
@@ -320,12 +323,35 @@ class HostPlant:
 
 
 def _start(system, x0, default=None):
+    """The episode's start: `x0`, else the task's start (or `default`), refused when not finite
+    or when a link angle is beyond `controller.angle_limit` (no goal could be told apart)."""
     if x0 is None:
         task = system.task
         if task is None and default is None:
             raise EmpowermentError(f"give x0 for {system.name!r}: it has no task, so no start state")
         x0 = task.start if task is not None else default
-    return _checks.state_vector(x0, system.state_dim, "x0")
+    x0 = _checks.state_vector(x0, system.state_dim, "x0")
+    task = getattr(system, "task", None)
+    if task is not None and _checks.is_concrete(x0) and first_unplaceable(task, x0[None]) is not None:
+        raise EmpowermentError(f"x0 = {np.asarray(x0).tolist()} has a link angle beyond {angle_limit(task):.3g} rad, "
+                               f"where float64 cannot place it within the goal tolerance {task.goal_tolerance} rad")
+    return x0
+
+
+def _check_plant_noise(system: ControlSystem, x0, plant) -> None:
+    r"""Refuse a plant noise that alone swamps the state: one decision step of noise
+    $w \sim \mathcal N(0, q/\Delta t)$ held for Δt moves the state by about
+    $\lVert h(x_0)\rVert_2\sqrt{q\,\Delta t}$; beyond $\max(1, |x_0|)/\varepsilon$ (4.5·10¹⁵ for
+    a state of order 1) no digit of the state survives the first step."""
+    if plant.sim_noise == 0 or not _checks.is_concrete(x0):
+        return
+    h = (system.noise_gain or system.gain)(jnp.asarray(x0), system.params)
+    kick = float(np.linalg.norm(np.asarray(h, float), 2)) * np.sqrt(plant.sim_noise * plant.decision_dt)
+    limit = max(1.0, float(np.linalg.norm(np.asarray(x0, float)))) / np.finfo(float).eps
+    if not kick <= limit:
+        raise EmpowermentError(f"sim_noise = {plant.sim_noise:g} moves the state by about {kick:.3g} per decision step "
+                               f"of {plant.decision_dt:g} s, beyond {limit:.3g} (|x0|/ε) where no digit of the state "
+                               "survives; give a plant noise that leaves the state something to say")
 
 
 def _host_controller(plant: HostPlant, controller: Controller | None) -> Controller:
@@ -430,6 +456,7 @@ def simulated_host_episode(system: ControlSystem, x0: ArrayLike, controller: Con
                                "cannot be combined with it")
     controller.rule.check(system)
     p = controller.plant
+    _check_plant_noise(system, x0, p)
     plant = discretize(system, dt=p.decision_dt, method=p.sim_integrator, substeps=p.sim_substeps)
     step = jax.jit(lambda x, a, w: plant.step(x, a, w, plant.params))
     scale = np.sqrt(p.sim_noise / p.decision_dt)

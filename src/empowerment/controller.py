@@ -273,6 +273,43 @@ def episode_metrics(episode: Episode, in_goal: ArrayLike, dt: float, last_s: flo
     }
 
 
+def angle_limit(task) -> float:
+    r"""The largest |link angle| [rad] that float64 places within the task's goal tolerance:
+    tol/ε (9·10¹⁴ rad for 0.2 rad). Beyond it the spacing of floats exceeds the tolerance, the
+    wrap to (-π, π] is rounding noise, and a "reached" would be chance."""
+    return task.goal_tolerance / np.finfo(float).eps
+
+
+def first_unplaceable(task, states: ArrayLike) -> int | None:
+    """The index of the first of `states` (..., d_x) with a link angle beyond `angle_limit`
+    (or not finite), or None."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        angles = np.abs((np.asarray(states, float) - np.asarray(task.goal, float)) @ np.asarray(task.link_angles,
+                                                                                                  float).T)
+    far = ~np.all(angles <= angle_limit(task), axis=-1).reshape(-1)
+    return int(np.argmax(far)) if far.any() else None
+
+
+def _require_meaningful_states(system: ControlSystem | DiscreteBase, episode: Episode) -> None:
+    """Refuse to summarize an episode whose states say nothing: a NaN or ±inf state (the
+    dynamics overflowed), or, with a task, a link angle beyond `angle_limit`. The error gives
+    the first such time [s]."""
+    states = np.asarray(episode.states, dtype=float)
+    times = np.asarray(episode.times)
+    bad = ~np.all(np.isfinite(states), axis=-1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise EmpowermentError(f"the episode's state is not finite from t = {float(times[k]):.6g} s (step {k}): the "
+                               "dynamics overflowed, so nothing is reported; lower the noise (sim_noise) or start "
+                               "closer (x0)")
+    k = None if system.task is None else first_unplaceable(system.task, states)
+    if k is not None:
+        raise EmpowermentError(f"the episode's state at t = {float(times[k]):.6g} s ({states[k].tolist()}) has a link "
+                               f"angle beyond {angle_limit(system.task):.3g} rad, where float64 cannot place it within "
+                               f"the goal tolerance {system.task.goal_tolerance} rad: the plant blew up, so nothing is "
+                               "reported; lower the noise (sim_noise) or start closer (x0)")
+
+
 def summarize(system: ControlSystem | DiscreteBase, episode: Episode, controller: Controller) -> dict[str, Any]:
     """`episode_metrics` of `episode` with the goal region of the task of `system` (distance
     from the goal below its tolerance), the closest approach to the goal [rad] and when, and
@@ -284,11 +321,15 @@ def summarize(system: ControlSystem | DiscreteBase, episode: Episode, controller
     - `episode`: the `Episode`.
     - `controller`: the `Controller` it ran with (its decision step [s] is used).
 
+    An episode whose states are not finite, or too large to place within the goal tolerance,
+    is refused (`first_unplaceable`): it has no reached or held time to report.
+
     **Returns:** a dict of plain numbers: the `episode_metrics`, `goal` (a description, or None
     for a system without a task: never reached), `closest_to_upright_rad`, `closest_at_s` and
     each of the task's excursions (the largest |x_i| over the episode, in the state's units)."""
     task = system.task
     states = np.asarray(episode.states)
+    _require_meaningful_states(system, episode)
     if task is None:
         out = episode_metrics(episode, np.zeros(len(states), bool), controller.decision_dt)
         out["goal"] = None
