@@ -9,10 +9,13 @@ Each takes the parsed flags and the `Reporter` that prints notes and progress.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 import os
 import time
 
 from .. import loading
+from .._checks import EmpowermentError
 from .._version import __version__
 from .options import CONTROLLER, SIM_NOISE
 from .reporting import Reporter, UsageError
@@ -77,8 +80,46 @@ def _vector(args, flag: str, system):
     return x
 
 
+def _non_finite(value, where: str = "") -> str | None:
+    """The path of the first NaN or ±inf number in a result (nested dicts and lists), or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return where or "the result"
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, (list, tuple)):
+        items = enumerate(value)
+    else:
+        return None
+    for k, v in items:
+        found = _non_finite(v, f"{where}.{k}" if where else str(k))
+        if found is not None:
+            return found
+    return None
+
+
+def finite_result(command):
+    """`command` whose result is refused, one line naming the number, if it holds a NaN or ±inf
+    (JSON has none, and a non-finite number reports nothing)."""
+    @functools.wraps(command)
+    def run(args, report: Reporter) -> dict:
+        result = command(args, report)
+        where = _non_finite(result)
+        if where is not None:
+            raise EmpowermentError(f"{where} is not finite ({_lookup(result, where)}): the computation overflowed "
+                                   "at these settings, so nothing is reported")
+        return result
+    return run
+
+
+def _lookup(result, where: str):
+    for k in where.split("."):
+        result = result[int(k)] if isinstance(result, list) else result[k]
+    return result
+
+
 # ------------------------------------------------------------------------------- the commands
 
+@finite_result
 def value(args, report: Reporter) -> dict:
     import numpy as np
 
@@ -92,6 +133,7 @@ def value(args, report: Reporter) -> dict:
             "settings": spec.settings(system), "wall_s": time.perf_counter() - start, "version": __version__}
 
 
+@finite_result
 def validate(args, report: Reporter) -> dict:
     import numpy as np
 
@@ -103,7 +145,8 @@ def validate(args, report: Reporter) -> dict:
     state = _at_state(args, model)
     check = nonlinear_channel(system, np.array(args.state), spec, samples=args.samples, batches=args.batches,
                                   noise_paths=args.noise_paths, seed=args.seed)
-    return {**check.to_dict(), "measure": args.measure, "system": model.name, **state,
+    gap = check.relative_gap  # NaN where the linear capacity is 0: there is no relative gap
+    return {**check.to_dict(), "relative_gap": gap if math.isfinite(gap) else None, "measure": args.measure, "system": model.name, **state,
             "seed": args.seed, "settings": spec.settings(system), "version": __version__}
 
 
@@ -128,6 +171,7 @@ def systems(args, report: Reporter) -> dict:
     return out
 
 
+@finite_result
 def control(args, report: Reporter) -> dict:
     from .. import outputs
     from ..experiments.episode_files import EPISODE_FILES
@@ -167,6 +211,7 @@ def _episode(args, report: Reporter, source, system, ctl, x0, key) -> dict:
     return result
 
 
+@finite_result
 def stability(args, report: Reporter) -> dict:
     from .. import stability as stability_
     from ..systems import ControlSystem
@@ -175,16 +220,30 @@ def stability(args, report: Reporter) -> dict:
     if not isinstance(system, ControlSystem):
         raise UsageError("stability needs a continuous-time JAX model (a built-in, a path/to/file.py:object "
                          "ControlSystem or gym:ENV's matching model)")
-    ctl = _controller(args, system)
     at = _vector(args, "at", system)
+    if at is not None:
+        stability_.require_equilibrium(system, at, "--at")
+    ctl = _controller(args, system)
     start = time.perf_counter()
     if args.sweep:
-        rows = stability_.stability_sweep(system, ctl, at=at, **dict(args.sweep))
+        rows = stability_.stability_sweep(system, ctl, at=at, **_sweep_grid(args.sweep))
         return {"system": system.name, "sweep": rows, "settings": ctl.settings(), "wall_s": time.perf_counter() - start,
                 "version": __version__}
     result = stability_.closed_loop_stability(system, ctl, at=at)
     return {"system": system.name, **result.to_dict(), "state_names": list(system.state_names),
             "settings": ctl.settings(), "wall_s": time.perf_counter() - start, "version": __version__}
+
+
+def _sweep_grid(sweeps: list[tuple[str, list]]) -> dict[str, list]:
+    """The repeated --sweep NAME=V1,V2 as one {name: values}; a name given twice is refused (the
+    second would silently replace the first)."""
+    grid: dict[str, list] = {}
+    for name, vals in sweeps:
+        if name in grid:
+            raise UsageError(f"--sweep {name} is given twice ({name}={','.join(map(str, grid[name]))} and "
+                             f"{name}={','.join(map(str, vals))}); give each setting once with all its values")
+        grid[name] = vals
+    return grid
 
 
 def _ranges(args, axes) -> list | None:

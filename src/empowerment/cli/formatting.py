@@ -18,7 +18,7 @@ def validate(r: dict) -> str:
     s = r["settings"]
     return (f"{r['measure']} of {r['system']} at ({_state(r)}): linear response {r['linear']:.6g} {r['units']}, "
             f"nonlinear channel {r['nonlinear']:.6g} ± {r['stderr']:.2g} {r['units']} "
-            f"(relative gap {r['relative_gap']:+.3g}; contrastive lower estimate {r['lower']:.6g}; "
+            f"(relative gap {'n/a' if r['relative_gap'] is None else format(r['relative_gap'], '+.3g')}; contrastive lower estimate {r['lower']:.6g}; "
             f"{r['samples']} samples in {r['batches']} batches, {r['wall_s']:.2f} s)  "
             f"[t_e={s['horizon_s']:g} s, dt={s['dt_s']:g} s ({s['integrator']}), P={s['power']:g}, "
             f"obs noise={s['obs_noise']}, process noise={s['process_noise']}]")
