@@ -431,6 +431,50 @@ for _argv, _words in [
 ]:
     _add("TOML config", _argv, *_words)
 
+# --------------------------------------------------------------------------- numbers that make nonsense (issue 23)
+
+for _argv, _words in [
+    # A plant noise that swamps the state in one step (it once reported "upright at 1.00 s" from 1e149 rad).
+    (["control", "pendulum", "--sim-noise", "1e300"], ("sim_noise = 1e+300", "no digit of the state survives")),
+    (["control", "pendulum", "--sim-noise", "1e300", "--json"], ("sim_noise = 1e+300",)),
+    # A start whose angle float64 cannot place within the goal tolerance (it once printed NaN in --json).
+    (["control", "pendulum", "--x0", "1e308,1e308", "--json"], ("x0 = [1e+308, 1e+308]", "link angle beyond")),
+    (["control", "double-pendulum", "--x0", "0,1e16,0,0"], ("x0 = [0.0, 1e+16, 0.0, 0.0]", "link angle beyond")),
+    # The same observation-noise validator for every command (a variance whose reciprocal overflows).
+    (["value", "pendulum", "--state", "0,0", "--obs-noise", "1e-320"], ("obs_noise", "too small to invert")),
+    (["control", "pendulum", "--obs-noise", "1e-320"], ("obs_noise", "too small to invert")),
+    (["stability", "pendulum", "--obs-noise", "1e-320"], ("obs_noise", "too small to invert")),
+    # --at must be an equilibrium; an overflowing one says so.
+    (["stability", "pendulum", "--at", "1,0"], ("--at = (1, 0) is not an equilibrium of pendulum",
+                                                "relative residual 1.56 > 1e-05")),
+    (["stability", "double-pendulum", "--at", "1,0,0,0"], ("--at = (1, 0, 0, 0) is not an equilibrium",
+                                                           "relative residual")),
+    (["stability", "pendulum", "--at", "1e308,1e308"], ("is not an equilibrium", "the dynamics overflow there")),
+    (["stability", "pendulum", "--sweep", "horizon=0.5", "--sweep", "horizon=1"],
+     ("--sweep horizon is given twice", "horizon=0.5 and horizon=1")),
+    # Sample counts that cannot fit in memory, refused before anything is traced.
+    (_VA + ["--samples", "99999999999999999999"], ("samples = 99999999999999999999", "GiB per batch",
+                                                   "lower samples")),
+    (_VA + ["--process-noise", "1", "--noise-paths", "99999999999"], ("noise_paths = 99999999999",
+                                                                      "GiB per batch")),
+    # A negative number list after its flag: say how to write it.
+    (["value", "pendulum", "--state", "-1,0"], ("argument --state: expected one argument", "write --state=-1,0")),
+    (["control", "pendulum", "--x0", "-1,0"], ("argument --x0", "write --x0=-1,0")),
+    (["stability", "pendulum", "--at", "-3.14,0"], ("argument --at", "write --at=-3.14,0")),
+    (["landscape", "pendulum", "--out", "{tmp}/l", "--base", "-1,0"], ("argument --base", "write --base=-1,0")),
+    (["value", "--config", "{tmp}/fifo"], ("--config {tmp}/fifo is not a regular file",)),
+    (["value", "--config", "/dev/zero"], ("--config /dev/zero is not a regular file",)),
+]:
+    _add("numbers that make nonsense", _argv, *_words)
+for _argv, _text, _words in [
+    (_CFG, _P + "obs-noise = 1\nobs_noise = 2\n", ("'obs-noise' and 'obs_noise' in the top level are the same setting",)),
+    (_CFG, _P + "[value]\nobs_noise = 1\nobs-noise = 2\n", ("'obs_noise' and 'obs-noise' in [value]",)),
+    (_CFG, _P + "config = 'other.toml'\n", ("'config' in the top level", "cannot name another")),
+    (_CFG, _P + "[value]\nconfig = 'other.toml'\n", ("'config' in [value]", "cannot name another")),
+    (_CFG, "#" * (2**20 + 1), ("is larger than 1 MiB",)),
+]:
+    _add("numbers that make nonsense", _argv, *_words, toml=_text)
+
 KINDS = tuple(dict.fromkeys(c.kind for c in CASES))
 
 # --------------------------------------------------------------------------- running a case
@@ -458,10 +502,17 @@ def key(case: Case):
     return tuple(words), tuple(sorted(pairs)), case.toml
 
 
+#: Named pipes made in the scratch folder (a --config that would wait for a writer for ever).
+FIFOS = ("fifo",)
+
+
 def prepare(tmp: Path) -> None:
-    """Write `FILES` into the scratch folder `tmp`."""
+    """Write `FILES` into the scratch folder `tmp`, and make `FIFOS` (where the OS has them)."""
     for name, text in FILES.items():
         (tmp / name).write_text(text)
+    for name in FIFOS:
+        if hasattr(os, "mkfifo"):
+            os.mkfifo(tmp / name)
 
 
 def _fill(text: str, tmp: Path) -> str:
