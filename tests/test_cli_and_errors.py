@@ -436,3 +436,77 @@ def test_no_hidden_verbosity_state_between_runs(tmp_path, capsys):
     from empowerment import cli
 
     assert not hasattr(cli, "_VERBOSITY")
+
+
+# ---------------------------------------------------------------- numbers that make nonsense (issue 23)
+
+def _episode(states):
+    from empowerment.controller import Episode
+
+    states = np.asarray(states, dtype=float)
+    n = len(states) - 1
+    return Episode(np.arange(n + 1) * 0.01, states, np.zeros((n, 1)), np.zeros(n))
+
+
+@pytest.mark.parametrize("states, needle", [
+    ([[np.pi, 0.0], [np.nan, 0.0], [0.0, 0.0]], r"not finite from t = 0.01 s \(step 1\)"),
+    ([[np.pi, 0.0], [np.inf, np.inf], [0.0, 0.0]], "not finite from t = 0.01 s"),
+    # 1e149 rad wraps to whatever rounding gives: never "upright", whatever the wrap says.
+    ([[np.pi, 0.0], [2.2e146, 4.4e148], [0.0, 0.0]], "link angle beyond 9.01e\\+14 rad"),
+])
+def test_an_episode_that_blew_up_is_not_summarized(states, needle):
+    from empowerment.controller import default_controller, summarize
+
+    pend = emp.systems.pendulum()
+    with pytest.raises(emp.EmpowermentError, match=needle):
+        summarize(pend, _episode(states), default_controller(pend))
+    # A sound episode still ends upright at its last state.
+    assert summarize(pend, _episode([[np.pi, 0.0], [0.0, 0.0]]), default_controller(pend))["reached_at_s"] == 0.01
+
+
+def test_the_json_result_never_holds_a_non_finite_number():
+    from empowerment.cli.commands import finite_result
+
+    def fake(args, report):
+        return {"value": 1.0, "sweep": [{"rho": 0.5}, {"rho": float("nan")}]}
+
+    with pytest.raises(emp.EmpowermentError, match=r"sweep.1.rho is not finite \(nan\)"):
+        finite_result(fake)(None, None)
+    assert finite_result(lambda a, r: {"value": 1.0, "none": None})(None, None) == {"value": 1.0, "none": None}
+
+
+def test_a_dashed_number_list_says_how_to_write_it():
+    from empowerment.cli.parser import dashed_value_hint
+
+    said = "argument --state: expected one argument (see empowerment value --help)"
+    assert dashed_value_hint(["value", "pendulum", "--state", "-1,0"], said) == (
+        "argument --state: expected one argument; a value starting with '-' must be joined to its flag: write "
+        "--state=-1,0 (see empowerment value --help)")
+    # A missing value (the next word is an option) gets no hint, nor does another error.
+    assert dashed_value_hint(["value", "--state", "--json"], said) == said
+    assert dashed_value_hint(["value", "--state", "-1,0"], "argument --state: invalid") == "argument --state: invalid"
+
+
+def test_an_equilibrium_typed_to_five_digits_is_accepted_and_a_slope_is_not():
+    from empowerment import stability
+
+    pend = emp.systems.pendulum()
+    assert stability.equilibrium_residual(pend, [np.pi, 0.0])[1] < 1e-14  # round-off of sin(π)
+    assert stability.equilibrium_residual(pend, [3.14159, 0.0])[1] < stability.EQUILIBRIUM_RTOL
+    stability.require_equilibrium(pend, [3.14159, 0.0])
+    with pytest.raises(emp.EmpowermentError, match=r"at = \(0.1, 0\) is not an equilibrium of pendulum"):
+        stability.require_equilibrium(pend, [0.1, 0.0])
+
+
+def test_config_refuses_a_fifo_without_waiting(tmp_path):
+    import os
+    import time
+
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("no named pipes here")
+    fifo = tmp_path / "settings.toml"
+    os.mkfifo(fifo)
+    start = time.perf_counter()
+    with pytest.raises(emp.cli.UsageError, match="is not a regular file"):
+        emp.cli.config_defaults(fifo, "value")
+    assert time.perf_counter() - start < 5
