@@ -1,24 +1,53 @@
 """`main(argv)`: parse, run the command, print its result; every failure is one line on stderr.
 
 Exit codes: 0 success; 1 a runtime failure outside the user's input (a file that cannot be
-written, memory, an interruption, a bug of ours); 2 bad input or a refused target.
+written, standard output that cannot take the result, memory, an interruption, a bug of
+ours); 2 bad input or a refused target (the user's model code ending the program with
+`sys.exit` included); 141 (128 + SIGPIPE), quietly, when the reader of standard output has
+gone (`... | head -c 10`), as any Unix filter.
+
+Run as the program (`main()`: the console script, `python -m empowerment`), it also owns the
+process: stdout and stderr write any text (`reporting.tolerant_streams`); SIGINT, SIGTERM and
+SIGHUP end the run at once with one line and exit 1 (`reporting.exit_on_signals`; a launcher
+of --processes N takes them over and stops its processes first, `distributed.launch`); an `XLA_FLAGS` that XLA
+would refuse is one line, exit 2 (`devices.check_xla_flags`). `main(argv)` called from Python
+leaves the process's signals and streams alone.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import signal
 import sys
 import time
+from pathlib import Path
 
+from . import reporting
 from .config import file_defaults
 from .parser import build_parser
 from .reporting import EXIT_RUNTIME, EXIT_USAGE, Reporter, UsageError, one_line
 from .table import COMMANDS
 
+_PACKAGE = Path(__file__).resolve().parents[1]
+
+
+def _line(command: str | None, text: str) -> str:
+    """`text` as the command's one line: `empowerment COMMAND: text`."""
+    return f"empowerment{'' if command is None else ' ' + command}: {text}"
+
 
 def _error(command: str | None, text: str) -> None:
-    print(f"empowerment{'' if command is None else ' ' + command}: {text}", file=sys.stderr)
+    try:
+        print(_line(command, text), file=sys.stderr)
+    except (OSError, AttributeError, ValueError):  # stderr closed: the exit code says it
+        pass
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The command an unparsed command line names (for a line written before parsing)."""
+    return next((word for word in argv if word in COMMANDS), None)
 
 
 def _parse(argv: list[str]):
@@ -31,8 +60,9 @@ def _parse(argv: list[str]):
     return args
 
 
-def _launch(args, argv: list[str]) -> int:
-    """Run N copies of this command line (--processes N), which join one another."""
+def _launch(args, argv: list[str], release_signals) -> int:
+    """Run N copies of this command line (--processes N), which join one another; the signals
+    are handed to `distributed.launch` (`release_signals`), which stops its processes first."""
     from .. import distributed
 
     cores = os.cpu_count() or 1
@@ -41,9 +71,22 @@ def _launch(args, argv: list[str]) -> int:
                              "cluster start one process per task (srun, or EMPOWERMENT_* variables)")
         return EXIT_USAGE
     try:
+        release_signals()
         return distributed.launch(argv, args.processes)
-    except KeyboardInterrupt:  # the processes are stopped; the store keeps their finished blocks
-        _error(args.command, "interrupted; rerun the same command to resume")
+    except distributed.LaunchError as exc:  # a process died without a word (SIGKILL, a crash)
+        _error(args.command, f"error: {one_line(exc)}; the other processes are stopped; rerun the same command "
+                             "to resume")
+        return EXIT_RUNTIME
+    except distributed.Interrupted as exc:  # the processes are stopped; the store keeps their finished blocks
+        _error(args.command, reporting.stopped_line(exc.signum))
+        return EXIT_RUNTIME
+    except KeyboardInterrupt:
+        _error(args.command, reporting.stopped_line(signal.SIGINT))
+        return EXIT_RUNTIME
+    except distributed.OutputRefused as exc:  # standard output refused the processes' result
+        return _output_failed(args.command, exc)
+    except OSError as exc:  # the machine refused a process (no memory, too many processes)
+        _error(args.command, f"error: cannot start the processes: {exc.strerror or exc}")
         return EXIT_RUNTIME
 
 
@@ -77,17 +120,71 @@ def _run(args, report: Reporter):
         _error(command, f"internal error: {type(exc).__name__}: {one_line(exc)} (rerun with EMPOWERMENT_DEBUG=1 "
                         "for the traceback, and please report it)")
         return EXIT_RUNTIME, None
+    except SystemExit as exc:  # our commands never call sys.exit: the user's model code did
+        _error(command, f"error: {_user_code_at(exc.__traceback__) or 'the model code'} called "
+                        f"sys.exit({exc.code!r}); a model file must define the system, not end the program")
+        return EXIT_USAGE, None
     except KeyboardInterrupt:
-        _error(command, "interrupted; rerun the same command to start again (a landscape resumes from its "
-                        "finished chunks)")
+        _error(command, reporting.stopped_line(signal.SIGINT))
         sys.stderr.flush()
         # Leave at once: the interpreter's teardown under an interrupted XLA compile segfaulted
         # (exit -11 after this line). Every file is written atomically, so nothing half-written stays.
         os._exit(EXIT_RUNTIME)
+    except BaseException as exc:  # noqa: BLE001 - GeneratorExit and the like: the user's code, or ours
+        where = _user_code_at(exc.__traceback__)
+        if where is None:
+            _error(command, f"internal error: {type(exc).__name__}: {one_line(exc)} (please report it)")
+            return EXIT_RUNTIME, None
+        _error(command, f"error: {where} raised {type(exc).__name__}{': ' + one_line(exc) if str(exc) else ''}")
+        return EXIT_USAGE, None
 
 
-def _report(args, report: Reporter, result: dict, wall: float) -> None:
-    """Print the result (process 0 of a distributed run), with --verbose's notes first."""
+def _user_code_at(tb) -> str | None:
+    """`FILE line N`: the innermost frame of traceback `tb` in code that is neither this package
+    nor Python's or an installed package's (the user's model file), or None."""
+    outside = (_PACKAGE, Path(sys.prefix).resolve(), Path(sys.base_prefix).resolve())
+    found = None
+    while tb is not None:
+        path = Path(tb.tb_frame.f_code.co_filename)
+        if path.is_absolute() and not any(path.resolve().is_relative_to(root) for root in outside):
+            found = f"{path} line {tb.tb_lineno}"
+        tb = tb.tb_next
+    return found
+
+
+def _output_failed(command: str | None, exc: OSError) -> int:
+    """The exit code of a result that standard output refused: a reader gone (EPIPE) ends the
+    run quietly (`EXIT_PIPE`); anything else (`/dev/full`) is one line, exit 1. Standard output
+    is pointed at /dev/null so that the interpreter's last flush has nothing to complain of."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, AttributeError, ValueError):  # not a file descriptor (a caller's own stream)
+        pass
+    if exc.errno == errno.EPIPE:
+        return reporting.EXIT_PIPE
+    _error(command, f"error: cannot write the result to standard output: {exc.strerror or exc}")
+    return EXIT_RUNTIME
+
+
+def _emit(command: str, text: str) -> int:
+    """Print the result `text` on stdout; 0, or the exit code of its one-line failure (stdout
+    closed, full, or a reader gone)."""
+    if sys.stdout is None:  # started with stdout closed (`>&-`)
+        _error(command, "error: cannot write the result: standard output is closed")
+        return EXIT_RUNTIME
+    try:
+        print(text)
+        sys.stdout.flush()
+    except OSError as exc:
+        return _output_failed(command, exc)
+    return 0
+
+
+def _report(args, report: Reporter, result: dict, wall: float) -> int:
+    """Print the result (process 0 of a distributed run), with --verbose's notes first; returns
+    0, or the exit code of a result that could not be written."""
     import jax
 
     if args.config is not None:
@@ -97,36 +194,79 @@ def _report(args, report: Reporter, result: dict, wall: float) -> None:
         if "settings" in result:
             report.note(f"{args.command}: settings {json.dumps(result['settings'], default=str)}", level=1)
     if jax.process_index() != 0:  # the other processes of a distributed run: process 0 reports
-        return
-    print(json.dumps(result, indent=2) if args.json else COMMANDS[args.command].format(result))
+        return 0
+    return _emit(args.command, json.dumps(result, indent=2) if args.json else COMMANDS[args.command].format(result))
+
+
+def _join() -> tuple[bool, int | None]:
+    """Join the distributed run this process is one of (launched, SLURM): `(in_group, None)`,
+    or `(False, exit code)` of the one-line failure."""
+    from .. import distributed
+    from .._checks import EmpowermentError
+
+    try:
+        in_group = distributed.initialize()
+    except EmpowermentError as exc:  # the EMPOWERMENT_* variables are malformed
+        _error(None, f"error: {one_line(exc)}")
+        return False, EXIT_USAGE
+    except Exception as exc:  # noqa: BLE001 - the runtime refused: one line, whatever it raised
+        _error(None, f"error: cannot join the distributed run: {one_line(exc)}")
+        return False, EXIT_RUNTIME
+    if not in_group:
+        from ..devices import use_cpu_cores
+
+        use_cpu_cores()
+    return in_group, None
+
+
+def _own_the_process(argv: list[str]):
+    """Set up the process `empowerment` runs as (see the module docstring): `(None, release)`
+    with the function that hands the signals back (to a launcher), or `(exit code, None)` of an
+    `XLA_FLAGS` that XLA would refuse."""
+    from .._checks import EmpowermentError
+    from ..devices import check_xla_flags
+
+    reporting.tolerant_streams()
+    try:
+        check_xla_flags()  # first: it forks, and before any backend starts (XLA ends a process on a bad flag)
+    except EmpowermentError as exc:
+        _error(_command_of(argv), f"error: {one_line(exc)}")
+        return EXIT_USAGE, None
+    return None, reporting.exit_on_signals(lambda signum: _line(_command_of(argv), reporting.stopped_line(signum)))
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the `empowerment` command line `argv` (default: `sys.argv[1:]`); returns the exit code."""
-    from .. import distributed
-    from ..devices import use_cpu_cores
+    """Run the `empowerment` command line `argv` (default: `sys.argv[1:]`, and then this
+    process is the program: see the module docstring); returns the exit code."""
+    from .._checks import EmpowermentError
+    from ..devices import check_platforms
 
-    try:
-        in_group = distributed.initialize()  # one of several processes (launched, SLURM): joins them
-    except Exception as exc:
-        _error(None, f"error: cannot join the distributed run: {one_line(exc)}")
-        return EXIT_RUNTIME
-    if not in_group:
-        use_cpu_cores()
+    program = argv is None
+    argv = sys.argv[1:] if program else list(argv)
+    failed, release_signals = _own_the_process(argv) if program else (None, lambda: None)
+    if failed is not None:
+        return failed
+    in_group, failed = _join()
+    if failed is not None:
+        return failed
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = _parse(argv)
     except UsageError as exc:
         _error(None, f"error: {one_line(exc)}")
         return EXIT_USAGE
+    try:
+        check_platforms()
+    except EmpowermentError as exc:
+        _error(args.command, f"error: {one_line(exc)}")
+        return EXIT_USAGE
     report = Reporter.of(args.quiet, args.verbose)
     start = time.perf_counter()
     if getattr(args, "processes", 1) > 1 and not in_group:
-        return _launch(args, argv)
+        return _launch(args, argv, release_signals)
     code, result = _run(args, report)
     if code == 0:
-        _report(args, report, result, time.perf_counter() - start)
+        code = _report(args, report, result, time.perf_counter() - start)
     return code
