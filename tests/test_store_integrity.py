@@ -29,10 +29,17 @@ xr = pytest.importorskip("xarray")
 pytest.importorskip("zarr")
 pytest.importorskip("matplotlib")
 
+import jax
+
 from empowerment import outputs
 from empowerment.cli.main import main
 from empowerment.experiments import landscape_files as lf
 from empowerment.experiments import landscape_store
+
+# Start JAX's backend now: the CLI's first in-process call would otherwise give it one device
+# per core (`devices.use_cpu_cores` acts only before JAX starts), for every later test of this
+# process; this file's tests hold with any number of devices.
+jax.devices()
 
 #: 35 states in blocks of 2 rows (10 states): 4 blocks, the last of one row.
 LANDSCAPE = ["landscape", "pendulum", "--grid", "7x5", "--chunk", "10", "--dt", "0.1", "--horizon", "0.5",
