@@ -60,8 +60,8 @@ ENV_CPU_DEVICES = "EMPOWERMENT_CPU_DEVICES"
 ENV_LAUNCHER = "EMPOWERMENT_LAUNCHER_PID"
 
 DEFAULT_TIMEOUT_S = 60.0
-#: The signals that stop a launch (Ctrl-C, `kill`, a closed terminal).
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: The signals that stop a run or a launch (Ctrl-C, `kill`, a closed terminal), where the OS has them.
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 _JAX_TIMEOUT_MARGIN_S = 30  # JAX's own deadline comes this much after ours: ours speaks first
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 

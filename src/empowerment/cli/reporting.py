@@ -16,11 +16,13 @@ import sys
 import threading
 from collections.abc import Callable
 
+from ..distributed import STOP_SIGNALS
+
 EXIT_USAGE = 2
 EXIT_RUNTIME = 1
 #: The reader of standard output went away (`| head`): the process ends quietly with the code
 #: a shell gives a filter that SIGPIPE ended (128 + 13), as `cat` or `seq` would.
-EXIT_PIPE = 128 + signal.SIGPIPE
+EXIT_PIPE = 141
 
 #: Verbosity levels: --quiet (results only), the default (results, progress and notes), --verbose.
 QUIET, DEFAULT, VERBOSE = -1, 0, 1
@@ -71,7 +73,7 @@ def tolerant_streams() -> None:
 
 def stop_words(signum: int) -> str:
     """What a signal that ends a run did, in the one line that says so."""
-    words = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated", signal.SIGHUP: "hung up (SIGHUP)"}
+    words = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated", getattr(signal, "SIGHUP", -1): "hung up"}
     return words.get(signum) or f"stopped by {signal.Signals(signum).name}"
 
 
@@ -85,11 +87,11 @@ def _watched(signum, frame) -> None:
     thread acts)."""
 
 
-def exit_on_signals(line: Callable[[int], str],
-                    signals=(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)) -> Callable[[], None]:
+def exit_on_signals(line: Callable[[int], str], signals: tuple[int, ...] = STOP_SIGNALS) -> Callable[[], None]:
     """End the process with the one line `line(signum)` on stderr and exit code 1 as soon as
-    one of `signals` arrives; call it from the main thread. A signal the process inherited as
-    ignored (`nohup`, a background job's SIGINT) stays ignored.
+    one of `signals` (default: SIGINT, SIGTERM, SIGHUP) arrives; call it from the main thread.
+    A signal the process inherited as ignored (`nohup`, a background job's SIGINT) stays
+    ignored. Only on POSIX systems (elsewhere Python's own handling stays).
 
     The C-level handler writes the signal's number to a pipe (`signal.set_wakeup_fd`) that a
     daemon thread reads, so the line comes at once even while the main thread is inside XLA,
@@ -103,7 +105,7 @@ def exit_on_signals(line: Callable[[int], str],
     pipe), for code that handles them itself (`distributed.launch`); outside the main thread
     nothing is done, and it does nothing.
     """
-    if threading.current_thread() is not threading.main_thread():
+    if os.name != "posix" or threading.current_thread() is not threading.main_thread():
         return lambda: None
     read_end, write_end = os.pipe()
     os.set_blocking(write_end, False)
