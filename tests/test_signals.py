@@ -17,6 +17,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import jax
 import pytest
 
 from empowerment import distributed
@@ -27,6 +28,13 @@ CLI = [sys.executable, "-m", "empowerment"]
 LONG = ["landscape", "pendulum", "--grid", "2000x2000", "--quiet"]
 
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the processes from /proc")
+
+
+@pytest.fixture
+def backend_started():
+    """JAX's backend running before an in-process `main` call, so that its `use_cpu_cores`
+    cannot change this worker's device count under the test files that follow."""
+    jax.devices()
 
 
 def _one_line(err: str) -> str:
@@ -168,7 +176,7 @@ def test_the_processes_die_with_a_launcher_killed_hard(tmp_path):
 # ----------------------------------------------------------------------------- joining
 
 @pytest.mark.parametrize("coordinator", [":1234", "1234", "host:", "host:0", "host:port", "[]:1"])
-def test_a_malformed_coordinator_is_one_line_exit_2(coordinator, monkeypatch, capsys):
+def test_a_malformed_coordinator_is_one_line_exit_2(coordinator, monkeypatch, capsys, backend_started):
     monkeypatch.setenv(distributed.ENV_COORDINATOR, coordinator)
     monkeypatch.setenv(distributed.ENV_NUM_PROCESSES, "2")
     monkeypatch.setenv(distributed.ENV_PROCESS_ID, "0")
@@ -177,7 +185,7 @@ def test_a_malformed_coordinator_is_one_line_exit_2(coordinator, monkeypatch, ca
 
 
 @pytest.mark.parametrize("timeout", ["0", "-1", "soon", "inf"])
-def test_a_malformed_join_timeout_is_one_line_exit_2(timeout, monkeypatch, capsys):
+def test_a_malformed_join_timeout_is_one_line_exit_2(timeout, monkeypatch, capsys, backend_started):
     monkeypatch.setenv(distributed.ENV_COORDINATOR, "127.0.0.1:1")
     monkeypatch.setenv(distributed.ENV_NUM_PROCESSES, "2")
     monkeypatch.setenv(distributed.ENV_PROCESS_ID, "1")
@@ -259,7 +267,7 @@ closes = emp.ControlSystem(drift=_closes, gain=_gain, params=None, state_dim=2, 
 
 
 @pytest.mark.parametrize("name, words", [("quits", "sys.exit(0)"), ("closes", "GeneratorExit")])
-def test_model_code_that_ends_the_program_is_one_line_exit_2(name, words, tmp_path, capsys):
+def test_model_code_that_ends_the_program_is_one_line_exit_2(name, words, tmp_path, capsys, backend_started):
     model = tmp_path / "model.py"
     model.write_text(textwrap.dedent(USER_CODE))
     assert main(["value", f"{model}:{name}", "--state", "0,0", "--dt", "0.1", "--horizon", "0.5", "--quiet"]) == 2
