@@ -12,7 +12,8 @@ the one-line error must contain. Handled cleanly means (`problems` says what is 
 - nothing written: no file or folder appears in the scratch folder the command runs in;
 - refused before any work: within `REFUSED_WITHIN_S` seconds.
 
-In a case's command line (and its words), `{tmp}` is the scratch folder, which holds `FILES`,
+In a case's command line (and its words), `{tmp}` is the scratch folder, which holds `FILES`
+and the named pipes `FIFOS`,
 and `{config}` is the case's TOML file, `{tmp}/c.toml`. A case that needs an optional package
 (gymnasium, mujoco) says so in `needs`.
 
