@@ -98,7 +98,7 @@ def test_a_helper_on_the_import_path_elsewhere_is_user_code_too(tmp_path, monkey
 
 @pytest.mark.parametrize("body, words", [
     ("import sys\nsys.exit(0)\n", "called sys.exit(0)"),
-    ("raise GeneratorExit('x')\n", "raised GeneratorExit"),
+    ("raise GeneratorExit('x')\n", "could not import .*: GeneratorExit: x"),
     ("def system():\n    raise SystemExit(3)\n", "called sys.exit(3)"),
 ])
 def test_user_code_that_ends_the_program_is_one_error(tmp_path, body, words):

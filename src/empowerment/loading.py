@@ -123,14 +123,18 @@ def _user_code(modules) -> list[Path]:
     return sorted(files)
 
 
-def _user_failure(what: str, exc: BaseException) -> EmpowermentError:
-    """The one-line error for the user's code failing while `what` (importing the file,
-    calling the function): an exception, or `sys.exit` / `GeneratorExit`, which must not end
-    the command silently or with a traceback."""
+def _user_failure(what: str, exc: BaseException, imported: bool = False) -> EmpowermentError:
+    """The one-line error for the user's code failing in `what` ("could not import f.py: it",
+    "f.py:g: calling g()"): an exception, or `sys.exit` / `GeneratorExit`, which must not end
+    the command silently or with a traceback. An import's exception reads "could not import
+    f.py: SyntaxError: ..." (`imported`)."""
     if isinstance(exc, SystemExit):
         return EmpowermentError(f"{what} called sys.exit({exc.code!r}); a SYSTEM file must define the system, "
                                 "not end the program")
-    return EmpowermentError(f"{what} raised {type(exc).__name__}" + (f": {exc}" if str(exc) else ""))
+    detail = f"{type(exc).__name__}" + (f": {exc}" if str(exc) else "")
+    if imported:
+        return EmpowermentError(f"{what.removesuffix(': it')}: {detail}")
+    return EmpowermentError(f"{what} raised {detail}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -198,7 +202,7 @@ class PythonFile(SystemSource):
         except KeyboardInterrupt:
             raise
         except BaseException as exc:  # the user's file failed to import (or called sys.exit)
-            raise _user_failure(f"importing {self.path}", exc) from None
+            raise _user_failure(f"could not import {self.path}: it", exc, imported=True) from None
         return module
 
     def _system(self, obj):
@@ -264,8 +268,7 @@ def _resolved(path: str) -> Path:
 def _shown(text: str, limit: int = 120) -> str:
     """A path for a one-line message: itself, or its first and last characters when long."""
     text = str(text)
-    return repr(text) if len(text) <= limit else repr(f"{text[:limit // 2]}...{text[-limit // 2:]}") + \
-        f" ({len(text)} characters)"
+    return text if len(text) <= limit else f"{text[:limit // 2]}...{text[-limit // 2:]} ({len(text)} characters)"
 
 
 def _is_file(path: Path, what: str) -> bool:
