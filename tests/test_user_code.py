@@ -9,12 +9,17 @@ or the identity of the key's inputs, not another run of the same code.
 
 import sys
 
+import jax
 import numpy as np
 import pytest
 
 import empowerment as emp
 from empowerment import loading, outputs
 from empowerment.cli.main import main
+
+# JAX's backend started before the in-process `main` call below, whose `use_cpu_cores` would
+# otherwise set this worker's device count for the test files that follow it.
+jax.devices()
 
 MODEL = '''
 import jax.numpy as jnp
