@@ -51,12 +51,24 @@ broken_drift = emp.ControlSystem(drift=lambda x, p: x @ jnp.ones((5, 5)), gain=l
 wrong_step = emp.DiscreteSystem(lambda x, a, w, p: jnp.concatenate([x, a]), {}, 2, 1, 1.0)
 good = emp.ControlSystem(drift=lambda x, p: -x, gain=lambda x, p: jnp.ones((2, 1)), params={}, state_dim=2,
                          action_dim=1)
+complex_drift = emp.ControlSystem(drift=lambda x, p: x.astype(jnp.complex128), gain=lambda x, p: jnp.ones((2, 1)),
+                                  params={}, state_dim=2, action_dim=1)
+
+def _crashing_step(x, a):
+    raise RuntimeError("simulator crashed")
+
+crashing_box = emp.BlackBoxSystem(_crashing_step, 2, 1, 0.1)
+
+def exits():
+    raise SystemExit(0)
 '''
 
 #: The scratch folder's files, by name.
 FILES = {
     "user.py": USER_FILE,
     "syntax.py": "def broken(:\n",
+    "exits.py": "import sys\nsys.exit(0)\n",  # a model file that ends the program as it is imported
+    "generator_exit.py": "raise GeneratorExit('x')\n",
     "a_file": "x",
     # An unknown element on line 3 (an empty model) and on line 6 (after a body).
     "bad_tag.xml": "<mujoco>\n<worldbody>\n<bogus/>\n</worldbody>\n</mujoco>\n",
@@ -178,6 +190,14 @@ _add("value: states and systems", ["value", "mujoco:{tmp}/bad.xml", "--state", "
      "MuJoCo could not load '{tmp}/bad.xml'", "line 6", needs="mujoco")
 _add("value: states and systems", ["value", "mujoco:{tmp}/broken.xml", "--state", "0,0"],
      "MuJoCo could not load '{tmp}/broken.xml'", needs="mujoco")
+_add("value: states and systems", ["value", "mujoco:pendulum", "--frame-skip", "99999999999", "--state", "0,0"],
+     "frame_skip must be at most 2147483647", needs="mujoco")
+_add("value: states and systems", ["value", "mujoco:" + "m" * 5000 + ".xml", "--state", "0,0"],
+     "MuJoCo model file", "(5004 characters)", "File name too long", needs="mujoco")
+_add("value: states and systems", ["value", "{tmp}/" + "m" * 5000 + ".py:f", "--state", "0,0"],
+     "SYSTEM file", "characters)", "File name too long")
+_add("value: states and systems", ["value", "mujoco:pendulum", "--state", "0,1e200"],
+     "MuJoCo found a NaN, Inf or huge value", needs="mujoco")  # and not MuJoCo's own WARNING line
 for _argv, _words in [(["value"], ("the following arguments are required: SYSTEM, --state",)),
                       (["value", "pendulum"], ("the following arguments are required: --state", "--help")),
                       (["value", "--state", "0,0"], ("the following arguments are required: SYSTEM",)),
@@ -197,17 +217,24 @@ _USER_SAYS = {"nothing": "user.py has no object named 'nothing'",
               "wrong_gain": "gain g(x, params) must return shape (2, 1)",
               "wrong_drift": "drift f(x, params) must return shape (2,)",
               "broken_drift": "drift f(x, params) failed on a zero state",
-              "wrong_step": "step(x, a, w, params) must return shape (2,)"}
+              "wrong_step": "step(x, a, w, params) must return shape (2,)",
+              "complex_drift": "drift f(x, params) must return real numbers",
+              "crashing_box": "the black box's step(x, a) raised RuntimeError: simulator crashed",
+              "exits": "calling exits() called sys.exit(0)"}
 for _obj, _said in _USER_SAYS.items():
     if _obj != "wrong_step":  # with the default step and horizon
         _add("value: user files", ["value", f"{{tmp}}/user.py:{_obj}", "--state", "0,0"], _said,
              note="{tmp}/user.py")
-    if _obj not in ("nothing", "not_a_system"):  # with a horizon of a few steps
+    if _obj not in ("nothing", "not_a_system", "crashing_box", "exits"):  # with a horizon of a few steps
         window = ["--dt", "1", "--horizon", "3"] if _obj == "wrong_step" else ["--dt", "0.1", "--horizon", "0.5"]
         _add("value: user files", ["value", f"{{tmp}}/user.py:{_obj}", "--state", "0,0", *window], _said,
              note="{tmp}/user.py")
 _add("value: user files", ["value", "{tmp}/syntax.py:f", "--state", "0,0"], "could not import {tmp}/syntax.py",
      "SyntaxError", note="{tmp}/syntax.py")
+_add("value: user files", ["value", "{tmp}/exits.py:f", "--state", "0,0"], "could not import {tmp}/exits.py",
+     "it called sys.exit(0)", note="{tmp}/exits.py")
+_add("value: user files", ["value", "{tmp}/generator_exit.py:f", "--state", "0,0"],
+     "could not import {tmp}/generator_exit.py: GeneratorExit: x", note="{tmp}/generator_exit.py")
 
 # --------------------------------------------------------------------------- control
 
