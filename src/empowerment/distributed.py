@@ -35,8 +35,10 @@ never gathered to one process: each writes its own part (see `experiments.landsc
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 import os
+import queue
 import signal
 import socket
 import subprocess
@@ -308,7 +310,7 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
         raise EmpowermentError(f"processes must be >= 1, got {processes}")
     received: list[int] = []  # the stop signals, in the order they came
     restore = _catch_stop_signals(received)
-    children, relays, stopping, refused = [], [], threading.Event(), []
+    children, relays, gate, refused = [], [], _Gate(), []
     try:
         cores = cores or os.cpu_count() or 1
         env = {**os.environ, ENV_COORDINATOR: f"127.0.0.1:{free_port()}", ENV_NUM_PROCESSES: str(processes),
@@ -317,37 +319,46 @@ def launch(argv: Sequence[str], processes: int, *, cores: int | None = None, pol
             children.append(subprocess.Popen([sys.executable, *(program or ["-m", "empowerment"]), *argv],
                                              env={**env, ENV_PROCESS_ID: str(i)}, stdout=subprocess.PIPE,
                                              stderr=subprocess.PIPE, text=True, process_group=0))
-            relays += _relays(children[-1], sys.stdout if i == 0 else sys.stderr, stopping, refused)
+            relays.append(_relays(children[-1], i, sys.stdout if i == 0 else sys.stderr, gate, refused))
         while True:
             if received:
-                stopping.set()  # the processes' own "terminated" lines are not news
+                gate.close()  # the processes' own "terminated" lines are not news
                 _stop(children, hurry=lambda: len(received) > 1)
                 raise Interrupted(received[0])
             codes = [c.poll() for c in children]
             failed = next(((i, rc) for i, rc in enumerate(codes) if rc not in (None, 0)), None)
             if failed is not None:
-                return _after_failure(children, *failed, stopping, poll_s)
+                return _after_failure(children, relays, *failed, gate)
             if all(rc == 0 for rc in codes):
-                for relay in relays:
+                for relay in (r for pair in relays for r in pair):
                     relay.join(timeout=5.0)
                 if refused:
                     raise OutputRefused(refused[0].errno, refused[0].strerror)
                 return 0
             time.sleep(poll_s)
     except BaseException:
-        stopping.set()
+        gate.close()
         _stop(children)
         raise
     finally:
         restore()
 
 
-def _after_failure(children, index: int, code: int, stopping: threading.Event, poll_s: float) -> int:
+def _after_failure(children, relays, index: int, code: int, gate: _Gate) -> int:
     """Stop the others once process `index` ended with `code`; return the code, or raise
-    `LaunchError` if a signal ended it (it said nothing)."""
-    if code > 0:
-        time.sleep(poll_s)  # let the failing process's own message through
-    stopping.set()  # the others' dying words (runtime aborts at a lost peer) are not news
+    `LaunchError` if a signal ended it (it said nothing). From then on only the words of the
+    processes that failed on their own within `RELAY_HOLD_S` are relayed: the others' (a
+    runtime's abort at a lost peer) are not news."""
+    voices = set()
+    if code > 0:  # it said why; so may the others that end on their own meanwhile (the same bad input)
+        deadline = time.monotonic() + RELAY_HOLD_S
+        while time.monotonic() < deadline and any(c.poll() is None for c in children):
+            time.sleep(0.05)
+        voices = {i for i, c in enumerate(children) if (c.poll() or 0) > 0}
+    gate.close(voices)
+    for i in voices:  # they have ended: their streams end, and their messages are written
+        for relay in relays[i]:
+            relay.join(timeout=2.0)
     _stop(children)
     if code < 0:
         raise LaunchError(f"process {index} of {len(children)} was killed by {_signal_name(-code)}")
@@ -379,22 +390,59 @@ def _catch_stop_signals(received: list[int]):
     return restore
 
 
-def _relays(child: subprocess.Popen, stdout, stopping: threading.Event, refused: list) -> list[threading.Thread]:
-    """The started threads that copy `child`'s stdout to `stdout` and its stderr to ours."""
-    relays = [threading.Thread(target=_relay, args=(stream, to, stopping, refused), daemon=True)
+#: How long a relayed line of a process is held before it is written [s]. A peer's failure
+#: found meanwhile (`launch` looks every `poll_s`) silences it: a survivor's "connection closed
+#: by peer", printed a moment after the peer was killed, is a consequence, not news.
+RELAY_HOLD_S = 1.0
+
+
+@dataclasses.dataclass
+class _Gate:
+    """What the relays still write: every process's lines until `close`; then only the lines
+    of the processes in `voices` (those that failed on their own: their messages)."""
+
+    closed: threading.Event = dataclasses.field(default_factory=threading.Event)
+    voices: frozenset = frozenset()
+
+    def close(self, voices=()) -> None:
+        self.voices = frozenset(voices)
+        self.closed.set()
+
+    def lets(self, index: int, read_at: float) -> bool:
+        """Whether a line of process `index` read at `read_at` (monotonic) is written: held
+        for `RELAY_HOLD_S`, unless the gate closes first."""
+        self.closed.wait(max(0.0, read_at + RELAY_HOLD_S - time.monotonic()))
+        return not self.closed.is_set() or index in self.voices
+
+
+def _relays(child: subprocess.Popen, index: int, stdout, gate: _Gate, refused: list) -> list[threading.Thread]:
+    """The started threads that copy process `index`'s stdout to `stdout` and its stderr to ours."""
+    relays = [threading.Thread(target=_relay, args=(stream, to, index, gate, refused), daemon=True)
               for stream, to in ((child.stdout, stdout), (child.stderr, sys.stderr))]
     for relay in relays:
         relay.start()
     return relays
 
 
-def _relay(stream, to, stopping: threading.Event, refused: list) -> None:
-    """Copy a child's output lines to `to`, leaving out the gloo library's own connection notes
-    (it prints them on stdout, where they would break `--json`), and everything once the
-    children are being stopped. A write that `to` refuses (a closed pipe, a full disk) is
-    kept in `refused`, and the rest is read and dropped so that the child never blocks."""
-    for line in stream:
-        if line.startswith("[Gloo]") or stopping.is_set() or refused:
+def _relay(stream, to, index: int, gate: _Gate, refused: list) -> None:
+    """Copy process `index`'s output lines to `to` as `gate` lets them through, leaving out the
+    gloo library's own connection notes (it prints them on stdout, where they would break
+    `--json`). Lines are read by a thread of their own, so holding one never holds the child. A
+    write that `to` refuses (a closed pipe, a full disk) is kept in `refused`, and the rest is
+    read and dropped so that the child never blocks."""
+    lines: queue.SimpleQueue = queue.SimpleQueue()
+
+    def read() -> None:
+        for line in stream:
+            lines.put((time.monotonic(), line))
+        lines.put((0.0, None))
+
+    threading.Thread(target=read, daemon=True).start()
+    while True:
+        read_at, line = lines.get()
+        if line is None:
+            return
+        if line.startswith("[Gloo]") or refused or not gate.lets(index, read_at):
             continue
         try:
             to.write(line)
