@@ -248,7 +248,8 @@ def test_acrobot_episode_uses_the_envs_torques_and_runs_past_termination():
 
 
 def test_unsupported_env_and_env_dt_are_refused():
-    with pytest.raises(emp.EmpowermentError, match="Pendulum-v1, Acrobot-v1"):
+    # CartPole-v1 has no matching model and its Discrete actions no continuous equivalent.
+    with pytest.raises(emp.EmpowermentError, match=r"CartPole-v1's action space Discrete\(2\)"):
         eg.run_controller("CartPole-v1")
     with pytest.raises(emp.EmpowermentError, match="Pendulum-v1"):
         eg.matching_model("MountainCarContinuous-v0")

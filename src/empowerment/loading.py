@@ -282,26 +282,30 @@ def _is_file(path: Path, what: str) -> bool:
 
 @dataclasses.dataclass(frozen=True)
 class Gym(SystemSource):
-    """A Gymnasium environment (`adapters.gym`): its matching model; the env itself as the plant.
+    """A Gymnasium environment (`adapters.gym`), made with `gymnasium.make(env_id, **kwargs)`:
+    its model (the matching model built from the env's parameters, else the env's own
+    simulator as a black box, `adapters.gym_plant.env_system`); the env itself as the plant.
 
     **Arguments:**
 
-    - `env_id`: the environment's id (`adapters.gym.SUPPORTED_ENVS`)."""
+    - `env_id`: the environment's id (any registered id whose simulator state can be set).
+    - `kwargs`: the env's constructor keywords as (name, value) pairs (default none)."""
 
     env_id: str
+    kwargs: tuple[tuple[str, Any], ...] = ()
 
     def __str__(self) -> str:
         return f"gym:{self.env_id}"
 
     def load(self, note: Note | None = None):
-        from .adapters import gym
+        from .adapters import gym_plant
 
-        return gym.matching_model(self.env_id)
+        return gym_plant.env_system(self.env_id, **dict(self.kwargs))
 
     def plant(self, system, controller):
-        from .adapters import gym
+        from .adapters import gym_plant
 
-        return gym.host_plant(self.env_id, controller)
+        return gym_plant.host_plant(self.env_id, controller, **dict(self.kwargs))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -51,24 +51,34 @@ decision step, episode length and controller settings, how a continuous action b
 env's, and the env's own summary numbers. The functions below look the record up once and read
 its fields; adding an env is adding a record.
 
+**The env as it is configured.** A model is built from the env instance itself
+(`env.unwrapped`'s parameters: `gymnasium.make("Pendulum-v1", g=5.0)` gives a g = 5 model), never
+from a fresh env of the same id. The built-in model is used only when the env's parameters are
+ones it represents (`model_mismatch` checks them: the exact env class, Pendulum's `max_speed`,
+Acrobot's book dynamics, no torque noise, its velocity limits); any other env whose simulator
+state can be set is a black box (`adapters.gym_plant`). The env steps itself as configured,
+wrappers and time limit included (`gym_plant.host_plant`); measures read the simulator's state,
+never the observation (`gym_reward`).
+
 gymnasium is an optional extra (`pip install 'empowerment[gym]'`), imported only when a
 function here runs; `EmpowermentReward` and `VectorEmpowermentReward` (for `gymnasium.make_vec`)
-are created on first access, and `register_envs()` registers the intrinsic-reward envs.
+are created on first access (`adapters.gym_reward`), and importing this module registers the
+intrinsic-reward envs (`adapters.gym_envs`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable
+import sys
+from collections.abc import Callable
+from typing import Any
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
 from .._checks import EmpowermentError
-from ..control import Controller, Episode, HostPlant, default_controller, make_policy, run
-from ..measure_spec import MeasureSpec
+from ..controller import Episode
 from ..systems import ControlSystem, DoublePendulumParams, double_pendulum, pendulum
 from ..systems.double_pendulum import drift as book_drift
 from ..systems.double_pendulum import gain as book_gain
@@ -100,6 +110,12 @@ class EnvRecord:
     - `applied(unwrapped, a) -> a'`: the action the env really applies for the model's action
       `a` (d_a,), in the model's units (what an episode records).
     - `to_env(unwrapped, a) -> action`: the env's own action for `a` (for `env.unwrapped.step`).
+    - `env_class`: the env's class, "module:Class" (an instance of it, or of a subclass, is
+      this env; only the class itself has the matching model).
+    - `mismatch(unwrapped) -> str | None`: the first parameter of the env that the model cannot
+      represent, as "name=value (why)", or None when the model matches.
+    - `params`: the names of the env's parameters that the model is built from (`unwrapped`
+      attributes; equal values give an equal model).
     - `metrics(episode) -> dict`: the env's own summary numbers of an episode (its termination,
       its goal), or None.
     """
@@ -115,6 +131,9 @@ class EnvRecord:
     controller: tuple[tuple[str, Any], ...]
     applied: Callable[[Any, np.ndarray], np.ndarray]
     to_env: Callable[[Any, np.ndarray], Any]
+    env_class: str = ""
+    mismatch: Callable[[Any], str | None] = lambda u: None
+    params: tuple[str, ...] = ()
     metrics: Callable[[Episode], dict] | None = None
 
     def __post_init__(self):
@@ -125,6 +144,17 @@ class EnvRecord:
     def controller_settings(self) -> dict[str, Any]:
         """The default controller settings: `decision_dt` and `controller`, as a fresh dict."""
         return {"decision_dt": self.decision_dt, **dict(self.controller)}
+
+    def settings_for(self, unwrapped) -> dict[str, Any]:
+        """The controller settings for one env instance: `controller_settings` with its own
+        `dt` [s] as the decision step."""
+        return {**self.controller_settings, "decision_dt": float(unwrapped.dt)}
+
+    def is_instance(self, unwrapped) -> bool:
+        """Whether `unwrapped` is this env (an instance of `env_class` or of a subclass)."""
+        module, _, name = self.env_class.partition(":")
+        mod = sys.modules.get(module)  # a class never imported has no instances
+        return mod is not None and isinstance(unwrapped, getattr(mod, name))
 
 
 # ------------------------------------------------------------------ Pendulum-v1
@@ -137,6 +167,21 @@ def _pendulum_model(u) -> ControlSystem:
         description=f"Gymnasium Pendulum-v1 (uniform rod m={m}, l={l}, g={g}) as the point-mass pendulum "
                     f"m'=3m/4, l'=2l/3; theta from upright",
     )
+
+
+def _exact_class(u, name: str) -> str | None:
+    if type(u).__name__ != name:
+        return f"class={type(u).__qualname__} (a subclass of {name}; its physics may differ from the model's)"
+    return None
+
+
+def _pendulum_mismatch(u) -> str | None:
+    if (reason := _exact_class(u, "PendulumEnv")) is not None:
+        return reason
+    if float(u.max_speed) != 8.0:
+        return (f"max_speed={u.max_speed} (the model does not clip the velocity; it was checked against the "
+                "env's default clip of 8 rad/s, which a swing-up does not reach)")
+    return None
 
 
 def _pendulum_state(o: np.ndarray) -> np.ndarray:
@@ -170,10 +215,20 @@ def _acrobot_links(x, params=None):
     return book_links(np.asarray(x) - np.asarray(_ACROBOT_SHIFT), params)
 
 
-def _acrobot_model(u) -> ControlSystem:
+def _acrobot_mismatch(u) -> str | None:
+    if (reason := _exact_class(u, "AcrobotEnv")) is not None:
+        return reason
     if u.book_or_nips != "book":
-        raise EmpowermentError(f"Acrobot-v1 with book_or_nips={u.book_or_nips!r} has no matching model "
-                               "(only the book dynamics)")
+        return f"book_or_nips={u.book_or_nips!r} (the model has the book dynamics only)"
+    if float(u.torque_noise_max) != 0.0:
+        return f"torque_noise_max={u.torque_noise_max} (the model has no torque noise)"
+    for name, default in (("MAX_VEL_1", 4 * np.pi), ("MAX_VEL_2", 9 * np.pi)):
+        if float(getattr(u, name)) != default:
+            return f"{name}={getattr(u, name)} (the model does not clip the velocities; checked at the default)"
+    return None
+
+
+def _acrobot_model(u) -> ControlSystem:
     params = DoublePendulumParams(
         m1=float(u.LINK_MASS_1), m2=float(u.LINK_MASS_2), l1=float(u.LINK_LENGTH_1), l2=float(u.LINK_LENGTH_2),
         lc1=float(u.LINK_COM_POS_1), lc2=float(u.LINK_COM_POS_2), I1=float(u.LINK_MOI), I2=float(u.LINK_MOI),
@@ -225,7 +280,9 @@ ENVS: dict[str, EnvRecord] = {record.env_id: record for record in (
     # work, and t_e = 0.5 s works with P ≤ 10 and lookahead 0.2 s.
     EnvRecord(env_id="Pendulum-v1", builtin="pendulum", build=_pendulum_model, shift=(0.0, 0.0), obs_width=3,
               state_from_obs=_pendulum_state, decision_dt=0.05, duration=30.0,
-              controller={"horizon": 0.2, "lookahead": 0.2}, applied=_continuous_action, to_env=_torque_array),
+              controller={"horizon": 0.2, "lookahead": 0.2}, applied=_continuous_action, to_env=_torque_array,
+              env_class="gymnasium.envs.classic_control.pendulum:PendulumEnv", mismatch=_pendulum_mismatch,
+              params=("g", "m", "l", "max_torque", "dt", "max_speed")),
     # Acrobot-v1: not solved. Torques are the env's {-1, 0, +1}, so "grid" over exactly those.
     # From hanging at rest, 30 s: closest approach 0.69 rad from upright, env termination
     # (tip height > 1) first at 28.4 s; in 60 s: closest 0.038 rad (at 54.8 s), in the goal for
@@ -235,7 +292,11 @@ ENVS: dict[str, EnvRecord] = {record.env_id: record for record in (
     EnvRecord(env_id="Acrobot-v1", builtin="double_pendulum", build=_acrobot_model, shift=_ACROBOT_SHIFT,
               obs_width=6, state_from_obs=_acrobot_state, decision_dt=0.2, duration=30.0,
               controller={"rule": "grid", "horizon": 2.0, "lookahead": 0.4}, applied=_nearest_torque,
-              to_env=_torque_index_action, metrics=_acrobot_metrics),
+              to_env=_torque_index_action, env_class="gymnasium.envs.classic_control.acrobot:AcrobotEnv",
+              mismatch=_acrobot_mismatch, metrics=_acrobot_metrics,
+              params=("LINK_MASS_1", "LINK_MASS_2", "LINK_LENGTH_1", "LINK_LENGTH_2", "LINK_COM_POS_1",
+                      "LINK_COM_POS_2", "LINK_MOI", "AVAIL_TORQUE", "dt", "book_or_nips", "torque_noise_max",
+                      "MAX_VEL_1", "MAX_VEL_2")),
 )}
 
 SUPPORTED_ENVS = tuple(ENVS)
@@ -267,12 +328,28 @@ def env_id_of(env: Any) -> str:
         if env_id is None:
             raise EmpowermentError(f"cannot tell which environment {env!r} is (it has no spec.id); "
                                    f"supported: {', '.join(SUPPORTED_ENVS)}")
-    if env_id.startswith("gym:"):
-        env_id = env_id[4:]
+    env_id = env_id.removeprefix("gym:")
     if env_id not in ENVS:
         raise EmpowermentError(f"no matching model for Gymnasium environment {env_id!r}; "
                                f"supported: {', '.join(SUPPORTED_ENVS)}")
     return env_id
+
+
+def find_record(env: Any) -> EnvRecord | None:
+    """The record of an env instance, or None for an env the adapter has no record of.
+
+    **Arguments:**
+
+    - `env`: a Gymnasium env (wrapped or not): found by its unwrapped class (an instance of a
+      record's `env_class` or of a subclass), else by its `spec.id`.
+
+    **Returns:** the `EnvRecord`, or None."""
+    unwrapped = getattr(env, "unwrapped", env)
+    for record in ENVS.values():
+        if record.is_instance(unwrapped):
+            return record
+    spec = getattr(env, "spec", None) or getattr(unwrapped, "spec", None)
+    return ENVS.get(getattr(spec, "id", None))
 
 
 def env_record(env: Any) -> EnvRecord:
@@ -285,30 +362,55 @@ def env_record(env: Any) -> EnvRecord:
 
     **Returns:** its `EnvRecord` from `ENVS`; raises `EmpowermentError` naming the supported ids
     for another env."""
+    if not isinstance(env, str) and (record := find_record(env)) is not None:
+        return record
     return ENVS[env_id_of(env)]
 
 
-def matching_model(env: Any) -> ControlSystem:
+def model_mismatch(env: Any) -> str | None:
+    """Why the built-in matching model does not represent this env instance, or None.
+
+    **Arguments:**
+
+    - `env`: a Gymnasium env instance (wrapped or not) with a record (`env_record`).
+
+    **Returns:** the first parameter the model cannot represent, "name=value (why)", or None
+    when the model matches (its parameters are then read from the env)."""
+    return env_record(env).mismatch(env.unwrapped)
+
+
+def matching_model(env: Any, **env_kwargs: Any) -> ControlSystem:
     """The continuous-time model of `env` in the env's own state coordinates, with the env's
     parameters and its `Task` (see the module docstring).
 
     **Arguments:**
 
-    - `env`: a Gymnasium env (its parameters are read) or an env id (made with its defaults).
+    - `env`: a Gymnasium env instance (its own parameters are read: `env.unwrapped`), or an env
+      id, made with `gymnasium.make(env_id, **env_kwargs)`.
+    - `**env_kwargs`: the env's constructor keywords, with an id only (e.g. `g=5.0`).
 
     **Returns:** the `ControlSystem`: for Pendulum-v1 the built-in pendulum with the equivalent
     point-mass parameters, for Acrobot-v1 the book double pendulum at θ₁ − π; torque actions
-    [N·m] bounded by the env's."""
+    [N·m] bounded by the env's; its task's controller has the env's `dt` as decision step.
+    Raises `EmpowermentError` naming the parameter when the env has one the model cannot
+    represent (`model_mismatch`; `gym_plant.env_system` then gives a black box)."""
     if isinstance(env, str):
-        gym = _gym()
-        made = gym.make(env_id_of(env))
+        made = _gym().make(env_id_of(env), **env_kwargs)
         try:
             return matching_model(made)
         finally:
             made.close()
+    if env_kwargs:
+        raise EmpowermentError(f"env_kwargs go with an env id, not with an env instance (got {sorted(env_kwargs)}); "
+                               "the instance's own parameters are used")
     record = env_record(env)
-    model = record.build(env.unwrapped)
-    return model.replace(task=model.task.replace(controller=record.controller_settings, catch=None))
+    unwrapped = env.unwrapped
+    reason = record.mismatch(unwrapped)
+    if reason is not None:
+        raise EmpowermentError(f"{record.env_id} with {reason} has no matching model; "
+                               "adapters.gym_plant.env_system(env) makes it a black box")
+    model = record.build(unwrapped)
+    return model.replace(task=model.task.replace(controller=record.settings_for(unwrapped), catch=None))
 
 
 def to_builtin(env_id: str, states: ArrayLike) -> np.ndarray:
@@ -337,79 +439,6 @@ def torque_index(torques: ArrayLike, a: float) -> int:
     return int(np.argmin(np.abs(np.asarray(torques, dtype=float) - float(a))))
 
 
-def host_plant(env_id: str, controller: Controller) -> HostPlant:
-    """The Gymnasium environment `env_id` itself as the plant of `control.run`.
-
-    Built with `gymnasium.make(env_id)`; `reset(x0, seed)` resets it with `seed` and sets its
-    internal state to `x0` (env coordinates); each decision (every env `dt`) the policy
-    `make_policy(matching_model(env), controller)` scores candidates on the model and the
-    action is applied by `env.unwrapped.step` (no time limit; Acrobot keeps going after
-    `terminated`; its continuous action is applied as the nearest available torque, and that
-    torque is what the episode records: the record's `applied` and `to_env`).
-
-    **Arguments:**
-
-    - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
-    - `controller`: the `Controller`; its `decision_dt` must be the env's `dt` [s], with no
-      catch and `sim_noise` 0 (the env is the plant).
-
-    **Returns:** the `HostPlant` (it closes the env when `run` is done with it)."""
-    gym = _gym()
-    record = env_record(env_id)
-    env_id = record.env_id
-    if controller.catch is not None:
-        raise EmpowermentError("the LQR catch runs in compiled episodes of built-in systems only, not on a "
-                               "Gymnasium plant; leave catch unset")
-    if controller.plant.sim_noise > 0:
-        raise EmpowermentError(f"sim_noise must be 0 for {env_id}: the environment itself is the plant and "
-                               "adds no noise of ours (Acrobot-v1's own torque_noise_max is its setting)")
-    env = gym.make(env_id)
-    try:
-        base = env.unwrapped
-        model = matching_model(env)
-        raw = jax.jit(make_policy(model, controller))
-    except BaseException:
-        env.close()
-        raise
-
-    def policy(x, key):
-        a, s = raw(x, key)
-        return record.applied(base, a), s
-
-    def step(x, a):
-        base.step(record.to_env(base, a))
-        return np.array(base.state, dtype=float)
-
-    def reset(x0, seed):
-        env.reset(seed=seed)
-        base.state = np.asarray(x0, dtype=float).copy()
-
-    return HostPlant(system=model, policy=policy, step=step, decision_dt=float(base.dt), reset=reset,
-                     metrics=record.metrics, info={"env_id": env_id}, close=env.close, controller=controller)
-
-
-def run_controller(env_id: str, *, changes: dict[str, Any] | None = None, duration: float | None = None,
-                   seed: int = 0, x0: ArrayLike | None = None) -> tuple[Episode, dict[str, Any]]:
-    """Run the greedy empowerment controller on the Gymnasium environment `env_id` itself:
-    `control.run(host_plant(env_id, controller), ...)` with the matching model's default
-    controller and `changes`.
-
-    **Arguments:**
-
-    - `env_id`: "Pendulum-v1" or "Acrobot-v1" (or a `gym:` id).
-    - `changes`: flat `Controller.with_settings` names and values (default None: none).
-    - `duration`: the episode's length [s] (default None: the env record's, 30 s for both).
-    - `seed`: the env's reset seed and the noise samples' (default 0).
-    - `x0`: the initial state in the env's coordinates (default: the task's start, hanging at
-      rest).
-
-    **Returns:** `(episode, summary)` as `control.run`; the episode holds the env's states."""
-    record = env_record(env_id)
-    controller = default_controller(matching_model(env_id), **(changes or {}))
-    return run(host_plant(env_id, controller), x0=x0, duration=record.duration if duration is None else duration,
-               seed=seed)
-
-
 def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
     r"""The env's state from its observation, for the envs whose observation determines it:
     Pendulum-v1's $(\cos\theta, \sin\theta, \dot\theta)$ and Acrobot-v1's
@@ -430,157 +459,32 @@ def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
     return record.state_from_obs(o)
 
 
-def measure_function(env: Any, spec: MeasureSpec | None = None, **changes: Any) -> Callable[[ArrayLike], jax.Array]:
-    """The jitted `x -> measure [nats]` of `spec` on `matching_model(env)`, x in the env's
-    coordinates.
+# ------------------------------------------------------------------ the env as configured, the rewards
 
-    **Arguments:**
-
-    - `env`: a Gymnasium env or an env id (see `matching_model`).
-    - `spec`: the `MeasureSpec` (default None: the measure of the env's default controller).
-    - `**changes`: `MeasureSpec` fields changed on it (e.g. `measure="kicked-cef"`).
-
-    **Returns:** the jitted one-state function, (d_x,) → the measure (a scalar) in the spec's
-    units."""
-    model = matching_model(env)
-    spec = default_controller(model).measure if spec is None else spec
-    return jax.jit(spec.replace(**changes).bind(model))
-
-
-def _make_reward_wrapper(gym):
-    class EmpowermentReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
-        """Exposes the measure of the environment's current state as an intrinsic reward.
-
-        After every `reset` and `step`, the measure (the env's default controller's by default;
-        any `MeasureSpec` via `spec`, or its fields as keyword `changes`, e.g.
-        `measure="kicked-cef"`) of the state on the matching model is put in
-        `info["empowerment"]` [nats]; with `scale` ≠ 0, `step` adds `scale * value` to the
-        reward. The state is read from the observation (`state_from_observation`: the envs'
-        observations determine it, to their float32 rounding), or with
-        `from_observation=False` from the env's internal `env.unwrapped.state` (float64).
-        Works for any env with a matching model (`SUPPORTED_ENVS`), wrapped or not;
-        `register_envs()` makes them `gymnasium.make("empowerment/Pendulum-v1", scale=...)`.
-        """
-
-        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, from_observation: bool = True,
-                     **changes):
-            # Recorded so that `env.spec` can recreate the wrapped env (gymnasium's check_env does).
-            gym.utils.RecordConstructorArgs.__init__(self, scale=scale, spec=spec, from_observation=from_observation,
-                                                     **changes)
-            gym.Wrapper.__init__(self, env)
-            self.scale = _finite_scale(scale)
-            self.env_id = env_id_of(env)
-            self.from_observation = bool(from_observation)
-            self._measure = measure_function(env, spec, **changes)
-
-        def _value(self, obs) -> float:
-            x = (state_from_observation(self.env_id, obs) if self.from_observation
-                 else np.asarray(self.env.unwrapped.state, dtype=float))
-            return float(self._measure(jnp.asarray(x)))
-
-        def reset(self, **kwargs):
-            obs, info = self.env.reset(**kwargs)
-            info = dict(info)
-            info["empowerment"] = self._value(obs)
-            return obs, info
-
-        def step(self, action):
-            obs, reward, terminated, truncated, info = self.env.step(action)
-            value = self._value(obs)
-            info = dict(info)
-            info["empowerment"] = value
-            if self.scale != 0.0:
-                reward = float(reward) + self.scale * value
-            return obs, reward, terminated, truncated, info
-
-    return EmpowermentReward
-
-
-def _make_vector_reward_wrapper(gym):
-    class VectorEmpowermentReward(gym.vector.VectorWrapper):
-        """`EmpowermentReward` for a vector env (`gymnasium.make_vec`): the measure of every
-        sub-env's state, read from the batched observations, in one compiled, vmapped call per
-        step; `infos["empowerment"]` (n_envs,) [nats] and, with `scale` ≠ 0, the rewards plus
-        `scale * values`. For batched reinforcement learning with an intrinsic reward."""
-
-        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, **changes):
-            super().__init__(env)
-            self.scale = _finite_scale(scale)
-            spec_of_env = getattr(env, "spec", None)  # make_vec's spec; else the sub-envs'
-            self.env_id = env_id_of(spec_of_env.id if spec_of_env is not None else env.get_attr("spec")[0].id)
-            self._measure = jax.jit(jax.vmap(measure_function(self.env_id, spec, **changes)))
-
-        def _values(self, obs) -> np.ndarray:
-            return np.asarray(self._measure(jnp.asarray(state_from_observation(self.env_id, obs))))
-
-        def reset(self, **kwargs):
-            obs, infos = self.env.reset(**kwargs)
-            infos = dict(infos)
-            infos["empowerment"] = self._values(obs)
-            return obs, infos
-
-        def step(self, actions):
-            obs, rewards, terminations, truncations, infos = self.env.step(actions)
-            values = self._values(obs)
-            infos = dict(infos)
-            infos["empowerment"] = values
-            if self.scale != 0.0:
-                rewards = np.asarray(rewards, dtype=float) + self.scale * values
-            return obs, rewards, terminations, truncations, infos
-
-    return VectorEmpowermentReward
-
-
-def _finite_scale(scale) -> float:
-    value = float(scale)
-    if not np.isfinite(value):
-        raise EmpowermentError(f"scale must be finite, got {scale!r}")
-    return value
-
-
-def _intrinsic_env(env_id: str, scale: float = 1.0, spec: MeasureSpec | None = None, from_observation: bool = True,
-                   measure_changes: dict | None = None, **env_kwargs):
-    """The entry point of the registered `empowerment/ENV` ids: the env with `EmpowermentReward`."""
-    gym = _gym()
-    base = gym.make(env_id, **env_kwargs).unwrapped  # gymnasium.make adds the usual wrappers around this
-    return _wrapper_class("EmpowermentReward")(base, scale=scale, spec=spec, from_observation=from_observation,
-                                               **(measure_changes or {}))
-
-
-def register_envs() -> list[str]:
-    """Register `empowerment/Pendulum-v1` and `empowerment/Acrobot-v1` with Gymnasium: the env
-    with the intrinsic reward, `gymnasium.make("empowerment/Pendulum-v1", scale=1.0)` (keywords:
-    `scale` (default 1), `spec`, `from_observation`, `measure_changes` (MeasureSpec fields), and
-    the env's own), with the env's own episode length. Registering again changes nothing.
-
-    **Returns:** the registered ids."""
-    import functools
-
-    gym = _gym()
-    ids = []
-    for env_id in SUPPORTED_ENVS:
-        new = f"empowerment/{env_id}"
-        if new not in gym.registry:
-            gym.register(id=new, entry_point=functools.partial(_intrinsic_env, env_id),
-                         max_episode_steps=gym.spec(env_id).max_episode_steps)
-        ids.append(new)
-    return ids
-
+from .gym_plant import env_system, host_plant, measure_function, run_controller  # noqa: F401 (re-exported)
+from .gym_reward import register_envs
 
 _LAZY = {}
 
 
-_MAKERS = {"EmpowermentReward": _make_reward_wrapper, "VectorEmpowermentReward": _make_vector_reward_wrapper}
-
-
 def _wrapper_class(name):
+    from . import gym_reward
+
+    makers = {"EmpowermentReward": gym_reward.make_reward_wrapper,
+              "VectorEmpowermentReward": gym_reward.make_vector_reward_wrapper}
     if name not in _LAZY:
-        _LAZY[name] = _MAKERS[name](_gym())
+        _LAZY[name] = makers[name](_gym())
     return _LAZY[name]
 
 
 def __getattr__(name):
     # The wrappers subclass gymnasium's classes, so they are built on first access.
-    if name in _MAKERS:
+    if name in ("EmpowermentReward", "VectorEmpowermentReward"):
         return _wrapper_class(name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+try:  # the empowerment/ENV ids, registered whenever gymnasium is installed (it has no plugin entry points)
+    register_envs()
+except EmpowermentError:
+    pass
