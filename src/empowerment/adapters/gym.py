@@ -462,7 +462,27 @@ def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
 # ------------------------------------------------------------------ the env as configured, the rewards
 
 from .gym_plant import env_system, host_plant, measure_function, run_controller  # noqa: F401 (re-exported)
-from .gym_reward import register_envs
+
+
+def register_envs() -> list[str]:
+    """Register `empowerment/Pendulum-v1` and `empowerment/Acrobot-v1` with Gymnasium: the env
+    with the intrinsic reward, `gymnasium.make("empowerment/Pendulum-v1", scale=1.0, g=5.0)`
+    (keywords: `scale` (default 1), `spec`, `from_observation`, `measure_changes`
+    (MeasureSpec fields), and the env's own), with the env's own episode length. The entry
+    point is a string, so spawned processes can make them. Importing `adapters.gym` calls
+    this; calling it again changes nothing.
+
+    **Returns:** the registered ids."""
+    gym = _gym()
+    ids = []
+    for env_id in SUPPORTED_ENVS:
+        new = f"empowerment/{env_id}"
+        if new not in gym.registry:
+            gym.register(id=new, entry_point="empowerment.adapters.gym_reward:intrinsic_env",
+                         kwargs={"base_id": env_id}, max_episode_steps=gym.spec(env_id).max_episode_steps)
+        ids.append(new)
+    return ids
+
 
 _LAZY = {}
 

@@ -15,7 +15,7 @@ registered `empowerment/ENV` ids) run JAX there and must be started with
 runs can deadlock, so a forked one is refused in one line. The vector wrapper itself computes
 in the main process and works over any context.
 
-Importing `adapters.gym` registers the ids (`register_envs`); Gymnasium 1.x has no plugin
+Importing `adapters.gym` registers the ids (`adapters.gym.register_envs`); Gymnasium 1.x has no plugin
 entry points, so `gymnasium.make("empowerment.adapters.gym:empowerment/Pendulum-v1")` (the
 "module:id" form) imports and registers them in one call, e.g. in a spawned process.
 """
@@ -188,26 +188,6 @@ def intrinsic_env(base_id: str, scale: float = 1.0, spec: MeasureSpec | None = N
     base = gym.make(base_id, **env_kwargs).unwrapped  # gymnasium.make adds the usual wrappers around this
     return _records.EmpowermentReward(base, scale=scale, spec=spec, from_observation=from_observation,
                                       **(measure_changes or {}))
-
-
-def register_envs() -> list[str]:
-    """Register `empowerment/Pendulum-v1` and `empowerment/Acrobot-v1` with Gymnasium: the env
-    with the intrinsic reward, `gymnasium.make("empowerment/Pendulum-v1", scale=1.0, g=5.0)`
-    (keywords: `scale` (default 1), `spec`, `from_observation`, `measure_changes`
-    (MeasureSpec fields), and the env's own), with the env's own episode length. The entry
-    point is a string, so spawned processes can make them. Importing `adapters.gym` calls
-    this; calling it again changes nothing.
-
-    **Returns:** the registered ids."""
-    gym = _records._gym()
-    ids = []
-    for env_id in _records.SUPPORTED_ENVS:
-        new = f"empowerment/{env_id}"
-        if new not in gym.registry:
-            gym.register(id=new, entry_point="empowerment.adapters.gym_reward:intrinsic_env",
-                         kwargs={"base_id": env_id}, max_episode_steps=gym.spec(env_id).max_episode_steps)
-        ids.append(new)
-    return ids
 
 
 def __getattr__(name):
