@@ -26,6 +26,7 @@ from .capacity import (
 )
 from .discretize import discretize, euler_step, rk4_step
 from .devices import use_cpu_cores
+from .experiments.landscape_files import labelled_landscape
 from .landscape import landscape, state_grid
 from .measure_spec import MeasureSpec, from_script_units
 from .linearize import Linearization, finite_difference_jacobian, linearize, nominal_trajectory, step_jacobians
@@ -58,7 +59,7 @@ __all__ = [
     "channel_gains", "check_window", "closed_loop_stability", "controlled_lyapunov", "controlled_lyapunov_spectrum",
     "discrete_map", "discretize", "distributed", "empowerment", "euler_step", "final_state_gramians",
     "final_state_response", "finite_difference_jacobian", "from_script_units", "gaussian_channel_capacity",
-    "generalized_empowerment", "information_matrix", "kicked_cef", "landscape", "linearize",
+    "generalized_empowerment", "information_matrix", "kicked_cef", "labelled_landscape", "landscape", "linearize",
     "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory", "nonlinear_channel",
     "observed_noise_covariance", "relative_gap_function", "rk4_step", "sensitivity_matrix", "sharding", "Stability", "stability_sweep", "state_grid",
     "step_jacobians", "systems", "to_units", "use_cpu_cores", "water_filling", "whitened_gains",

@@ -6,21 +6,33 @@ one compiled, vmapped SPMD call per chunk, sharded over a mesh of the devices
 `devices.devices_for` allows (`sharding.map_rows`).
 On CPU, JAX sees one device unless asked for more before it starts: the CLI and the benchmarks
 call `devices.use_cpu_cores()` for one per core.
+
+Labelled results: `landscape_dataset` names a grid's values as `landscape.nc` holds them (state
+names as dimensions, units, the measure and every setting as attributes; the CLI's file and
+`experiments.landscape_files.labelled_landscape`); `flat_attributes` and `cf_global_attributes`
+are the attribute conventions every labelled result shares (`controller.Episode.to_xarray` and
+the `outputs` netCDF files too), here because both come before `outputs` in the layout. xarray is
+optional: the `plots` extra (`require_xarray`).
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Callable, Mapping, Sequence
+import json
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import EmpowermentError, finite_array, step_count
 from . import sharding
+from ._checks import EmpowermentError, finite_array, step_count
+from ._version import __version__
 from .devices import devices_for
+from .systems import BlackBoxSystem, DiscreteBase
 
 
 def state_grid(axes: Mapping[int, ArrayLike], base_state: ArrayLike) -> np.ndarray:
@@ -171,3 +183,144 @@ def _landscape_host(fn, flat, progress):
         raise EmpowermentError(f"{bad.size} of {total} states gave a non-finite value, first at state "
                                f"{flat[bad[0]].tolist()}")
     return out
+
+
+# ---------------------------------------------------------------------------- labelled results
+
+#: Where the method comes from, for the `references` attribute of every labelled result.
+REFERENCE = ("Tiomkin, Nemenman, Polani & Tishby, Intrinsic Motivation in Dynamical Control Systems "
+             "(linear-response generalized empowerment)")
+
+
+def require_xarray() -> Any:
+    """The `xarray` module, or a one-line `EmpowermentError` naming the `plots` extra that
+    provides it (labelled results and netCDF files need it; nothing else does)."""
+    try:
+        import xarray
+    except ImportError:
+        raise EmpowermentError("labelled results (Episode.to_xarray, labelled_landscape, netCDF files) need "
+                               "xarray; install it with: pip install 'empowerment[plots]'") from None
+    return xarray
+
+
+def cf_global_attributes(title: str) -> dict:
+    """The global attributes the CF conventions ask of a netCDF file: `Conventions`, `title`,
+    `source` (this library and its version), `history` (when [UTC] and by which command) and
+    `references`.
+
+    **Arguments:**
+
+    - `title`: what the file holds, one line.
+
+    **Returns:** a dict of string attributes."""
+    import datetime
+    import sys
+
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    command = " ".join(_representable(a) for a in ["empowerment" if Path(sys.argv[0]).as_posix().endswith(
+        ("empowerment", "empowerment/__main__.py", "empowerment/cli/__main__.py")) else Path(sys.argv[0]).name,
+                        *sys.argv[1:]])
+    return {"Conventions": "CF-1.10", "title": title, "source": f"empowerment {__version__}",
+            "history": f"{now}: {command}", "references": REFERENCE}
+
+
+def _representable(text: str) -> str:
+    r"""`text` as valid Unicode, which a netCDF attribute must be: the bytes of an argument that
+    are not UTF-8 (which Python keeps as lone surrogates, `os.fsdecode`'s surrogateescape) and
+    any other lone surrogate as backslash escapes (the byte 0xff as the four characters \xff)."""
+    try:
+        raw = text.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:  # a surrogate that no byte escapes
+        raw = text.encode("utf-8", "backslashreplace")
+    return raw.decode("utf-8", "backslashreplace")
+
+
+def flat_attributes(settings: dict, prefix: str = "") -> dict:
+    """Nested settings as netCDF attributes, one per setting: keys joined by "_" (a nested
+    `{"measure": {"power": 40}}` is `measure_power = 40.0`), numbers and strings as they are,
+    booleans as 0/1, None as "none", lists of numbers as 1-D arrays, a matrix flattened with its
+    shape in `<key>_shape`.
+
+    **Arguments:**
+
+    - `settings`: the (nested) dict.
+    - `prefix`: put before every key (default none).
+
+    **Returns:** a flat dict of netCDF-writable attributes."""
+    out = {}
+    for key, value in settings.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flat_attributes(value, f"{name}_"))
+        elif value is None:
+            out[name] = "none"
+        elif isinstance(value, (bool, np.bool_)):
+            out[name] = int(value)
+        elif isinstance(value, (int, float, np.integer, np.floating, str)):
+            out[name] = value
+        else:
+            arr = np.asarray(value)
+            if arr.dtype.kind in "biuf" and arr.size:
+                out[name] = arr.astype(float).ravel() if arr.ndim else float(arr)
+                if arr.ndim > 1:
+                    out[f"{name}_shape"] = np.asarray(arr.shape, dtype=np.int32)
+            else:
+                out[name] = json.dumps(value, default=str)
+    return out
+
+
+def model_description(model: DiscreteBase) -> str:
+    """The `params` attribute of a landscape of `model`: its parameters' repr, or a black
+    box's own description (its parameters live in its simulator)."""
+    return model.description if isinstance(model, BlackBoxSystem) else repr(model.params)
+
+
+def landscape_dataset(values: ArrayLike, axes: Mapping[int, ArrayLike], model: DiscreteBase, settings: dict,
+                      base_state: ArrayLike) -> Any:
+    """A measure's values on a grid of states as the `xarray.Dataset` of `landscape.nc`.
+
+    **Arguments:**
+
+    - `values`: the values, shape (len(axes[i0]), len(axes[i1]), ...) [`settings["units"]`,
+      nats or bits], as `landscape` returns them for `state_grid(axes, base_state)`; kept as
+      they are (not copied).
+    - `axes`: `{state index: 1-D coordinates}` in the state's units, in the grid's axis order.
+    - `model`: the discrete system the measure was computed on (`MeasureSpec.model`): its
+      state names become the dimensions, its units the coordinates' `units`.
+    - `settings`: `MeasureSpec.settings(system)`: `measure` and `units` label the variable,
+      the others become one attribute each (`flat_attributes`).
+    - `base_state`: the full state (d_x,) that supplies the components off the grid.
+
+    **Returns:** the Dataset: one variable named by the measure ("-" as "_") with `units` "1"
+    (CF: information is dimensionless), `information_unit`, `long_name` and `measure`; one
+    coordinate per axis with `units` ("1" for none) and `state_index`; global attributes: the
+    CF ones (`cf_global_attributes`), `system`, `measure`, `measure_units`, `library`,
+    `library_version`, `state_names`, `state_units`, `slice_axes`, `base_state`, `grid`,
+    `params` (`model_description`) and every other setting."""
+    xr = require_xarray()
+    index = [int(i) for i in axes]
+    coords = [np.asarray(axes[i], dtype=float) for i in axes]
+    grid = tuple(c.size for c in coords)
+    values = np.asarray(values, dtype=float)
+    if values.shape != grid:
+        raise EmpowermentError(f"values of shape {values.shape} do not match the grid of the axes {grid}")
+    measure, units = settings["measure"], settings["units"]
+    names = [model.state_names[i] for i in index]
+    ds = xr.Dataset(
+        {measure.replace("-", "_"): (tuple(names), values,
+                                     # CF: information is dimensionless ("1"); its unit is named apart.
+                                     {"units": "1", "information_unit": units, "long_name": f"{measure} [{units}]",
+                                      "measure": measure})},
+        coords={n: (n, c, {"units": model.state_units[i] or "1", "state_index": i})
+                for n, c, i in zip(names, coords, index)},
+    )
+    ds.attrs.update({
+        **cf_global_attributes(f"{measure} landscape of {model.name}"),
+        "system": model.name, "measure": measure,
+        "measure_units": units, "library": "empowerment", "library_version": __version__,
+        "state_names": ",".join(model.state_names), "state_units": ",".join(model.state_units),
+        "slice_axes": index, "base_state": np.asarray(base_state, dtype=float).tolist(), "grid": list(grid),
+        "params": model_description(model),
+        **flat_attributes({k: v for k, v in settings.items() if k not in ("measure", "units")}),
+    })
+    return ds

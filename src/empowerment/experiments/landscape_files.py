@@ -16,17 +16,19 @@ import dataclasses
 import json
 import math
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any
 
 import numpy as np
+from jax.typing import ArrayLike
 
 from .. import _checks, outputs
 from .._checks import EmpowermentError
-from ..landscape import landscape, state_grid
+from ..landscape import landscape, landscape_dataset, model_description, state_grid
 from ..measure_spec import MeasureSpec
 from ..progress import Progress
-from ..systems import BlackBoxSystem, require_task
+from ..systems import BlackBoxSystem, ControlSystem, DiscreteBase, require_task
 from . import landscape_store
 
 #: Default half-widths of a landscape axis by the unit of its state component.
@@ -131,7 +133,7 @@ def _plan(system, spec: MeasureSpec, *, axes=(0, 1), ranges=None, grid=None, bas
     coords = [np.linspace(lo, hi, n) for (lo, hi), n in zip(ranges, grid)]
 
     host = isinstance(dsys, BlackBoxSystem)  # stepped on the host: one state at a time
-    params = repr(dsys.params) if not host else dsys.description
+    params = model_description(dsys)
     # The key names every setting and, by content, every input: the library version, the
     # parameters' arrays (repr abbreviates large ones), a user model's source files and the
     # files in `inputs`, a MuJoCo model as compiled. A resume with any of them changed starts afresh.
@@ -191,31 +193,55 @@ def compute_landscape(system, spec: MeasureSpec = MeasureSpec(), *, axes: tuple[
     return ds
 
 
-def _template(plan: _Plan, spec: MeasureSpec):
-    """The landscape's Dataset with every value NaN (a zero-stride broadcast: no memory)."""
-    from .._version import __version__
+def _template(plan: _Plan, spec: MeasureSpec | None = None):
+    """The landscape's Dataset with every value NaN (a zero-stride broadcast: no memory), labelled
+    by `landscape.landscape_dataset`, as `labelled_landscape` labels a Python landscape. (`spec`
+    is the plan's own, kept in `plan.settings`; the argument is accepted and unused.)"""
+    return landscape_dataset(np.broadcast_to(np.nan, plan.grid), dict(zip(plan.axes, plan.coords)), plan.dsys,
+                             plan.settings, plan.base)
 
-    xr = outputs.require("xarray")
-    dsys, measure, units = plan.dsys, spec.measure, spec.units
-    names = [dsys.state_names[i] for i in plan.axes]
-    ds = xr.Dataset(
-        {measure.replace("-", "_"): (tuple(names), np.broadcast_to(np.nan, plan.grid),
-                                     # CF: information is dimensionless ("1"); its unit is named apart.
-                                     {"units": "1", "information_unit": units, "long_name": f"{measure} [{units}]",
-                                      "measure": measure})},
-        coords={n: (n, c, {"units": dsys.state_units[i] or "1", "state_index": i})
-                for n, c, i in zip(names, plan.coords, plan.axes)},
-    )
-    ds.attrs.update({
-        **outputs.cf_global_attributes(f"{measure} landscape of {dsys.name}"),
-        "system": dsys.name, "measure": measure,
-        "measure_units": units, "library": "empowerment", "library_version": __version__,
-        "state_names": ",".join(dsys.state_names), "state_units": ",".join(dsys.state_units),
-        "slice_axes": list(plan.axes), "base_state": plan.base.tolist(), "grid": list(plan.grid),
-        "params": plan.params,
-        **outputs.flat_attributes({k: v for k, v in plan.settings.items() if k not in ("measure", "units")}),
-    })
-    return ds
+
+def labelled_landscape(values: ArrayLike, axes: Mapping[int, ArrayLike], system: ControlSystem | DiscreteBase,
+                       spec: MeasureSpec, *, base_state: ArrayLike | None = None) -> Any:
+    """The values of `landscape` on a `state_grid` as a labelled `xarray.DataArray`: what
+    `empowerment landscape` writes in `landscape.nc`, from Python (needs the `plots` extra).
+
+    **Arguments:**
+
+    - `values`: the measure on the grid, shape (len(axes[i0]), len(axes[i1]), ...) [nats or
+      bits, `spec.units`], e.g. `landscape(spec.bind(system), state_grid(axes, base_state))`;
+      kept bit for bit (not copied).
+    - `axes`: the `{state index: 1-D coordinates}` the grid was made from (in the state's
+      units, in the grid's axis order).
+    - `system`: the system the measure was bound to (continuous, discrete or a black box).
+    - `spec`: the `MeasureSpec` that gave the values.
+    - `base_state`: the full state (d_x,) the grid took its other components from (default
+      zeros, as `state_grid`'s caller chose).
+
+    **Returns:** the DataArray named by the measure ("-" as "_"), with the state names as
+    dimensions, one coordinate per axis with its `units` and `state_index`, and as attributes
+    the variable's own (`units` "1", `information_unit`, `long_name`, `measure`) over the file's
+    global ones (`landscape.landscape_dataset`: the CF attributes, `system`, `measure_units`, `base_state`,
+    `grid`, `params`, `library_version` and every setting). `.to_dataset()` and `.to_netcdf()`
+    apply. A `values` of another shape than the grid's is refused (`EmpowermentError`).
+
+    **Example:**
+
+        spec = emp.MeasureSpec(horizon=0.5, dt=0.1, power=1.0)
+        pend = emp.systems.pendulum()
+        axes = {0: np.linspace(-np.pi, np.pi, 3), 1: np.linspace(-2.0, 2.0, 2)}
+        values = emp.landscape(spec.bind(pend), emp.state_grid(axes, [0.0, 0.0]))
+        da = emp.labelled_landscape(values, axes, pend, spec)
+        da.dims                              # ('theta', 'theta_dot')
+        da["theta"].attrs["units"]           # 'rad'
+    """
+    model = spec.model(system)
+    base = np.zeros(model.state_dim) if base_state is None else base_state
+    ds = landscape_dataset(values, axes, model, spec.settings(system), base)
+    name = next(iter(ds.data_vars))
+    da = ds[name].copy(deep=False)
+    da.attrs = {**ds.attrs, **ds[name].attrs}
+    return da
 
 
 def _evaluator(plan: _Plan, processes: int):
@@ -256,7 +282,7 @@ def _compute(plan: _Plan, spec: MeasureSpec, store_path, progress, note, fresh: 
 
     say = note or outputs.note_stderr
     process, processes = distributed.process_index(), distributed.process_count()
-    template = _template(plan, spec)
+    template = _template(plan)
     name = next(iter(template.data_vars))
     if store_path is None:
         if processes > 1:
