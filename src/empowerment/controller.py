@@ -29,8 +29,10 @@ from jax.typing import ArrayLike
 
 from . import _checks
 from ._checks import EmpowermentError
+from ._version import __version__
 from .catch import Catch
 from .discretize import INTEGRATORS
+from .landscape import cf_global_attributes, flat_attributes, require_xarray
 from .measure_spec import MeasureSpec
 from .rules import (
     FLAT_NAMES,
@@ -46,7 +48,7 @@ from .rules import (
 from .systems import ControlSystem, DiscreteBase
 
 __all__ = ["DEFAULT_MEASURE", "PLAN_OBJECTIVES", "RULES", "SCRIPT_MEASURE", "Controller", "Episode",
-           "SimulatedPlant", "candidate_grid", "default_controller", "episode_metrics", "require_bound",
+           "SimulatedPlant", "candidate_grid", "default_controller", "episode_dataset", "episode_metrics", "require_bound",
            "summarize"]
 
 
@@ -231,6 +233,78 @@ class Episode(NamedTuple):
     states: jax.Array
     actions: jax.Array
     scores: jax.Array
+
+    def to_xarray(self, system: ControlSystem | DiscreteBase | None = None, *, settings: dict | None = None,
+                  summary: dict | None = None) -> Any:
+        """This episode as a labelled `xarray.Dataset`: what `empowerment control --out DIR`
+        writes in `episode.nc` (`episode_dataset`; needs the `plots` extra).
+
+        **Arguments:**
+
+        - `system`: the system it ran on, for the state names and units, the action unit and
+          the name (None: states `x0`, `x1`, ... and actions without units).
+        - `settings`: the run's settings, one attribute each (nested keys joined by "_"); the
+          CLI writes `{"controller": result["settings"], "x0": ..., "duration_s": ...,
+          "seed": ...}` from `control.run`'s result.
+        - `summary`: metrics (e.g. `control.run`'s result or `summarize`), as attributes
+          `summary_<key>`.
+
+        **Returns:** the Dataset: dims `time` (n+1,) and `step` (n,), both coordinates [s]; one
+        variable per state component, named and in units as the system's; `action` (or
+        `action_0`, `action_1`, ... for several) [action unit] and `score` [nats] over the
+        steps; global attributes: the CF ones, `system`, `library`, `library_version`, the
+        settings and the summary. The values are the episode's, bit for bit.
+
+        **Example:**
+
+            from empowerment import control
+            episode, result = control.run(emp.systems.pendulum(), duration=0.05)
+            ds = episode.to_xarray(emp.systems.pendulum(), summary=result)
+            ds["theta"].attrs["units"]       # 'rad'
+        """
+        return episode_dataset(self, system, settings=settings, summary=summary)
+
+
+def episode_dataset(episode: Episode, system: ControlSystem | DiscreteBase | None = None, *,
+                    settings: dict | None = None, summary: dict | None = None) -> Any:
+    """The labelled `xarray.Dataset` of one `Episode` (`Episode.to_xarray`, and `episode.nc`
+    of the CLI): dims `time` and `step` [s], units in attrs, settings and `summary_*` metrics
+    as global attributes (`landscape.flat_attributes`, after the CF ones).
+
+    **Arguments:**
+
+    - `episode`: one episode (`states` (n+1, d_x); a batch is refused: index it first).
+    - `system`: the system for names and units (None: `x0`, `x1`, ..., no units).
+    - `settings`, `summary`: dicts of attributes (None: none).
+
+    **Returns:** the Dataset described at `Episode.to_xarray`."""
+    xr = require_xarray()
+    t, s, a = (np.asarray(f) for f in (episode.times, episode.states, episode.actions))
+    if s.ndim != 2 or a.ndim != 2:
+        raise EmpowermentError(f"to_xarray labels one episode (states (n+1, d_x)), got states of shape {s.shape}: "
+                               "index a batch of episodes first")
+    name, names, units, action_units = _labels(system, s.shape[1])
+    data = {n: ("time", s[:, i], {"units": u or "1"}) for i, (n, u) in enumerate(zip(names, units))}
+    for j in range(a.shape[1]):
+        data[f"action_{j}" if a.shape[1] > 1 else "action"] = ("step", a[:, j], {"units": action_units or "1",
+                                                                               "long_name": "action held over the step"})
+    data["score"] = ("step", np.asarray(episode.scores), {"units": "1", "information_unit": "nats",
+                                                          "long_name": "best candidate's expected measure [nats]"})
+    ds = xr.Dataset(data, coords={"time": ("time", t, {"units": "s", "long_name": "time since the episode's start",
+                                                       "axis": "T"}),
+                                  "step": ("step", t[:-1], {"units": "s", "long_name": "start of the decision step"})})
+    ds.attrs.update({**cf_global_attributes(f"episode of {name}"), "system": name,
+                     "library": "empowerment", "library_version": __version__,
+                     **flat_attributes(settings or {}), **flat_attributes(summary or {}, "summary_")})
+    return ds
+
+
+def _labels(system, state_dim: int) -> tuple[str, tuple, tuple, str]:
+    """(name, state names, state units, action units) of `system`; for None: "none", `x0`,
+    `x1`, ... (the systems' default names) and no units."""
+    if system is None:
+        return "none", tuple(f"x{i}" for i in range(state_dim)), ("",) * state_dim, ""
+    return system.name, tuple(system.state_names), tuple(system.state_units), system.action_units
 
 
 def episode_metrics(episode: Episode, in_goal: ArrayLike, dt: float, last_s: float = 5.0) -> dict[str, float | None]:

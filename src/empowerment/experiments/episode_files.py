@@ -5,35 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from .. import outputs
+from ..controller import episode_dataset
 from ..progress import Progress
 
 EPISODE_FILES = ("episode.nc", "episode.json", "episode.png", "episode.pdf", "episode.gif")
-
-
-def episode_dataset(system, episode, summary: dict, settings: dict):
-    """The episode as an `xarray.Dataset` with dims `time` and `step`, units in attrs."""
-    from .._version import __version__
-
-    xr = outputs.require("xarray")
-    t = np.asarray(episode.times)
-    s = np.asarray(episode.states)
-    a = np.asarray(episode.actions)
-    data = {n: ("time", s[:, i], {"units": u or "1"}) for i, (n, u) in enumerate(zip(system.state_names, system.state_units))}
-    for j in range(a.shape[1]):
-        data[f"action_{j}" if a.shape[1] > 1 else "action"] = ("step", a[:, j], {"units": system.action_units or "1",
-                                                                               "long_name": "action held over the step"})
-    data["score"] = ("step", np.asarray(episode.scores), {"units": "1", "information_unit": "nats",
-                                                          "long_name": "best candidate's expected measure [nats]"})
-    ds = xr.Dataset(data, coords={"time": ("time", t, {"units": "s", "long_name": "time since the episode's start",
-                                                       "axis": "T"}),
-                                  "step": ("step", t[:-1], {"units": "s", "long_name": "start of the decision step"})})
-    ds.attrs.update({**outputs.cf_global_attributes(f"episode of {system.name}"), "system": system.name,
-                     "library": "empowerment", "library_version": __version__,
-                     **outputs.flat_attributes(settings), **outputs.flat_attributes(summary, "summary_")})
-    return ds
 
 
 def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, force: bool = False,
@@ -41,6 +17,7 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
                   wait: bool = False, note=None, progress: bool = True) -> list[Path]:
     """Write `episode.nc`, `episode.json` (summary and settings), `episode.png/.pdf` and
     `episode.gif` into `out_dir` atomically, refusing existing files unless `force`.
+    `episode.nc` is `controller.episode_dataset`, what `Episode.to_xarray` returns.
 
     `animate_as`: `(system, episode in its coordinates)` to draw the GIF with instead (default:
     `system` itself, drawn by its task's `links` when it has them).
@@ -56,7 +33,8 @@ def write_episode(system, episode, summary: dict, settings: dict, out_dir, *, fo
         key = outputs.run_key({"episode": system.name, "settings": settings})
     with outputs.output_lock(out_dir, wait=wait, note=note) as out:
         run = outputs.begin_outputs(out, EPISODE_FILES, key=key, force=force)
-        files = [outputs.write_netcdf(out / "episode.nc", episode_dataset(system, episode, summary, settings)),
+        files = [outputs.write_netcdf(out / "episode.nc", episode_dataset(episode, system, settings=settings,
+                                                                                  summary=summary)),
                  outputs.write_json(out / "episode.json", {"summary": summary, "settings": settings})]
         run.record(*files)
         measure = settings.get("controller", {}).get("measure", {}).get("measure", "")
