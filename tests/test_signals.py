@@ -117,9 +117,10 @@ from empowerment.cli import reporting
 reporting.exit_on_signals(lambda signum: "empowerment: " + reporting.stopped_line(signum))
 def collecting(phase, info):
     if phase == "start":
-        time.sleep(30)  # the Ctrl-C comes here: a KeyboardInterrupt would be printed and dropped
+        print("ready", flush=True)  # inside the callback: the Ctrl-C comes here, however loaded the machine
+        time.sleep(30)  # a KeyboardInterrupt raised here would be printed as "Exception ignored" and dropped
+gc.disable()  # the one collection is this one, in the main thread
 gc.callbacks.append(collecting)
-print("ready", flush=True)
 gc.collect()
 print("went on", flush=True)
 """
@@ -131,7 +132,7 @@ def test_ctrl_c_inside_a_gc_callback_still_ends_the_run_at_once():
     p = subprocess.Popen([sys.executable, "-c", CAUGHT_IN_GC], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     assert p.stdout.readline().strip() == "ready"
-    time.sleep(0.5)
+    time.sleep(0.2)  # into the callback's sleep
     start = time.monotonic()
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=20)

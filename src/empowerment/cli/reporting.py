@@ -10,6 +10,7 @@ to the command it runs. Two functions set up the process when `empowerment` runs
 from __future__ import annotations
 
 import dataclasses
+import gc
 import os
 import signal
 import sys
@@ -129,6 +130,10 @@ def _watch(read_end: int, line: Callable[[int], str], signals: tuple) -> None:
     while True:
         for signum in os.read(read_end, 64):
             if signum in signals:
+                # No garbage collection from here on: a collection this thread triggered would run
+                # the process's gc callbacks (JAX's, a user's) here, and one that blocks would hold
+                # the exit.
+                gc.disable()
                 _leave(line(signum), EXIT_RUNTIME)
 
 
