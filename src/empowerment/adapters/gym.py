@@ -306,8 +306,14 @@ PENDULUM_CONTROLLER = ENVS["Pendulum-v1"].controller_settings
 ACROBOT_CONTROLLER = ENVS["Acrobot-v1"].controller_settings
 
 
-def _gym():
+def gymnasium_module() -> Any:
+    """The `gymnasium` package, imported when first asked for.
+
+    **Returns:** the module; raises `EmpowermentError` naming the extra `gym` when it is missing."""
     return require("gymnasium", "gym")
+
+
+_gym = gymnasium_module
 
 
 def env_id_of(env: Any) -> str:
@@ -487,7 +493,14 @@ def register_envs() -> list[str]:
 _LAZY = {}
 
 
-def _wrapper_class(name):
+def wrapper_class(name: str) -> type:
+    """A reward wrapper class, made once (it subclasses Gymnasium's, so it is built on first use).
+
+    **Arguments:**
+
+    - `name`: "EmpowermentReward" or "VectorEmpowermentReward".
+
+    **Returns:** the class."""
     from . import gym_reward
 
     makers = {"EmpowermentReward": gym_reward.make_reward_wrapper,
@@ -500,7 +513,7 @@ def _wrapper_class(name):
 def __getattr__(name):
     # The wrappers subclass gymnasium's classes, so they are built on first access.
     if name in ("EmpowermentReward", "VectorEmpowermentReward"):
-        return _wrapper_class(name)
+        return wrapper_class(name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

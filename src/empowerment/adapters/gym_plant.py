@@ -57,7 +57,7 @@ def as_env(env: Any, env_kwargs: dict[str, Any]) -> tuple[Any, bool]:
 
     **Returns:** `(env, owned)`."""
     if isinstance(env, str):
-        return _records._gym().make(env.removeprefix("gym:"), **env_kwargs), True
+        return _records.gymnasium_module().make(env.removeprefix("gym:"), **env_kwargs), True
     if env_kwargs:
         raise EmpowermentError(f"env_kwargs go with an env id, not with an env instance (got {sorted(env_kwargs)}); "
                                "the instance's own parameters are used")
@@ -72,21 +72,22 @@ def env_name(env: Any) -> str:
     return spec.id if spec is not None else type(env.unwrapped).__name__
 
 
-def _is_mujoco(u) -> bool:
+def is_mujoco(u) -> bool:
+    """Whether unwrapped env `u` is a Gymnasium MuJoCo env (its state set by `set_state`)."""
     return callable(getattr(u, "set_state", None)) and callable(getattr(u, "state_vector", None))
 
 
 def read_state(u) -> np.ndarray:
     """The simulator state of an unwrapped env (float64): classic control's `state`, MuJoCo's
     `state_vector()` (qpos, qvel)."""
-    return np.array(u.state_vector() if _is_mujoco(u) else u.state, dtype=float)
+    return np.array(u.state_vector() if is_mujoco(u) else u.state, dtype=float)
 
 
 def write_state(u, x: ArrayLike) -> None:
     """Set the simulator state of an unwrapped env (classic control: `state`, in its own
     dtype; MuJoCo: `set_state(qpos, qvel)`)."""
     x = np.asarray(x, dtype=float)
-    if _is_mujoco(u):
+    if is_mujoco(u):
         nq = u.model.nq
         u.set_state(x[:nq], x[nq:])
         return
@@ -98,9 +99,9 @@ def settable_copy(env: Any):
     """A private copy of `env.unwrapped` whose state can be set (reset once if it has none
     yet); refuses an env whose simulator state cannot be set, in one line."""
     sim = copy.deepcopy(env.unwrapped)
-    if not _is_mujoco(sim) and getattr(sim, "state", None) is None:
+    if not is_mujoco(sim) and getattr(sim, "state", None) is None:
         sim.reset(seed=0)
-    if not _is_mujoco(sim) and getattr(sim, "state", None) is None:
+    if not is_mujoco(sim) and getattr(sim, "state", None) is None:
         raise EmpowermentError(
             f"cannot set the simulator state of {env_name(env)}: its unwrapped env {type(sim).__name__} has neither "
             "a `state` attribute (classic control) nor set_state(qpos, qvel) (MuJoCo), so it can be neither modelled "
@@ -164,7 +165,7 @@ def black_box(env: Any, *, steps: int = 1) -> BlackBoxSystem:
             sim.step(to_env(sim, np.asarray(a, dtype=float)))
         return read_state(sim)
 
-    single = not _is_mujoco(sim) and np.asarray(sim.state).dtype == np.float32
+    single = not is_mujoco(sim) and np.asarray(sim.state).dtype == np.float32
     task = None
     if record is not None:
         task = record.build(env.unwrapped).task.replace(controller=env_settings(env), catch=None)

@@ -141,7 +141,7 @@ def make_vector_reward_wrapper(gym):
             super().__init__(env)
             self.scale = _finite_scale(scale)
             self._units = tuple(env.get_attr("unwrapped"))  # copies for an AsyncVectorEnv
-            self._mujoco = [gym_plant._is_mujoco(u) for u in self._units]
+            self._mujoco = [gym_plant.is_mujoco(u) for u in self._units]
             self._groups = _group_measures(self._units, spec, changes)
 
         def _states(self) -> np.ndarray:
@@ -184,7 +184,7 @@ def intrinsic_env(base_id: str, scale: float = 1.0, spec: MeasureSpec | None = N
     if os.getpid() != _IMPORTED_IN:
         raise EmpowermentError("empowerment/ envs cannot run in a forked process (JAX was started before the fork "
                                "and may deadlock): use vector_kwargs={'context': 'spawn'} with AsyncVectorEnv")
-    gym = _records._gym()
+    gym = _records.gymnasium_module()
     base = gym.make(base_id, **env_kwargs).unwrapped  # gymnasium.make adds the usual wrappers around this
     return _records.EmpowermentReward(base, scale=scale, spec=spec, from_observation=from_observation,
                                       **(measure_changes or {}))
@@ -193,5 +193,5 @@ def intrinsic_env(base_id: str, scale: float = 1.0, spec: MeasureSpec | None = N
 def __getattr__(name):
     # `env.spec` names a wrapper by its class's module (gymnasium recreates wrapped envs from it).
     if name in ("EmpowermentReward", "VectorEmpowermentReward"):
-        return _records._wrapper_class(name)
+        return _records.wrapper_class(name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -58,7 +58,6 @@ when a function here is called.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -68,86 +67,23 @@ from jax.typing import ArrayLike
 from .. import _checks
 from .._checks import EmpowermentError, NonFiniteDynamicsError, whole_steps
 from ..control import Controller, Episode, HostPlant
-from ..systems import (
-    BlackBoxSystem,
-    ControlSystem,
-    Task,
-    cart_pole,
-    double_pendulum,
-    pendulum,
-)
-from . import require
+from ..systems import BlackBoxSystem, ControlSystem, Task
 from ._mujoco_fingerprint import model_fingerprint
+from ._mujoco_models import (  # noqa: F401 - public here
+    ALIASES,
+    SHIPPED,
+    load_model,
+    model_path,
+    shipped_model_path,
+)
+from ._mujoco_models import mujoco_module as _mujoco
 
-#: Shipped models: name -> (file in empowerment/models, the built-in system it matches, as the
-#: function that makes it).
-SHIPPED = {"pendulum": ("pendulum.xml", pendulum), "acrobot": ("acrobot.xml", double_pendulum),
-           "cart-pole": ("cart-pole.xml", cart_pole)}
-ALIASES = {"double-pendulum": "acrobot", "cartpole": "cart-pole"}
 DERIVATIVES = ("auto", "transitionFD", "fd")
 #: The largest `frame_skip`: the steps of one `mj_step(m, d, nstep)` call are a C int.
 MAX_FRAME_SKIP = 2**31 - 1
 
 
-def _mujoco():
-    mujoco = require("mujoco", "mujoco")
-    if mujoco.get_mju_user_warning() is not _warning:
-        mujoco.set_mju_user_warning(_warning)
-    return mujoco
-
-
-def _warning(text: str) -> None:
-    """MuJoCo's warnings, instead of its own stderr line: a NaN/Inf/huge state is dropped here
-    (the stepper turns its warning counter into an error that says more); any other warning is
-    one note "empowerment: MuJoCo warning: ..." on stderr."""
-    text = " ".join(str(text).split())
-    if "Nan, Inf or huge value" not in text:
-        print(f"empowerment: MuJoCo warning: {text}", file=sys.stderr)
-
-
 # ------------------------------------------------------------------------------ models
-
-def shipped_model_path(name: str) -> Path:
-    """The packaged MJCF file of a shipped model.
-
-    **Arguments:**
-
-    - `name`: "pendulum", "acrobot" or "cart-pole" (or an alias: "double-pendulum",
-      "cartpole").
-
-    **Returns:** the path of the file in `empowerment/models/`; raises `EmpowermentError` for
-    another name."""
-    from importlib import resources
-
-    key = ALIASES.get(name, name)
-    if key not in SHIPPED:
-        raise EmpowermentError(f"unknown shipped MuJoCo model {name!r}; shipped models: {', '.join(SHIPPED)}")
-    return Path(str(resources.files("empowerment") / "models" / SHIPPED[key][0]))
-
-
-def model_path(spec: str | Path) -> Path:
-    """The model file of a shipped model's name, or of a path.
-
-    **Arguments:**
-
-    - `spec`: a shipped model's name, or a path to an MJCF (.xml) or compiled (.mjb) model
-      file.
-
-    **Returns:** the file's path; raises `EmpowermentError` if there is no such file."""
-    text = str(spec)
-    if ALIASES.get(text, text) in SHIPPED:
-        return shipped_model_path(text)
-    path = Path(text).expanduser()
-    try:
-        found = path.is_file()
-    except OSError as exc:  # a path the system cannot look up (a name too long, ...)
-        shown = text if len(text) <= 120 else f"{text[:60]}...{text[-60:]} ({len(text)} characters)"
-        raise EmpowermentError(f"MuJoCo model file {shown!r}: {exc.strerror or exc}") from None
-    if not found:
-        raise EmpowermentError(f"MuJoCo model file not found: {text!r} (or give a shipped model: "
-                               f"{', '.join(SHIPPED)})")
-    return path
-
 
 def builtin(spec: Any) -> ControlSystem | None:
     """The built-in system a shipped model matches (by name or by its packaged file), else None.
@@ -182,28 +118,6 @@ def builtin_name(spec: Any) -> str | None:
     **Returns:** "pendulum", "double-pendulum", "cart-pole" or None."""
     system = builtin(spec)
     return None if system is None else system.name
-
-
-def load_model(spec: Any) -> tuple[Any, Path | None]:
-    """Load a MuJoCo model.
-
-    **Arguments:**
-
-    - `spec`: an `MjModel` (returned as it is), a path to an .xml or .mjb file, or a shipped
-      model's name.
-
-    **Returns:** `(model, path)`: the `mujoco.MjModel` and its file (None for a given
-    `MjModel`); raises `EmpowermentError` with MuJoCo's compiler message if it cannot load."""
-    mujoco = _mujoco()
-    if isinstance(spec, mujoco.MjModel):
-        return spec, None
-    path = model_path(spec)
-    try:
-        if path.suffix == ".mjb":
-            return mujoco.MjModel.from_binary_path(str(path)), path
-        return mujoco.MjModel.from_xml_path(str(path)), path
-    except Exception as exc:  # MuJoCo's compiler error names the element and line
-        raise EmpowermentError(f"MuJoCo could not load {str(path)!r}: {exc}") from None
 
 
 def load(spec: Any, **options: Any) -> BlackBoxSystem:
