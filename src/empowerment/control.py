@@ -387,6 +387,10 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
     own metrics."""
 
     host = isinstance(plant, HostPlant)
+    if not host and hasattr(plant, "unwrapped") and hasattr(plant, "step"):  # a Gymnasium env, as configured
+        raise EmpowermentError("run needs a ControlSystem or a HostPlant; for a Gymnasium env give "
+                               "run(empowerment.adapters.gym.host_plant(env, controller)), which steps the "
+                               "env as it is configured (its parameters, wrappers and time limit)")
     if not host and not isinstance(plant, ControlSystem):
         raise EmpowermentError(f"run needs a ControlSystem or a HostPlant, got {type(plant).__name__}")
     system = plant.system if host else plant

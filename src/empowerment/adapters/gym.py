@@ -467,7 +467,9 @@ def state_from_observation(env_id: str, obs: ArrayLike) -> np.ndarray:
 
 # ------------------------------------------------------------------ the env as configured, the rewards
 
-from .gym_plant import env_system, host_plant, measure_function, run_controller  # noqa: F401 (re-exported)
+#: Names of `gym_plant` that this module also offers (looked up when asked for: `gym_plant`
+#: imports this module, so importing either first works).
+PLANT_NAMES = ("env_system", "host_plant", "measure_function", "run_controller")
 
 
 def register_envs() -> list[str]:
@@ -514,6 +516,10 @@ def __getattr__(name):
     # The wrappers subclass gymnasium's classes, so they are built on first access.
     if name in ("EmpowermentReward", "VectorEmpowermentReward"):
         return wrapper_class(name)
+    if name in PLANT_NAMES:
+        from . import gym_plant
+
+        return getattr(gym_plant, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
