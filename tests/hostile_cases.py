@@ -180,7 +180,8 @@ for _name, _words in [("nosuch", ("unknown SYSTEM 'nosuch'", "built-in systems")
                       ("nosuchsystem", ("unknown SYSTEM 'nosuchsystem'",)),
                       ("missing.py:obj", ("SYSTEM file not found: missing.py",)),
                       ("a\nb.py:obj", ("SYSTEM file not found: a b.py",)),  # the newline made a space: one line
-                      ("gym:CartPole-v1", ("Gymnasium environment 'CartPole-v1'", "supported: Pendulum-v1")),
+                      ("gym:CartPole-v1", ("CartPole-v1's action space Discrete(2)", "continuous actions")),
+                      ("gym:NoSuchEnv-v0", ("Gymnasium environment 'NoSuchEnv-v0' cannot be made",)),
                       ("gym:", ("Gymnasium environment ''",)),
                       ("mujoco:nosuch", ("MuJoCo model file not found: 'nosuch'",)),
                       ("mujoco:{tmp}/bad_tag.xml", ("MuJoCo could not load '{tmp}/bad_tag.xml'", "'bogus', line 3")),
@@ -274,7 +275,7 @@ for _argv, _words, _needs in [
     (["control", "gym:Pendulum-v1", "--catch", "lqr"], ("LQR catch", "not on a Gymnasium plant"), None),
     (["control", "gym:Pendulum-v1", "--catch", "lqr", "--duration", "1"], ("catch",), "gymnasium"),
     (["control", "gym:Pendulum-v1", "--sim-noise", "0.1", "--duration", "1"], ("sim_noise must be 0",), "gymnasium"),
-    (["control", "gym:CartPole-v1"], ("'CartPole-v1'", "Pendulum-v1"), "gymnasium"),
+    (["control", "gym:CartPole-v1"], ("CartPole-v1's action space Discrete(2)", "continuous actions"), "gymnasium"),
     (["control", "mujoco:{tmp}/none.xml", "--duration", "1"], ("MuJoCo model file not found",), "mujoco"),
     (["control", "mujoco:pendulum", "--lookahead", "0.015", "--duration", "1"],
      ("lookahead = 0.015 s", "not a whole number of steps"), "mujoco"),

@@ -57,7 +57,12 @@ def as_env(env: Any, env_kwargs: dict[str, Any]) -> tuple[Any, bool]:
 
     **Returns:** `(env, owned)`."""
     if isinstance(env, str):
-        return _records.gymnasium_module().make(env.removeprefix("gym:"), **env_kwargs), True
+        gym, env_id = _records.gymnasium_module(), env.removeprefix("gym:")
+        try:
+            return gym.make(env_id, **env_kwargs), True
+        except (gym.error.Error, TypeError, ValueError) as exc:  # no such id, a malformed one, bad keywords
+            detail = " ".join(str(exc).split())
+            raise EmpowermentError(f"Gymnasium environment {env_id!r} cannot be made: {detail}") from None
     if env_kwargs:
         raise EmpowermentError(f"env_kwargs go with an env id, not with an env instance (got {sorted(env_kwargs)}); "
                                "the instance's own parameters are used")
