@@ -112,7 +112,8 @@ def test_a_signalled_run_is_one_line_and_exit_1(tmp_path, signum):
 
 
 CAUGHT_IN_GC = """
-import gc, time
+import gc, signal, time
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as a foreground process has it (a background job inherits SIGINT ignored, which stays ignored)
 from empowerment.cli import reporting
 reporting.exit_on_signals(lambda signum: "empowerment: " + reporting.stopped_line(signum))
 def collecting(phase, info):
