@@ -131,3 +131,21 @@ def test_a_drift_returning_complex_numbers_is_refused_by_name():
                                params={}, state_dim=1, action_dim=1)
     with pytest.raises(emp.EmpowermentError, match=r"drift f\(x, params\) must return real numbers.*complex128"):
         emp.systems.check_shapes(system)
+
+
+def test_a_gymnasium_env_in_a_model_file_is_its_own_plant_as_configured(tmp_path):
+    # `empowerment control file.py:env`: the env object as the user configured it (g = 5), not
+    # a fresh default one; the model is built from its parameters and the plant steps it.
+    gymnasium = pytest.importorskip("gymnasium")
+    from empowerment.adapters import gym_plant
+    from empowerment.control import HostPlant
+    from empowerment.controller import default_controller
+
+    (tmp_path / "envs.py").write_text("import gymnasium\nenv = gymnasium.make('Pendulum-v1', g=5.0)\n")
+    source = loading.parse(f"{tmp_path / 'envs.py'}:env")
+    system = source.load()
+    assert float(system.params.g) == 5.0
+    expected = gym_plant.env_system(gymnasium.make("Pendulum-v1", g=5.0))
+    assert system.params == expected.params
+    plant = source.plant(system, default_controller(system))
+    assert isinstance(plant, HostPlant)

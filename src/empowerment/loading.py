@@ -8,8 +8,9 @@
 The forms:
 
 - a built-in name (`pendulum`, ...; `systems.names()`): `Builtin`;
-- `path/to/file.py:object`, a system or a zero-argument function returning one, from the
-  file's own code (which `load` runs, with the user's rights): `PythonFile`;
+- `path/to/file.py:object`, a system, a Gymnasium env as configured (its model, and the env
+  itself as the plant), or a zero-argument function returning one, from the file's own code
+  (which `load` runs, with the user's rights): `PythonFile`;
 - `gym:ENV_ID`, a supported Gymnasium environment: its matching model, and the environment
   itself as the plant (`adapters.gym`): `Gym`;
 - `mujoco:MODEL`, a shipped MJCF model's name or a model file, as a black box with
@@ -100,6 +101,16 @@ class Builtin(SystemSource):
 _IMPORTED: dict[Path, tuple[Path, ...]] = {}
 
 
+#: The Gymnasium env each `PythonFile` held when last loaded (its `plant` steps it).
+_ENVS: dict = {}
+
+
+def _is_env(obj) -> bool:
+    """Whether `obj` is a Gymnasium env (or quacks like one: `unwrapped`, `step`, `reset`)."""
+    return not isinstance(obj, type) and all(callable(getattr(obj, m, None)) for m in ("step", "reset")) \
+        and hasattr(obj, "unwrapped")
+
+
 def _installed_roots() -> tuple[Path, ...]:
     """The folders of the standard library and of installed packages (this interpreter's
     `sysconfig` paths, and any folder of `sys.path` named site-packages or dist-packages)."""
@@ -170,6 +181,16 @@ class PythonFile(SystemSource):
             return self
         return PythonFile(str(Path(folder) / self.path), self.name)
 
+    def plant(self, system, controller):
+        """A Gymnasium env of the file is its own plant (`adapters.gym_plant.host_plant`, as
+        configured: wrappers and time limit included); anything else as `SystemSource.plant`."""
+        env = _ENVS.get(self)
+        if env is None:
+            return super().plant(system, controller)
+        from .adapters import gym_plant
+
+        return gym_plant.host_plant(env, controller)
+
     def load(self, note: Note | None = None):
         file = Path(self.path)
         if not _is_file(file, "SYSTEM file"):
@@ -216,9 +237,14 @@ class PythonFile(SystemSource):
                 raise
             except BaseException as exc:  # the user's function failed
                 raise _user_failure(f"{self}: calling {self.name}()", exc) from None
+        if _is_env(obj):  # a Gymnasium env as the user configured it: its model, and itself as the plant
+            from .adapters import gym_plant
+
+            _ENVS[self] = obj
+            return gym_plant.env_system(obj)
         if not isinstance(obj, SYSTEM_KINDS):
-            raise EmpowermentError(f"{self} is a {type(obj).__name__}, not a ControlSystem, DiscreteSystem or "
-                                   "BlackBoxSystem")
+            raise EmpowermentError(f"{self} is a {type(obj).__name__}, not a ControlSystem, DiscreteSystem, "
+                                   "BlackBoxSystem or Gymnasium env")
         if isinstance(obj, systems.BlackBoxSystem):
             obj = _guarded_black_box(obj, str(self))
         return obj
