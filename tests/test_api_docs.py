@@ -29,6 +29,7 @@ import empowerment as emp
 from empowerment import (catch, control, controller, host_control, loading, measure_spec, nonlinear, planner,
                          rules, stability, systems, trajectory)
 from empowerment.adapters import gym as gym_adapter
+from empowerment.adapters import mjx as mjx_adapter
 from empowerment.adapters import mujoco as mujoco_adapter
 
 SRC = Path(emp.__file__).resolve().parent
@@ -38,7 +39,7 @@ PRIVATE_MODULES = {p.stem for p in SRC.rglob("_*.py") if not p.stem.startswith("
 #: The modules whose public functions and classes are checked. The adapters are imported
 #: without their optional extras (gymnasium and mujoco are imported only when a function runs).
 MODULES = (emp, systems, control, controller, measure_spec, catch, planner, rules, stability, nonlinear, host_control,
-           loading, trajectory, gym_adapter, mujoco_adapter)
+           loading, trajectory, gym_adapter, mujoco_adapter, mjx_adapter)
 
 
 def _public_names(module):
