@@ -31,6 +31,8 @@ MJX is the optional extra `mjx` (`pip install 'empowerment[mjx]'`, the package
 
 from __future__ import annotations
 
+import contextlib
+import io
 from collections.abc import Callable
 from typing import Any
 
@@ -48,7 +50,10 @@ MAX_FRAME_SKIP = 2**31 - 1
 
 
 def _mjx():
-    return require("mujoco.mjx", "mjx")
+    # MJX prints "Failed to import warp" on stdout when the optional GPU backend is absent; that
+    # would break a command's --json output and says nothing about the CPU path used here.
+    with contextlib.redirect_stdout(io.StringIO()):
+        return require("mujoco.mjx", "mjx")
 
 
 def _check_supported(model) -> None:
