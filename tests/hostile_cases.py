@@ -162,7 +162,7 @@ _add("value: measure flags", V + ["--horizon", "0.5", "--dt", "0.003"], "horizon
      "not a whole number of steps of dt = 0.003 s")
 _add("value: measure flags", V + ["--frame-skip", "0"], "argument --frame-skip", "expected a positive integer")
 _add("value: measure flags", ["value", "pendulum", "--frame-skip", "10", "--state", "0,0"],
-     "--frame-skip is for mujoco:MODEL systems")
+     "--frame-skip is for mujoco:MODEL and mjx:MODEL systems")
 
 # --------------------------------------------------------------------------- value: states and systems
 
@@ -197,6 +197,8 @@ _add("value: states and systems", ["value", "mujoco:" + "m" * 5000 + ".xml", "--
      "MuJoCo model file", "(5004 characters)", "File name too long", needs="mujoco")
 _add("value: states and systems", ["value", "{tmp}/" + "m" * 5000 + ".py:f", "--state", "0,0"],
      "SYSTEM file", "characters)", "File name too long")
+_add("control", ["control", "mjx:pendulum"], "control on mjx:pendulum is not supported yet", "mujoco:pendulum",
+     needs="mujoco.mjx")
 _add("value: states and systems", ["value", "mujoco:pendulum", "--state", "0,1e200"],
      "MuJoCo found a NaN, Inf or huge value", needs="mujoco")  # and not MuJoCo's own WARNING line
 for _argv, _words in [(["value"], ("the following arguments are required: SYSTEM, --state",)),

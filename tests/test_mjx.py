@@ -93,3 +93,29 @@ def test_pendulum_measure_equals_the_black_box():
 @pytest.mark.slow
 def test_cart_pole_measure_equals_the_black_box():
     _agree("cart-pole")
+
+
+def test_the_system_grammar_has_mjx_models():
+    from empowerment import loading
+
+    source = loading.parse("mjx:pendulum", frame_skip=10)
+    assert isinstance(source, loading.Mjx) and str(source) == "mjx:pendulum" and source.frame_skip == 10
+    assert loading.parse(str(source)) == loading.Mjx("pendulum")
+    with pytest.raises(EmpowermentError, match="control on mjx:pendulum is not supported yet"):
+        source.plant(None, None)
+
+
+@pytest.mark.slow  # MJX compiles the measure (about 40 s)
+def test_the_cli_value_of_an_mjx_model_equals_the_black_boxs(capsys):
+    import json
+
+    from empowerment.cli.main import main
+
+    flags = ["--frame-skip", "10", "--state", "0.5,0", "--power", "40", "--process-noise", "1", "--horizon", "0.5",
+             "--dt", "0.1", "--json", "--quiet"]
+    values = {}
+    for prefix in ("mjx", "mujoco"):
+        assert main(["value", f"{prefix}:pendulum", *flags]) == 0
+        values[prefix] = json.loads(capsys.readouterr().out)["value"]
+    # The black box's finite-difference Jacobians are good to about 1e-10 (measured 2e-10 here).
+    assert values["mjx"] == pytest.approx(values["mujoco"], rel=1e-6)

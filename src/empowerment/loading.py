@@ -15,7 +15,9 @@ The forms:
   itself as the plant (`adapters.gym`): `Gym`;
 - `mujoco:MODEL`, a shipped MJCF model's name or a model file, as a black box with
   `frame_skip` MuJoCo steps per step, and MuJoCo's physics as the plant (`adapters.mujoco`):
-  `Mujoco`.
+  `Mujoco`;
+- `mjx:MODEL`, the same model through MJX as a pure-JAX system (exact Jacobians; hinge and
+  slide joints; `adapters.mjx`) for the measures and landscapes; not yet for `control`: `Mjx`.
 
 `parse` only reads the text; the registry, the file system and the simulators are touched by
 `load`, `plant` and `input_files`. Every error is an `EmpowermentError` naming the SYSTEM.
@@ -37,7 +39,7 @@ from typing import Any, Callable
 from . import systems
 from ._checks import EmpowermentError
 
-__all__ = ["Builtin", "Gym", "Mujoco", "PythonFile", "SystemSource", "load", "parse"]
+__all__ = ["Builtin", "Gym", "Mjx", "Mujoco", "PythonFile", "SystemSource", "load", "parse"]
 
 Note = Callable[[str], None]
 
@@ -366,24 +368,51 @@ class Mujoco(SystemSource):
         return mujoco.host_plant(self.model, controller)
 
 
+@dataclasses.dataclass(frozen=True)
+class Mjx(Mujoco):
+    """A MuJoCo model through MJX (`adapters.mjx`) as a pure-JAX `DiscreteSystem`, for the
+    measures and landscapes; `control` refuses it for now (`plant`).
+
+    **Arguments:**
+
+    - `model`: a shipped model's name or a model file (.xml, .mjb).
+    - `frame_skip`: MuJoCo steps per step (None: one, the model's own timestep)."""
+
+    def __str__(self) -> str:
+        return f"mjx:{self.model}"
+
+    def load(self, note: Note | None = None):
+        from .adapters import mjx
+
+        return mjx.mjx_system(self.model, **({} if self.frame_skip is None else {"frame_skip": self.frame_skip}))
+
+    def plant(self, system, controller):
+        raise EmpowermentError(f"control on {self} is not supported yet (its episode would score candidates on "
+                               f"MuJoCo's C black box, not on MJX); run control on mujoco:{self.model}")
+
+
 def parse(text: str, *, frame_skip: int | None = None) -> SystemSource:
     """The `SystemSource` of a SYSTEM text (module docstring); reads the text only.
 
     **Arguments:**
 
-    - `text`: a built-in name, `path/to/file.py:object`, `gym:ENV_ID` or `mujoco:MODEL`.
-    - `frame_skip`: MuJoCo steps per step, for `mujoco:MODEL` only (None: the model's own).
+    - `text`: a built-in name, `path/to/file.py:object`, `gym:ENV_ID`, `mujoco:MODEL` or
+      `mjx:MODEL`.
+    - `frame_skip`: MuJoCo steps per step, for `mujoco:MODEL` and `mjx:MODEL` only (None: the
+      model's own).
 
-    **Returns:** a `Builtin`, `PythonFile`, `Gym` or `Mujoco` record."""
+    **Returns:** a `Builtin`, `PythonFile`, `Gym`, `Mujoco` or `Mjx` record."""
     text = str(text)
     prefix, colon, rest = text.partition(":")
-    if frame_skip is not None and not (colon and prefix == "mujoco"):
-        raise EmpowermentError(f"frame_skip is for mujoco:MODEL systems (MuJoCo steps per step of the black box), "
+    if frame_skip is not None and not (colon and prefix in ("mujoco", "mjx")):
+        raise EmpowermentError(f"frame_skip is for mujoco:MODEL and mjx:MODEL systems (MuJoCo steps per step), "
                                f"not {text!r}")
     if colon and prefix == "gym":
         return Gym(rest)
     if colon and prefix == "mujoco":
         return Mujoco(rest, frame_skip)
+    if colon and prefix == "mjx":
+        return Mjx(rest, frame_skip)
     if colon and prefix.endswith(".py"):
         return PythonFile(prefix, rest)
     return Builtin(text)

@@ -27,7 +27,7 @@ def _source(args) -> loading.SystemSource:
     frame_skip = getattr(args, "frame_skip", None)
     if frame_skip is not None:
         if not isinstance(source, loading.Mujoco):
-            raise UsageError("--frame-skip is for mujoco:MODEL systems (MuJoCo steps per step of the black box)")
+            raise UsageError("--frame-skip is for mujoco:MODEL and mjx:MODEL systems (MuJoCo steps per step)")
         source = dataclasses.replace(source, frame_skip=frame_skip)
     return source
 

@@ -57,7 +57,7 @@ SEED = Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", valu
 #: --json of the commands whose result holds every setting, and of the others.
 JSON_SETTINGS = Option("json", "print JSON with every setting used", kind="flag", default=False)
 JSON = JSON_SETTINGS.replace(help="print JSON")
-FRAME_SKIP = Option("frame-skip", "MuJoCo steps per step of a mujoco:MODEL system (default: the model's own "
+FRAME_SKIP = Option("frame-skip", "MuJoCo steps per step of a mujoco:MODEL or mjx:MODEL system (default: the model's own "
                                   "timestep)", values.positive_int)
 
 
