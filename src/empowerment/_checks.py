@@ -287,3 +287,12 @@ def choice(name: str, value, allowed) -> str:
     if value not in allowed:
         raise EmpowermentError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
     return value
+
+
+def shown_text(text, limit: int = 120) -> str:
+    """`text` (a path, a name) for a one-line message: itself, or its first and last
+    `limit // 2` characters and its length when longer than `limit`."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit // 2]}...{text[-limit // 2:]} ({len(text)} characters)"

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from . import systems
-from ._checks import EmpowermentError
+from ._checks import EmpowermentError, shown_text
 
 __all__ = ["Builtin", "Gym", "Mjx", "Mujoco", "PythonFile", "SystemSource", "load", "parse"]
 
@@ -121,19 +121,29 @@ def _installed_roots() -> tuple[Path, ...]:
     return tuple(Path(r).resolve() for r in roots if r)
 
 
-def _user_code(modules) -> list[Path]:
-    """The source files of `modules` that are the user's code: not this library, not the
-    standard library, not an installed package (sorted, resolved)."""
+def is_user_code(path) -> bool:
+    """Whether the source file `path` is the user's code: an existing file outside this library,
+    the standard library and installed packages (`_installed_roots`).
+
+    **Arguments:**
+
+    - `path`: a source file's path (e.g. a module's `__file__`, a frame's `co_filename`).
+
+    **Returns:** True for the user's own file."""
+    try:
+        path = Path(path).resolve()
+        if not path.is_file():
+            return False
+    except OSError:
+        return False
     excluded = (*_installed_roots(), Path(__file__).resolve().parent)
-    files = set()
-    for module in modules:
-        origin = getattr(module, "__file__", None)
-        if not origin:
-            continue
-        path = Path(origin).resolve()
-        if path.is_file() and not any(root == path or root in path.parents for root in excluded):
-            files.add(path)
-    return sorted(files)
+    return not any(root == path or root in path.parents for root in excluded)
+
+
+def _user_code(modules) -> list[Path]:
+    """The source files of `modules` that are the user's code (`is_user_code`), sorted, resolved."""
+    origins = (getattr(module, "__file__", None) for module in modules)
+    return sorted({Path(o).resolve() for o in origins if o and is_user_code(o)})
 
 
 def _user_failure(what: str, exc: BaseException, imported: bool = False) -> EmpowermentError:
@@ -196,7 +206,7 @@ class PythonFile(SystemSource):
     def load(self, note: Note | None = None):
         file = Path(self.path)
         if not _is_file(file, "SYSTEM file"):
-            raise EmpowermentError(f"SYSTEM file not found: {_shown(self.path)}")
+            raise EmpowermentError(f"SYSTEM file not found: {shown_text(self.path)}")
         # A SYSTEM file is Python code and runs with the user's rights: say which file, always.
         if note is not None:
             note(f"running the code of {file.resolve()} to load {self.name!r}")
@@ -293,19 +303,13 @@ def _resolved(path: str) -> Path:
         return Path(path)
 
 
-def _shown(text: str, limit: int = 120) -> str:
-    """A path for a one-line message: itself, or its first and last characters when long."""
-    text = str(text)
-    return text if len(text) <= limit else f"{text[:limit // 2]}...{text[-limit // 2:]} ({len(text)} characters)"
-
-
 def _is_file(path: Path, what: str) -> bool:
     """Whether `path` is a file; a path the system cannot even look up (too long, ...) is one
     `EmpowermentError` naming `what`."""
     try:
         return path.is_file()
     except OSError as exc:
-        raise EmpowermentError(f"{what} {_shown(str(path))}: {exc.strerror or exc}") from None
+        raise EmpowermentError(f"{what} {shown_text(str(path))}: {exc.strerror or exc}") from None
 
 
 @dataclasses.dataclass(frozen=True)

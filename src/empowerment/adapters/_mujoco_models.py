@@ -10,7 +10,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .._checks import EmpowermentError
+import numpy as np
+
+from .._checks import EmpowermentError, shown_text
 from ..systems import cart_pole, double_pendulum, pendulum
 from . import require
 
@@ -71,8 +73,7 @@ def model_path(spec: str | Path) -> Path:
     try:
         found = path.is_file()
     except OSError as exc:  # a path the system cannot look up (a name too long, ...)
-        shown = text if len(text) <= 120 else f"{text[:60]}...{text[-60:]} ({len(text)} characters)"
-        raise EmpowermentError(f"MuJoCo model file {shown!r}: {exc.strerror or exc}") from None
+        raise EmpowermentError(f"MuJoCo model file {shown_text(text)!r}: {exc.strerror or exc}") from None
     if not found:
         raise EmpowermentError(f"MuJoCo model file not found: {text!r} (or give a shipped model: "
                                f"{', '.join(SHIPPED)})")
@@ -99,3 +100,59 @@ def load_model(spec: Any) -> tuple[Any, Path | None]:
         return mujoco.MjModel.from_xml_path(str(path)), path
     except Exception as exc:  # MuJoCo's compiler error names the element and line
         raise EmpowermentError(f"MuJoCo could not load {str(path)!r}: {exc}") from None
+
+
+def coordinate_names(model: Any) -> tuple[list[str], list[str], list[str]]:
+    """The names of a model's coordinates, from its joint names (or "joint<i>").
+
+    **Arguments:**
+
+    - `model`: the `mujoco.MjModel`.
+
+    **Returns:** `(names, units, tangent)`: the names and units of the state (qpos, qvel, act)
+    (a hinge: "rad", "rad/s"; a slide: "m", "m/s"; a ball's or free joint's quaternion has no
+    unit), and the names of the tangent space (2nv + na: a rotation's three components)."""
+    mujoco = mujoco_module()
+    J = mujoco.mjtJoint
+    qn, qu, tn, vn, vu = [], [], [], [], []
+    for j in range(model.njnt):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+        t = int(model.jnt_type[j])
+        if t == int(J.mjJNT_FREE):
+            qn += [f"{name}_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+            qu += ["m"] * 3 + [""] * 4
+            tn += [f"{name}_{c}" for c in ("x", "y", "z", "rx", "ry", "rz")]
+            vn += [f"{name}_{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")]
+            vu += ["m/s"] * 3 + ["rad/s"] * 3
+        elif t == int(J.mjJNT_BALL):
+            qn += [f"{name}_{c}" for c in ("qw", "qx", "qy", "qz")]
+            qu += [""] * 4
+            tn += [f"{name}_{c}" for c in ("rx", "ry", "rz")]
+            vn += [f"{name}_{c}" for c in ("wx", "wy", "wz")]
+            vu += ["rad/s"] * 3
+        else:
+            slide = t == int(J.mjJNT_SLIDE)
+            qn.append(name)
+            qu.append("m" if slide else "rad")
+            tn.append(name)
+            vn.append(f"{name}_dot")
+            vu.append("m/s" if slide else "rad/s")
+    an = [f"act{i}" for i in range(model.na)]
+    return qn + vn + an, qu + vu + [""] * model.na, tn + vn + an
+
+
+def ctrlrange_bound(model: Any) -> float | None:
+    """The largest symmetric action bound inside every actuator's `ctrlrange`.
+
+    **Arguments:**
+
+    - `model`: the `mujoco.MjModel`.
+
+    **Returns:** $b$ [ctrl units] with $[-b, b]$ inside every range, or None when there are no
+    actuators, some actuator is unlimited, or the ranges leave no symmetric box."""
+    limited = np.asarray(model.actuator_ctrllimited, dtype=bool)
+    if model.nu == 0 or not limited.all():
+        return None
+    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    b = float(np.min(np.minimum(-lo, hi)))
+    return b if b > 0 else None

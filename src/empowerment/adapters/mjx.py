@@ -42,7 +42,13 @@ from jax.typing import ArrayLike
 from .._checks import EmpowermentError
 from ..systems import DiscreteSystem, Task
 from . import require
-from ._mujoco_models import ALIASES, SHIPPED, load_model
+from ._mujoco_models import (
+    ALIASES,
+    SHIPPED,
+    coordinate_names,
+    ctrlrange_bound,
+    load_model,
+)
 from ._mujoco_models import mujoco_module as _mujoco
 
 #: The largest `frame_skip` (a loop bound; as the black box's).
@@ -73,44 +79,6 @@ def _check_supported(model) -> None:
             f"MuJoCo black box adapters.mujoco.mujoco_system for it")
     if model.nu == 0:
         raise EmpowermentError("the MuJoCo model has no actuators (nu = 0): there is no action to measure")
-
-
-def joint_names(model: Any) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """Names and units of the state (qpos, qvel) of a hinge/slide-only model.
-
-    **Arguments:**
-
-    - `model`: the `mujoco.MjModel` (hinge and slide joints only).
-
-    **Returns:** `(names, units)`: a joint's name (or "joint<i>") for its position, "<name>_dot"
-    for its velocity; units "rad" and "rad/s" (hinge) or "m" and "m/s" (slide)."""
-    mujoco = _mujoco()
-    names, units, vnames, vunits = [], [], [], []
-    for j in range(model.njnt):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
-        slide = int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)
-        names.append(name)
-        units.append("m" if slide else "rad")
-        vnames.append(f"{name}_dot")
-        vunits.append("m/s" if slide else "rad/s")
-    return tuple(names + vnames), tuple(units + vunits)
-
-
-def ctrlrange_bound(model: Any) -> float | None:
-    """The largest symmetric action bound inside every actuator's `ctrlrange`.
-
-    **Arguments:**
-
-    - `model`: the `mujoco.MjModel`.
-
-    **Returns:** $b$ [ctrl units] with $[-b, b]$ inside every range, or None when some
-    actuator is unlimited (or the ranges leave no symmetric box)."""
-    limited = np.asarray(model.actuator_ctrllimited, dtype=bool)
-    if model.nu == 0 or not limited.all():
-        return None
-    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    b = float(np.min(np.minimum(-lo, hi)))
-    return b if b > 0 else None
 
 
 def make_step(model: Any, frame_skip: int = 1) -> Callable[[Any, Any, Any, Any], Any]:
@@ -188,7 +156,7 @@ def mjx_system(model_or_path: Any, *, frame_skip: int = 1, observation: tuple[in
         name = f"mjx:{key}" if key else (f"mjx:{path.stem}" if path is not None else "mjx")
     if task is None and not isinstance(model_or_path, mujoco.MjModel):
         task = builtin_task(model_or_path)
-    names, units = joint_names(model)
+    names, units, _ = coordinate_names(model)  # hinge and slide joints only: tangent = state
     integ = {int(v): k for k, v in mujoco.mjtIntegrator.__members__.items()}.get(int(model.opt.integrator), "?")
     integ = integ.replace("mjINT_", "").lower()
     desc = (f"MuJoCo model {str(path) if path is not None else '(MjModel)'} through MJX: nq={model.nq}, "

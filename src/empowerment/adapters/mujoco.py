@@ -72,6 +72,8 @@ from ._mujoco_fingerprint import model_fingerprint
 from ._mujoco_models import (  # noqa: F401 - public here
     ALIASES,
     SHIPPED,
+    coordinate_names,
+    ctrlrange_bound,
     load_model,
     model_path,
     shipped_model_path,
@@ -162,47 +164,10 @@ def builtin_task(spec: Any) -> Task | None:
 
 # ------------------------------------------------------------------------------ naming
 
-def _coordinate_names(model):
-    """Names and units of (qpos, qvel, act), and the names of the tangent space (2nv + na),
-    from the joint names."""
-    mujoco = _mujoco()
-    J = mujoco.mjtJoint
-    qn, qu, tn, vn, vu = [], [], [], [], []
-    for j in range(model.njnt):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
-        t = model.jnt_type[j]
-        if t == J.mjJNT_FREE:
-            qn += [f"{name}_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
-            qu += ["m"] * 3 + [""] * 4
-            tn += [f"{name}_{c}" for c in ("x", "y", "z", "rx", "ry", "rz")]
-            vn += [f"{name}_{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")]
-            vu += ["m/s"] * 3 + ["rad/s"] * 3
-        elif t == J.mjJNT_BALL:
-            qn += [f"{name}_{c}" for c in ("qw", "qx", "qy", "qz")]
-            qu += [""] * 4
-            tn += [f"{name}_{c}" for c in ("rx", "ry", "rz")]
-            vn += [f"{name}_{c}" for c in ("wx", "wy", "wz")]
-            vu += ["rad/s"] * 3
-        else:
-            slide = t == J.mjJNT_SLIDE
-            qn.append(name)
-            qu.append("m" if slide else "rad")
-            tn.append(name)
-            vn.append(f"{name}_dot")
-            vu.append("m/s" if slide else "rad/s")
-    an = [f"act{i}" for i in range(model.na)]
-    return qn + vn + an, qu + vu + [""] * model.na, tn + vn + an
-
-
 def _default_bound(model):
     if model.nu == 0:
         raise EmpowermentError("the MuJoCo model has no actuators (nu = 0): there is no action to measure")
-    limited = np.asarray(model.actuator_ctrllimited, dtype=bool)
-    if not limited.all():
-        return None
-    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    b = float(np.min(np.minimum(-lo, hi)))
-    return b if b > 0 else None
+    return ctrlrange_bound(model)
 
 
 # ------------------------------------------------------------------------------ the system
@@ -404,7 +369,7 @@ def mujoco_system(model_or_path: Any, *, frame_skip: int = 1, observation: tuple
     derivatives = resolve_derivatives(model, derivatives)
     bound = _default_bound(model) if isinstance(action_bound, str) and action_bound == "ctrlrange" else action_bound
     stepper = _Stepper(model, int(frame_skip), eps, bool(centered), derivatives)
-    names, units, tangent = _coordinate_names(model)
+    names, units, tangent = coordinate_names(model)
     integ = {int(v): k for k, v in mujoco.mjtIntegrator.__members__.items()}.get(int(model.opt.integrator), "?")
     integ = integ.replace("mjINT_", "").lower()
     label = f"mujoco-{integ}" + (f"x{frame_skip}" if frame_skip > 1 else "")

@@ -30,8 +30,6 @@ from .parser import build_parser
 from .reporting import EXIT_RUNTIME, EXIT_USAGE, Reporter, UsageError, one_line
 from .table import COMMANDS
 
-_PACKAGE = Path(__file__).resolve().parents[1]
-
 
 def _line(command: str | None, text: str) -> str:
     """`text` as the command's one line: `empowerment COMMAND: text`."""
@@ -142,11 +140,12 @@ def _run(args, report: Reporter):
 def _user_code_at(tb) -> str | None:
     """`FILE line N`: the innermost frame of traceback `tb` in code that is neither this package
     nor Python's or an installed package's (the user's model file), or None."""
-    outside = (_PACKAGE, Path(sys.prefix).resolve(), Path(sys.base_prefix).resolve())
+    from ..loading import is_user_code
+
     found = None
     while tb is not None:
-        path = Path(tb.tb_frame.f_code.co_filename)
-        if path.is_absolute() and not any(path.resolve().is_relative_to(root) for root in outside):
+        path = tb.tb_frame.f_code.co_filename
+        if Path(path).is_absolute() and is_user_code(path):
             found = f"{path} line {tb.tb_lineno}"
         tb = tb.tb_next
     return found
