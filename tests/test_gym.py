@@ -233,12 +233,15 @@ def test_pendulum_v1_swings_up_from_hanging_with_the_defaults():
     np.testing.assert_allclose(episode.states[1:, 0], th + v_new * dt, rtol=0, atol=1e-12)
 
 
-def test_acrobot_episode_uses_the_envs_torques_and_runs_past_termination():
+def test_acrobot_episode_uses_the_envs_torques_and_ends_at_termination_unless_asked():
     # Short settings to keep the compile small; start bent up so that the env's termination
-    # condition (tip height > 1) holds at once, and check that stepping goes on.
+    # condition (tip height > 1) holds at once: by default the episode ends after that first
+    # step (Gymnasium's contract); with until_done=False stepping goes on.
     x0 = [np.pi - 0.1, 0.0, 0.0, 0.0]
-    episode, summary = eg.run_controller("Acrobot-v1", changes={"horizon": 0.5, "lookahead": 0.2},
-                                         duration=1.0, x0=x0)
+    changes = {"horizon": 0.5, "lookahead": 0.2}
+    ended, summary = eg.run_controller("Acrobot-v1", changes=changes, duration=1.0, x0=x0)
+    assert ended.states.shape == (2, 4) and summary["terminated_at_s"] == pytest.approx(0.2)
+    episode, summary = eg.run_controller("Acrobot-v1", changes=changes, duration=1.0, x0=x0, until_done=False)
     assert episode.states.shape == (6, 4) and episode.actions.shape == (5, 1)
     assert set(np.unique(episode.actions)) <= {-1.0, 0.0, 1.0}
     assert summary["env_terminated_at_s"] == 0.0

@@ -306,8 +306,11 @@ class HostPlant:
       default and refuses another.
     - `start`: the default start for a system without a task (e.g. a MuJoCo model's
       `qpos0` at rest), or None.
+    - `done() -> bool`: whether the plant has ended its episode (e.g. a Gymnasium env's
+      `terminated` or `truncated`), asked after each step: the episode stops there, shorter
+      than `duration` (optional: never).
 
-    (The callables: `step`, `reset`, `metrics`, `close`.)
+    (The callables: `step`, `reset`, `metrics`, `close`, `done`.)
     """
 
     system: object
@@ -320,6 +323,7 @@ class HostPlant:
     close: Callable | None = None
     controller: Controller | None = None
     start: tuple | None = None
+    done: Callable | None = None
 
 
 def _start(system, x0, default=None):
@@ -383,8 +387,9 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
 
     **Returns:** `(episode, summary)`: the `Episode` and a dict of `summarize`'s metrics plus
     `system`, `x0`, `duration_s`, `seed`, `wall_s` (the whole call, compilation included),
-    `settings`, `version`, and a host plant's `compile_s` (its policy's first call), `info` and
-    own metrics."""
+    `settings`, `version`, and a host plant's `compile_s` (its policy's first call),
+    `ended_at_s` (the episode's last time: `duration`, or earlier where the plant's `done`
+    ended it), `info` and own metrics."""
 
     host = isinstance(plant, HostPlant)
     if not host and hasattr(plant, "unwrapped") and hasattr(plant, "step"):  # a Gymnasium env, as configured
@@ -407,7 +412,7 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
             compile_s = time.perf_counter() - t0
             bar = Progress(f"{system.name} episode", unit="decision", enabled=progress)
             episode = run_host_episode(plant.step, plant.policy, x, decision_dt=plant.decision_dt,
-                                       duration=duration, seed=seed, progress=bar)
+                                       duration=duration, seed=seed, progress=bar, done=plant.done)
             bar.close()
         finally:
             if plant.close is not None:
@@ -429,7 +434,7 @@ def run(plant: ControlSystem | HostPlant, controller: Controller | None = None, 
                     "seed": seed, "wall_s": wall, "settings": controller.settings(),
                     "version": __version__})
     if host:
-        summary.update(compile_s=round(compile_s, 3), info=plant.info,
+        summary.update(compile_s=round(compile_s, 3), ended_at_s=float(episode.times[-1]), info=plant.info,
                        **({} if plant.metrics is None else plant.metrics(episode)))
     elif not controller.rule.compiled:
         summary.update(host_report)

@@ -31,7 +31,8 @@ def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
                      policy: Callable[[np.ndarray, jax.Array], tuple[ArrayLike, ArrayLike]], x0: ArrayLike, *,
                      decision_dt: float, duration: float, seed: int = 0,
                      to_model: Callable[[np.ndarray], ArrayLike] | None = None,
-                     progress: Callable[[int, int], None] | None = None) -> Episode:
+                     progress: Callable[[int, int], None] | None = None,
+                     done: Callable[[], bool] | None = None) -> Episode:
     r"""Run `duration` seconds of the loop "observe, decide, step" on the host.
 
     **Arguments:**
@@ -49,9 +50,12 @@ def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
       policy expects (default None: the same).
     - `progress`: `progress(done, total)` after each decision (e.g. a `progress.Progress`), or
       None (default).
+    - `done`: `done() -> bool`, asked after each step: True ends the episode there (the plant
+      ended it, e.g. a Gymnasium env's `terminated`); default None: run the whole duration.
 
     **Returns:** an `Episode` with the times (n+1,) [s], the plant's states (n+1, d_x), the
-    applied actions (n, d_a) and the scores (n,) [nats], as NumPy arrays. Raises
+    applied actions (n, d_a) and the scores (n,) [nats], as NumPy arrays, n the decisions taken
+    (fewer than `duration` / `decision_dt` when `done` ended it). Raises
     `NonFiniteDynamicsError` naming the step where the plant returned a non-finite state.
     """
     decision_dt = _checks.positive_float("decision_dt", decision_dt)
@@ -73,6 +77,9 @@ def run_host_episode(step: Callable[[np.ndarray, np.ndarray], ArrayLike],
         scores.append(float(s))
         if progress is not None:
             progress(k + 1, n)
+        if done is not None and done():
+            break
+    n = len(actions)
     return Episode(times=np.arange(n + 1) * decision_dt, states=np.stack(states), actions=np.stack(actions),
                    scores=np.asarray(scores))
 

@@ -11,13 +11,16 @@ The forms:
 - `path/to/file.py:object`, a system, a Gymnasium env as configured (its model, and the env
   itself as the plant), or a zero-argument function returning one, from the file's own code
   (which `load` runs, with the user's rights): `PythonFile`;
-- `gym:ENV_ID`, a supported Gymnasium environment: its matching model, and the environment
-  itself as the plant (`adapters.gym`): `Gym`;
+- `gym:ENV_ID`, a Gymnasium environment: its matching model, a MuJoCo env's own model in C
+  MuJoCo, else the env's own step as a black box, and the environment itself as the plant
+  (`adapters.gym_plant`): `Gym`; `mjx:gym:ENV_ID`, a MuJoCo env's model through MJX
+  (`Gym` with backend "mjx");
 - `mujoco:MODEL`, a shipped MJCF model's name or a model file, as a black box with
   `frame_skip` MuJoCo steps per step, and MuJoCo's physics as the plant (`adapters.mujoco`):
   `Mujoco`;
 - `mjx:MODEL`, the same model through MJX as a pure-JAX system (exact Jacobians; hinge and
-  slide joints; `adapters.mjx`) for the measures and landscapes; not yet for `control`: `Mjx`.
+  slide joints; `adapters.mjx`) for the measures and landscapes; not yet for `control` (use
+  `mjx:gym:ENV_ID` for an MJX episode): `Mjx`.
 
 `parse` only reads the text; the registry, the file system and the simulators are touched by
 `load`, `plant` and `input_files`. Every error is an `EmpowermentError` naming the SYSTEM.
@@ -71,6 +74,11 @@ class SystemSource(abc.ABC):
             raise EmpowermentError("control needs a continuous-time system (a ControlSystem), gym:ENV or "
                                    "mujoco:MODEL")
         return system
+
+    def controller_defaults(self, system) -> dict[str, Any]:
+        """Controller settings this source's plant needs beyond the system's task (flat
+        `Controller.with_settings` names; default none): a Gymnasium env's own time step."""
+        return {}
 
     def relative_to(self, folder) -> SystemSource:
         """The same source with a relative file path taken from `folder` (a config file's)."""
@@ -203,6 +211,15 @@ class PythonFile(SystemSource):
 
         return gym_plant.host_plant(env, controller)
 
+    def controller_defaults(self, system) -> dict[str, Any]:
+        """A Gymnasium env of the file: its time step as the controller's (`gym_plant.env_settings`)."""
+        env = _ENVS.get(self)
+        if env is None or system.task is not None:
+            return {}
+        from .adapters import gym_plant
+
+        return gym_plant.env_settings(env)
+
     def load(self, note: Note | None = None):
         file = Path(self.path)
         if not _is_file(file, "SYSTEM file"):
@@ -321,23 +338,39 @@ class Gym(SystemSource):
     **Arguments:**
 
     - `env_id`: the environment's id (any registered id whose simulator state can be set).
-    - `kwargs`: the env's constructor keywords as (name, value) pairs (default none)."""
+    - `kwargs`: the env's constructor keywords as (name, value) pairs (default none).
+    - `backend`: which model (`gym_plant.env_system`): "auto" (`gym:ENV`) or "mjx"
+      (`mjx:gym:ENV`, a Gymnasium MuJoCo env's own model through MJX)."""
 
     env_id: str
     kwargs: tuple[tuple[str, Any], ...] = ()
+    backend: str = "auto"
 
     def __str__(self) -> str:
-        return f"gym:{self.env_id}"
+        return ("mjx:" if self.backend == "mjx" else "") + f"gym:{self.env_id}"
 
     def load(self, note: Note | None = None):
         from .adapters import gym_plant
 
-        return gym_plant.env_system(self.env_id, **dict(self.kwargs))
+        return gym_plant.env_system(self.env_id, backend=self.backend, **dict(self.kwargs))
 
     def plant(self, system, controller):
         from .adapters import gym_plant
 
-        return gym_plant.host_plant(self.env_id, controller, **dict(self.kwargs))
+        return gym_plant.host_plant(self.env_id, controller, backend=self.backend, **dict(self.kwargs))
+
+    def controller_defaults(self, system) -> dict[str, Any]:
+        """The env's time step as the controller's when its model has no task
+        (`gym_plant.env_settings`)."""
+        if system.task is not None:
+            return {}
+        from .adapters import gym_plant
+
+        env, _ = gym_plant.as_env(self.env_id, dict(self.kwargs))
+        try:
+            return gym_plant.env_settings(env)
+        finally:
+            env.close()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -415,6 +448,11 @@ def parse(text: str, *, frame_skip: int | None = None) -> SystemSource:
         return Gym(rest)
     if colon and prefix == "mujoco":
         return Mujoco(rest, frame_skip)
+    if colon and prefix == "mjx" and rest.startswith("gym:"):
+        if frame_skip is not None:
+            raise EmpowermentError(f"frame_skip is the env's own for {text!r} (its frame_skip keyword); "
+                                   "--frame-skip is for mujoco:MODEL and mjx:MODEL")
+        return Gym(rest.removeprefix("gym:"), backend="mjx")
     if colon and prefix == "mjx":
         return Mjx(rest, frame_skip)
     if colon and prefix.endswith(".py"):

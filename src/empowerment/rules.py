@@ -45,7 +45,7 @@ from ._checks import EmpowermentError
 from .discretize import discretize
 from .measures import MEASURES
 from .planner import Planner, make_planner
-from .systems import BlackBoxSystem, ControlSystem, DiscreteBase
+from .systems import BlackBoxSystem, ControlSystem, DiscreteBase, DiscreteSystem
 from .tracking import TRAJECTORY_WARM_STARTS, HostDecider, Tracker, greedy_warm_policy
 
 __all__ = ["FLAT_NAMES", "PLAN_OBJECTIVES", "RULES", "TRAJECTORY_WARM_STARTS", "Gradient", "Greedy", "Grid",
@@ -198,11 +198,12 @@ class Greedy(Rule):
     def candidate_value(self, system: ControlSystem, score: Score) -> Callable:
         r"""The expected score of holding a candidate, `value(x, a, key)` [nats], pure JAX: `a`
         held for the lookahead with RK4 steps of `lookahead_dt` (with the lookahead noise drawn
-        from `key` by `lookahead_draws`), the state reached scored by `score`."""
-        if not isinstance(system, ControlSystem):
-            raise EmpowermentError("the controller needs a continuous-time ControlSystem (it discretizes it "
-                                   "twice: for the measure and for the lookahead)")
-        rollout = discretize(system, dt=self.lookahead_dt, method="rk4")
+        from `key` by `lookahead_draws`), the state reached scored by `score` (a map: its own steps)."""
+        if not isinstance(system, (ControlSystem, DiscreteSystem)):
+            raise EmpowermentError("the controller needs a JAX model: a ControlSystem or a DiscreteSystem")
+        if isinstance(system, DiscreteSystem):
+            _checks.same_step("lookahead_dt", self.lookahead_dt, system.dt, system.name, " (a map's own steps)")
+        rollout = system if isinstance(system, DiscreteSystem) else discretize(system, dt=self.lookahead_dt)
         n_look, dw = self.lookahead_steps(), system.noise_dim
 
         def reached(x, a, w):

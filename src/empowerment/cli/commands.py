@@ -54,12 +54,14 @@ def _at_state(args, model) -> dict:
             "state_units": dict(zip(model.state_names, model.state_units))}
 
 
-def _controller(args, system):
-    """The system's default controller with the controller flags given on the line."""
+def _controller(args, system, source=None):
+    """The system's default controller with the source's own defaults (a Gymnasium env's time
+    step) and the controller flags given on the line."""
     from .. import control
 
     flags = [o.dest for o in (*CONTROLLER, SIM_NOISE)]
-    changes = {k: getattr(args, k) for k in flags if getattr(args, k, None) is not None}
+    own = {} if source is None else source.controller_defaults(system)
+    changes = {**own, **{k: getattr(args, k) for k in flags if getattr(args, k, None) is not None}}
     if getattr(args, "catch", None) is not None:  # its one choice, "lqr"
         from ..catch import LQRCatch
 
@@ -178,7 +180,7 @@ def control(args, report: Reporter) -> dict:
 
     source = _source(args)
     system = source.load(report.note)
-    ctl = _controller(args, system)
+    ctl = _controller(args, system, source)
     x0 = _vector(args, "x0", system)
     if args.out is None:
         return _episode(args, report, source, system, ctl, x0, None)

@@ -50,7 +50,8 @@ def system(help: str) -> Option:
 
 #: SYSTEM of the commands that compute a measure of any system.
 ANY_SYSTEM = ("a built-in name (see `empowerment systems`), path/to/file.py:object (runs that file's "
-              "Python code) or mujoco:MODEL (or gym:ENV, its matching model)")
+              "Python code), mujoco:MODEL or mjx:MODEL, gym:ENV (the env as configured: its matching model, a "
+              "MuJoCo env's own model, else its own step) or mjx:gym:ENV (a MuJoCo env's model through MJX)")
 
 STATE = Option("state", "the state, comma-separated (e.g. 0.0,0.0)", values.floats, required=True)
 SEED = Option("seed", "random seed, an integer in [0, 2^32-1] (default 0)", values.seed, 0)
