@@ -197,7 +197,7 @@ _add("value: states and systems", ["value", "mujoco:" + "m" * 5000 + ".xml", "--
      "MuJoCo model file", "(5004 characters)", "File name too long", needs="mujoco")
 _add("value: states and systems", ["value", "{tmp}/" + "m" * 5000 + ".py:f", "--state", "0,0"],
      "SYSTEM file", "characters)", "File name too long")
-_add("control", ["control", "mjx:pendulum"], "control on mjx:pendulum is not supported yet", "mujoco:pendulum",
+_add("control", ["control", "mjx:gym:Pendulum-v1"], "backend='mjx' needs a Gymnasium MuJoCo env", "Pendulum-v1",
      needs="mujoco.mjx")
 _add("value: states and systems", ["value", "mujoco:pendulum", "--state", "0,1e200"],
      "MuJoCo found a NaN, Inf or huge value", needs="mujoco")  # and not MuJoCo's own WARNING line

@@ -101,8 +101,6 @@ def test_the_system_grammar_has_mjx_models():
     source = loading.parse("mjx:pendulum", frame_skip=10)
     assert isinstance(source, loading.Mjx) and str(source) == "mjx:pendulum" and source.frame_skip == 10
     assert loading.parse(str(source)) == loading.Mjx("pendulum")
-    with pytest.raises(EmpowermentError, match="control on mjx:pendulum is not supported yet"):
-        source.plant(None, None)
 
 
 @pytest.mark.slow  # MJX compiles the measure (about 40 s)
@@ -119,3 +117,20 @@ def test_the_cli_value_of_an_mjx_model_equals_the_black_boxs(capsys):
         values[prefix] = json.loads(capsys.readouterr().out)["value"]
     # The black box's finite-difference Jacobians are good to about 1e-10 (measured 2e-10 here).
     assert values["mjx"] == pytest.approx(values["mujoco"], rel=1e-6)
+
+
+@pytest.mark.slow  # MJX compiles the policy (one to three minutes)
+def test_an_mjx_policy_on_the_mujoco_plant_acts_as_the_black_boxs():
+    from empowerment.adapters import mujoco as emj
+
+    controller = emp.control.default_controller(emj.load("pendulum"), lookahead=0.1, horizon=0.3)
+    episodes = {}
+    for backend in ("mujoco", "mjx"):
+        plant = emj.host_plant("pendulum", controller, backend=backend)
+        # Not from hanging at rest, where ±b score the same by symmetry and rounding picks one.
+        episodes[backend], summary = emp.control.run(plant, x0=[2.5, 1.0], duration=0.2)
+        assert summary["info"]["policy"] == backend
+    # The same rule on the same physics; the scores differ by the black box's finite-difference
+    # error (~1e-10 relative), which moves the parabola's vertex by far less than 1e-6.
+    np.testing.assert_allclose(episodes["mjx"].actions, episodes["mujoco"].actions, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(episodes["mjx"].scores, episodes["mujoco"].scores, rtol=1e-6)

@@ -213,7 +213,7 @@ def test_run_controller_short_episode():
     info = {k: v for k, v in s["info"].items() if k != "model"}
     assert info == {"matches_builtin": "pendulum", "timestep_s": 0.01, "integrator": "mujoco-rk4",
                     "plant_frame_skip": 1, "rollout_frame_skip": 1, "measure_timestep_s": 0.1,
-                    "measure_frame_skip": 1, "derivatives": "fd"}
+                    "measure_frame_skip": 1, "derivatives": "fd", "policy": "mujoco"}
     assert s["x0"] == [np.pi, 0.0] and s["settings"]["measure"]["measure"] == "empowerment"
     # The plant is MuJoCo's step: replaying the actions reproduces the states.
     plant = emj.load("pendulum")

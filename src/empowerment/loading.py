@@ -19,8 +19,8 @@ The forms:
   `frame_skip` MuJoCo steps per step, and MuJoCo's physics as the plant (`adapters.mujoco`):
   `Mujoco`;
 - `mjx:MODEL`, the same model through MJX as a pure-JAX system (exact Jacobians; hinge and
-  slide joints; `adapters.mjx`) for the measures and landscapes; not yet for `control` (use
-  `mjx:gym:ENV_ID` for an MJX episode): `Mjx`.
+  slide joints; `adapters.mjx`) for the measures and landscapes, and for `control` the policy
+  compiled on MJX with C MuJoCo as the plant: `Mjx`.
 
 `parse` only reads the text; the registry, the file system and the simulators are touched by
 `load`, `plant` and `input_files`. Every error is an `EmpowermentError` naming the SYSTEM.
@@ -407,8 +407,8 @@ class Mujoco(SystemSource):
 
 @dataclasses.dataclass(frozen=True)
 class Mjx(Mujoco):
-    """A MuJoCo model through MJX (`adapters.mjx`) as a pure-JAX `DiscreteSystem`, for the
-    measures and landscapes; `control` refuses it for now (`plant`).
+    """A MuJoCo model through MJX (`adapters.mjx`) as a pure-JAX `DiscreteSystem`: the measures
+    and landscapes on MJX; `control` steps C MuJoCo with the policy compiled on MJX (`plant`).
 
     **Arguments:**
 
@@ -424,8 +424,11 @@ class Mjx(Mujoco):
         return mjx.mjx_system(self.model, **({} if self.frame_skip is None else {"frame_skip": self.frame_skip}))
 
     def plant(self, system, controller):
-        raise EmpowermentError(f"control on {self} is not supported yet (its episode would score candidates on "
-                               f"MuJoCo's C black box, not on MJX); run control on mujoco:{self.model}")
+        """C MuJoCo's physics as the plant, the policy compiled on MJX (`adapters.mujoco.host_plant`
+        with backend "mjx")."""
+        from .adapters import mujoco
+
+        return mujoco.host_plant(self.model, controller, backend="mjx")
 
 
 def parse(text: str, *, frame_skip: int | None = None) -> SystemSource:

@@ -400,7 +400,8 @@ def _frame_skip(name: str, seconds: float, timestep: float) -> int:
     return int(n)
 
 
-def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | None = None) -> HostPlant:
+def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | None = None,
+               backend: str = "mujoco") -> HostPlant:
     """A MuJoCo model as the plant of `control.run`, in MuJoCo's physics.
 
     Three black boxes of the model mirror `control.make_policy`:
@@ -427,6 +428,10 @@ def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | Non
     - `controller`: the `Controller` (no catch; its time steps must be whole numbers of the
       model's timestep).
     - `measure_substeps`: MuJoCo steps per measure step, as above (default None).
+    - `backend`: where the policy scores its candidates: "mujoco" (default; the black boxes
+      above, `host_control.host_policy`) or "mjx" (the same two models through MJX,
+      `adapters.mjx.mjx_system`, the policy one compiled program, `control.make_policy` with
+      the measure's model as its score); the plant is C MuJoCo either way.
 
     **Returns:** the `HostPlant`."""
     import copy
@@ -474,9 +479,32 @@ def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | Non
             "rollout_frame_skip": round(lookahead_dt / ts), "measure_timestep_s": float(measure_model.opt.timestep),
             "measure_frame_skip": int(measure_substeps), "derivatives": resolve_derivatives(model)}
     at_rest = tuple(np.concatenate([model.qpos0, np.zeros(model.nv + model.na)]).tolist())
-    return HostPlant(system=plant, policy=host_policy(measure_sys, controller, rollout=rollout), step=step,
+    _checks.choice("backend", backend, ("mujoco", "mjx"))
+    info["policy"] = backend
+    policy = host_policy(measure_sys, controller, rollout=rollout) if backend == "mujoco" else \
+        _mjx_policy(measure_model, int(measure_substeps), model, round(lookahead_dt / ts), controller)
+    return HostPlant(system=plant, policy=policy, step=step,
                      decision_dt=decision_dt, reset=reset, info=info, controller=controller,
                      start=None if task is not None else at_rest)
+
+
+def _mjx_policy(measure_model, measure_skip: int, model, rollout_skip: int, controller: Controller):
+    """The greedy rule compiled on MJX: candidates rolled out by `rollout_skip` MJX steps of
+    `model`, scored by the measure on `measure_skip` steps of `measure_model`."""
+    import jax
+
+    from ..control import make_policy
+    from .mjx import mjx_system
+
+    rollout = mjx_system(model, frame_skip=rollout_skip)
+    score = controller.measure.bind(mjx_system(measure_model, frame_skip=measure_skip))
+    compiled = jax.jit(make_policy(rollout, controller, score=score))
+
+    def policy(x, key):
+        a, s = compiled(x, key)
+        return np.asarray(a, dtype=float), float(s)
+
+    return policy
 
 
 def run_controller(spec: Any, *, changes: dict[str, Any] | None = None, duration: float = 30.0, seed: int = 0,
