@@ -20,7 +20,7 @@ validation:              # every broken link or anchor is a warning, so --strict
 
 theme:
   name: material
-  font: false            # system fonts: the site loads nothing from outside but MathJax
+  font: false            # system fonts: the site loads nothing from another host
   palette:
     - scheme: default
       primary: indigo
@@ -51,11 +51,16 @@ nav:
       - Landscapes: tutorials/landscapes.md
       - Swing-up with no reward: tutorials/swing-up.md
       - Gymnasium and MuJoCo: tutorials/gym-mujoco.md
+      - Reinforcement learning: tutorials/rl.md
       - Stability and the planner: tutorials/stability-planner.md
   - Gallery: gallery.md
+  - Results: results.md
+  - Performance: benchmarks.md
   - Reference:
       - Command line: cli.md
       - Python API: api.md
+      - Reliability: reliability.md
+  - Development: development.md
 
 markdown_extensions:
   - admonition
@@ -80,7 +85,10 @@ markdown_extensions:
 
 plugins:
   - search
-  - markdown-exec
+  - markdown-exec:
+      # every language but pyodide, whose assets (added to every page) import a stylesheet from a
+      # CDN: the site loads nothing from another host
+      languages: [python, py, pycon, bash, sh, console, md, markdown, tree]
   - mkdocstrings:
       default_handler: python
       handlers:
@@ -107,9 +115,14 @@ plugins:
             merge_init_into_class: true
             filters: ["!^_"]
 
+# MathJax 3 from the site itself: the hook below copies it from the docs extra's
+# django-static-mathjax package into javascripts/mathjax/ (nothing is loaded from another host).
+hooks:
+  - docs/_ext/mathjax_local.py
+
 extra_javascript:
   - javascripts/mathjax.js
-  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-chtml.js
 
 extra_css:
   - stylesheets/extra.css

@@ -15,15 +15,20 @@ For the pendulum, the double pendulum (acrobot) and the cart-pole, all with $|a|
 Run: `python examples/lqr_hold_region.py`. Needs scipy.
 """
 
+from _heartbeat import Heartbeat  # examples/_heartbeat.py: progress lines on stderr
+
+beat = Heartbeat()
+beat.step("lqr_hold_region.py: loading JAX, SciPy and empowerment ...")
+
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy.linalg import solve_continuous_are  # noqa: E402
+import jax.numpy as jnp
+import numpy as np
+from scipy.linalg import solve_continuous_are
 
-import empowerment as emp  # noqa: E402
+import empowerment as emp
 
 DT, SECONDS = 1e-3, 10.0
 ANGLE_TOL, VELOCITY_TOL = 0.05, 0.05
@@ -103,6 +108,7 @@ def main():
     print("-" * len(header))
     for system, scale, ref in CASES:
         name, angles = system.name, system.task.angles
+        beat.step(f"{name}: compiling its clipped-LQR episodes and bisecting the hold region ...")
         A, B, K = lqr(system)
         held_fn = make_held(system, K, angles[0], angles)
         lo, up, monotone = hold_region(held_fn)
@@ -113,6 +119,7 @@ def main():
         closed = np.linalg.eigvals(A - B @ K)
         print(f"{'':16s} K = {np.array2string(K[0], precision=3)}; closed-loop eigenvalues "
               f"{np.array2string(np.sort_complex(closed), precision=3)}")
+    beat.done()
     print("\nangles in rad; 'max angle' is the largest |angle| reached from the largest held δ.")
     print("static limits (beyond them |a| <= 1 cannot even hold the pole at rest): pendulum "
           f"asin(1/(m g l)) = {np.arcsin(1 / 9.81):.4f}, cart-pole arctan(1/((M+m) g)) = "

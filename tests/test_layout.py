@@ -1,4 +1,4 @@
-"""The package's structure as the README's Layout table states it.
+"""The package's structure as the Layout table of docs/development.md states it.
 
 The table lists every module (or sub-package) of `src/empowerment/` once, in layer order. A
 module may import only the modules listed before it (data flows one way); a sub-package is one
@@ -24,8 +24,10 @@ MAX_FUNCTION_LINES, MAX_MODULE_LINES = 80, 600
 
 
 def layout_order() -> list[str]:
-    """The units of the README's Layout table in order: `name.py` or `name/`."""
-    section = (ROOT / "README.md").read_text().split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
+    """The units of the Layout table (docs/development.md, section "Layout") in order: `name.py` or
+    `name/`."""
+    section = (ROOT / "docs" / "development.md").read_text(encoding="utf-8").split("\n## Layout\n", 1)[1]
+    section = section.split("\n## ", 1)[0]
     units = []
     for line in section.splitlines():
         cells = line.split("|")
