@@ -434,8 +434,6 @@ def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | Non
       the measure's model as its score); the plant is C MuJoCo either way.
 
     **Returns:** the `HostPlant`."""
-    import copy
-
     from ..host_control import host_policy
 
     if controller.catch is not None:
@@ -445,17 +443,9 @@ def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | Non
     matched = builtin_name(spec)
     ts = float(model.opt.timestep)
     name = _name(spec, path) if isinstance(spec, (str, Path)) else "mujoco"
-    dt = controller.measure.dt
-    if measure_substeps is None and matched is None:
-        measure_substeps = _frame_skip("dt", dt, ts)
-        measure_model = model
-    else:
-        measure_substeps = 1 if measure_substeps is None else measure_substeps
-        if isinstance(measure_substeps, bool) or not isinstance(measure_substeps, (int, np.integer)) \
-                or measure_substeps < 1:
-            raise EmpowermentError(f"measure_substeps must be a positive integer, got {measure_substeps!r}")
-        measure_model = copy.deepcopy(model)
-        measure_model.opt.timestep = dt / measure_substeps
+    _checks.choice("backend", backend, ("mujoco", "mjx"))
+    measure_model, measure_substeps = _measure_model(model, matched is not None, controller.measure.dt,
+                                                     measure_substeps)
     task = builtin_task(spec)
     measure_sys = mujoco_system(measure_model, frame_skip=int(measure_substeps), name=name, path=path, task=task)
     lookahead_dt, decision_dt = controller.rule.lookahead_dt, controller.decision_dt
@@ -479,13 +469,26 @@ def host_plant(spec: Any, controller: Controller, *, measure_substeps: int | Non
             "rollout_frame_skip": round(lookahead_dt / ts), "measure_timestep_s": float(measure_model.opt.timestep),
             "measure_frame_skip": int(measure_substeps), "derivatives": resolve_derivatives(model)}
     at_rest = tuple(np.concatenate([model.qpos0, np.zeros(model.nv + model.na)]).tolist())
-    _checks.choice("backend", backend, ("mujoco", "mjx"))
     info["policy"] = backend
     policy = host_policy(measure_sys, controller, rollout=rollout) if backend == "mujoco" else \
         _mjx_policy(measure_model, int(measure_substeps), model, round(lookahead_dt / ts), controller)
-    return HostPlant(system=plant, policy=policy, step=step,
-                     decision_dt=decision_dt, reset=reset, info=info, controller=controller,
-                     start=None if task is not None else at_rest)
+    return HostPlant(system=plant, policy=policy, step=step, decision_dt=decision_dt, reset=reset, info=info,
+                     controller=controller, start=None if task is not None else at_rest)
+
+
+def _measure_model(model, shipped: bool, dt: float, substeps: int | None) -> tuple[Any, int]:
+    """`(model, substeps)` of the measure's black box (`host_plant`): a shipped model's (or any
+    model's, with `substeps` given) timestep set to dt / substeps; else the model's own."""
+    import copy
+
+    if substeps is None and not shipped:
+        return model, _frame_skip("dt", dt, float(model.opt.timestep))
+    substeps = 1 if substeps is None else substeps
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise EmpowermentError(f"measure_substeps must be a positive integer, got {substeps!r}")
+    measure_model = copy.deepcopy(model)
+    measure_model.opt.timestep = dt / substeps
+    return measure_model, int(substeps)
 
 
 def _mjx_policy(measure_model, measure_skip: int, model, rollout_skip: int, controller: Controller):
