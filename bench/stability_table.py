@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-r"""The README's stability table: can each controller hold upright? (`empowerment.stability`)
+r"""The stability table of docs/results.md: can each controller hold upright? (`empowerment.stability`)
 
 For each system: its default controller, the paper's greedy rule and the planner (the double
 pendulum's rows over the library's default measure, `DP_BASE`: its own default rule, the

@@ -13,7 +13,7 @@ from empowerment.controller import DEFAULT_MEASURE
 
 # Each measure is its own compiled 30 s episode: empowerment (the paper's measure) runs in the
 # default suite, the other two with -m slow (the same rule and plant; bench/robustness.py and the
-# README's table cover all three).
+# table of docs/results.md cover all three).
 @pytest.mark.parametrize("measure", ["empowerment", pytest.param("kicked-cef", marks=pytest.mark.slow),
                                      pytest.param("controlled-lyapunov", marks=pytest.mark.slow)])
 def test_pendulum_swings_up_and_balances_with_weak_torque(measure):

@@ -174,7 +174,7 @@ def test_shipped_settings_file_sweeps_the_stability(capsys):
     cfg = Path(__file__).resolve().parents[1] / "examples" / "settings.toml"
     assert cli.main(["stability", "--config", str(cfg), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["sweep"]
-    # Lookahead 0.4 s holds with t_e = 0.5 s and not with t_e = 1 s: the README's success map
+    # Lookahead 0.4 s holds with t_e = 0.5 s and not with t_e = 1 s: the success map of docs/results.md
     # (episodes, bench/robustness.py --map) has 100% and 0% in those two cells.
     assert [(r["horizon"], r["holds"]) for r in rows] == [(0.5, True), (1.0, False)]
 

@@ -9,7 +9,7 @@ pendulum (its closed loop at upright is unstable: `empowerment stability double-
 --rule parabola`); the planner (rule "plan", an extension) holds it from 0.005 rad; the
 whole-trajectory rule (rule "trajectory", the system's default, an extension: the measure
 summed over a 45 s window by IPOPT, tracked by re-solves, no reward) swings it up from hanging
-and holds it. Every episode is drawn as it is (README, "Double pendulum")."""
+and holds it. Every episode is drawn as it is (docs/results.md, "Double pendulum")."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from ._shared import controller_landscape, episode, fmt_time, save
 
 SLICES = ((0, 1), (2, 3), (0, 2))
 
-#: The greedy setting that came closest to upright of those tried (README, "Double pendulum"):
+#: The greedy setting that came closest to upright of those tried (docs/results.md, "Double pendulum"):
 #: it pumps the links up but does not hold them. The slices show the paper's measure.
 TRAVERSAL = control.Controller.from_settings(measure="controlled-lyapunov", horizon=1.0, observation=(0, 1),
                                              lookahead=0.1, process_noise=0.1)

@@ -130,7 +130,7 @@ def links(x: ArrayLike, params: DoublePendulumParams | None = None) -> np.ndarra
 #: --rule parabola`), and the receding-horizon planner (rule "plan") holds upright but never
 #: leaves hanging, so the default controller is the whole-trajectory rule (rule "trajectory",
 #: an extension: the measure summed over a 45 s window by IPOPT, re-solved from the measured
-#: state, no reward), which swings up and holds (README, "Double pendulum"). Its measure is the
+#: state, no reward), which swings up and holds (docs/results.md, "Double pendulum"). Its measure is the
 #: one whose summed value prefers the held swing-up most (`bench/measure_map.py`): controlled
 #: Lyapunov, t_e = 1 s, the angles observed, Q = 0.1 (N·m)²/s, P = 40 (N·m)² s, with the greedy
 #: warm start's lookahead 0.1 s (Fig. 4's traversal; `--rule parabola` is that traversal). The catch level is
