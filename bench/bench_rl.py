@@ -11,7 +11,7 @@ gamma 0.9, gae_lambda 0.95, 10 epochs, lr 1e-3, clip 0.2, gSDE with sample freq 
 1e5 timesteps):
 
 * `intrinsic`: reward = scale × `info["empowerment"]` [nats] of the simulator state after each
-  step (`EmpowermentReward` over `TransformReward(env, 0)`: the env's reward is dropped);
+  step (`EmpowermentReward(..., env_reward=False)`: the env's reward is dropped);
 * `env`: Pendulum-v1's own reward −(θ² + 0.1 θ̇² + 0.001 u²);
 * `random`: torques uniform in [−2, 2] N·m (the env's bound).
 

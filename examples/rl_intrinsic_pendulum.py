@@ -8,12 +8,12 @@ needs `pip install 'empowerment[gym,rl]'` (Stable-Baselines3 and torch). No RL c
 the agent is SB3's PPO with the rl-zoo's tuned Pendulum-v1 settings (`PPO_ZOO`), the env is
 Gymnasium's, and the reward is `EmpowermentReward`'s value of the simulator state.
 
-**The reward.** Each sub-env is `EmpowermentReward(TransformReward(Monitor(Pendulum-v1), 0), scale)`:
-`TransformReward` underneath zeroes the env's own reward, so the reward PPO sees is exactly
+**The reward.** Each sub-env is `EmpowermentReward(Monitor(Pendulum-v1), scale, env_reward=False)`:
+the env's own reward is dropped, so the reward PPO sees is exactly
 `scale` × `info["empowerment"]`, the measure [nats] of the state after the step (the env's
 default measure: empowerment, t_e = 0.2 s at Δt = 0.1 s, P = 40 (N·m)² s, Q = 1 (N·m)²/s;
 about 1.61 nats hanging at rest, 1.68 upright at rest, its maximum). `Monitor` sits below the
-zeroing, so `rollout/ep_rew_mean` and the progress lines report the env's own return.
+wrapper, so `rollout/ep_rew_mean` and the progress lines report the env's own return.
 The four sub-envs run in SB3's `DummyVecEnv`, each with its own single-env wrapper (the
 measure costs about 0.12-0.17 ms per step, and compiles once per sub-env, about 1 s each).
 
@@ -69,7 +69,6 @@ jax.config.update("jax_enable_x64", True)
 import gymnasium as gym
 import numpy as np
 import torch
-from gymnasium.wrappers import TransformReward
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
@@ -105,7 +104,7 @@ def env_maker(reward: str, scale: float = 1.0):
     def make():
         env = Monitor(gym.make(ENV_ID))
         if reward == "intrinsic":
-            env = egym.EmpowermentReward(TransformReward(env, lambda r: 0.0), scale=scale)
+            env = egym.EmpowermentReward(env, scale=scale, env_reward=False)
         return env
 
     return make

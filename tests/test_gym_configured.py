@@ -36,6 +36,7 @@ def test_measure_of_a_configured_pendulum_is_its_own_models():
     default = np.array([float(eg.measure_function("Pendulum-v1")(x)) for x in STATES])
     np.testing.assert_allclose(mine, theirs, rtol=1e-12)
     assert np.all(np.abs(mine - default) > 1e-3)
+    assert float(f(np.array([3, 0]))) == float(f(np.array([3.0, 0.0])))  # an integer state is a float one
     model = eg.matching_model(_pendulum())
     assert model.params.g == 5.0 and model.action_bound == 1.0
     assert eg.matching_model("Pendulum-v1", g=5.0).params.g == 5.0
@@ -91,6 +92,19 @@ def test_vector_rewards_per_sub_env_parameters_with_the_mask():
     np.testing.assert_allclose(infos["empowerment"], expected, rtol=1e-12)
     assert len(rewarded._groups) == 2
     assert np.all(rewards <= 0.5 * infos["empowerment"] + 1e-6)  # Pendulum's own rewards are ≤ 0
+
+
+def test_env_reward_false_leaves_the_intrinsic_reward_alone():
+    action = np.array([0.3], np.float32)
+    single = eg.EmpowermentReward(gym.make("Pendulum-v1"), scale=0.5, env_reward=False, **HORIZON)
+    single.reset(seed=1)
+    _, reward, _, _, info = single.step(action)
+    assert reward == 0.5 * info["empowerment"] and reward > 0  # Pendulum's own reward (≤ 0) is gone
+    vec = eg.VectorEmpowermentReward(gym.make_vec("Pendulum-v1", num_envs=2, vectorization_mode="sync"), scale=0.5,
+                                     env_reward=False, **HORIZON)
+    vec.reset(seed=[1, 2])
+    _, rewards, _, _, infos = vec.step(np.stack([action, action]))
+    np.testing.assert_array_equal(rewards, 0.5 * infos["empowerment"])
 
 
 class _HeavyPendulum(pytest.importorskip("gymnasium.envs.classic_control").PendulumEnv):

@@ -1,6 +1,6 @@
 """A maintained RL library learns on the intrinsic reward through the wrapper (issue 20, item 4):
 Stable-Baselines3's PPO runs a few hundred steps on Pendulum-v1 built as
-`examples/rl_intrinsic_pendulum.py` builds it (`EmpowermentReward` over the env's reward zeroed,
+`examples/rl_intrinsic_pendulum.py` builds it (`EmpowermentReward(..., env_reward=False)`,
 four `DummyVecEnv` sub-envs there, two here), and the reward SB3 sees is the scale times the
 measure of each sub-env's simulator state, computed here on its own by `measure_function`. The
 training run itself and its figures are `bench/bench_rl.py`'s."""
@@ -80,7 +80,7 @@ def test_the_reward_sb3_sees_is_the_scale_times_the_measure_of_the_simulator_sta
     assert 1.5 < expected.min() / SCALE and expected.max() / SCALE < 1.7  # nats, about 1.61 hanging to 1.68 upright
 
 
-def test_the_monitor_below_the_zeroing_reports_the_envs_own_return(trained):
+def test_the_monitor_below_the_wrapper_reports_the_envs_own_return(trained):
     model, _, _ = trained
     returns = [info["r"] for info in model.ep_info_buffer]
     assert len(returns) == N_ENVS and all(r < 0 for r in returns)  # Pendulum's own reward is ≤ 0; the intrinsic > 0

@@ -34,6 +34,7 @@ from collections.abc import Callable
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
@@ -264,7 +265,10 @@ def measure_function(env: Any, spec: MeasureSpec | None = None, *, backend: str 
             env.close()
     spec = default_controller(system, **settings).measure if spec is None else spec
     bound = spec.replace(**changes).bind(system)
-    return bound if isinstance(system, BlackBoxSystem) else jax.jit(bound)
+    if isinstance(system, BlackBoxSystem):
+        return lambda x: bound(np.asarray(x, dtype=float))  # an integer state is a float one
+    measure = jax.jit(bound)
+    return lambda x: measure(jnp.asarray(x, dtype=float))
 
 
 def time_limit_steps(env: Any) -> int | None:

@@ -56,18 +56,21 @@ def make_reward_wrapper(gym):
         any `MeasureSpec` via `spec`, or its fields as keyword `changes`, e.g.
         `measure="kicked-cef"`) of the simulator's state (`env.unwrapped`, float64) on the model
         of the env as configured is put in `info["empowerment"]` [nats]; with `scale` ≠ 0,
-        `step` adds `scale * value` to the reward. Observation wrappers underneath do not change
-        it. `from_observation=True` reads the state from the observation instead
+        `step` adds `scale * value` to the reward, and with `env_reward=False` the reward is
+        `scale * value` alone (the intrinsic reward only; a `Monitor` underneath still records
+        the env's own return). Observation wrappers underneath do not change it.
+        `from_observation=True` reads the state from the observation instead
         (`state_from_observation`, the records' envs without observation wrappers only).
         """
 
         def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, from_observation: bool = False,
-                     **changes):
+                     env_reward: bool = True, **changes):
             # Recorded so that `env.spec` can recreate the wrapped env (gymnasium's check_env does).
             gym.utils.RecordConstructorArgs.__init__(self, scale=scale, spec=spec, from_observation=from_observation,
-                                                     **changes)
+                                                     env_reward=env_reward, **changes)
             gym.Wrapper.__init__(self, env)
             self.scale = _finite_scale(scale)
+            self.env_reward = bool(env_reward)
             self.from_observation = bool(from_observation)
             self.env_id = _records.env_record(env).env_id if self.from_observation else gym_plant.env_name(env)
             self._measure = gym_plant.measure_function(env, spec, **changes)
@@ -88,7 +91,9 @@ def make_reward_wrapper(gym):
             value = self._value(obs)
             info = dict(info)
             info["empowerment"] = value
-            if self.scale != 0.0:
+            if not self.env_reward:
+                reward = self.scale * value
+            elif self.scale != 0.0:
                 reward = float(reward) + self.scale * value
             return obs, reward, terminated, truncated, info
 
@@ -135,11 +140,13 @@ def make_vector_reward_wrapper(gym):
         measure of every sub-env's simulator state on its own model (its own parameters; one
         compiled, vmapped call per distinct set), `infos["empowerment"]` (n_envs,) [nats] with
         the mask `infos["_empowerment"]`, and with `scale` ≠ 0 the rewards plus
-        `scale * values`."""
+        `scale * values` (`env_reward=False`: `scale * values` alone)."""
 
-        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, **changes):
+        def __init__(self, env, scale: float = 0.0, spec: MeasureSpec | None = None, env_reward: bool = True,
+                     **changes):
             super().__init__(env)
             self.scale = _finite_scale(scale)
+            self.env_reward = bool(env_reward)
             self._units = tuple(env.get_attr("unwrapped"))  # copies for an AsyncVectorEnv
             self._mujoco = [gym_plant.is_mujoco(u) for u in self._units]
             self._groups = _group_measures(self._units, spec, changes)
@@ -169,7 +176,9 @@ def make_vector_reward_wrapper(gym):
         def step(self, actions):
             obs, rewards, terminations, truncations, infos = self.env.step(actions)
             infos = self._with_values(infos)
-            if self.scale != 0.0:
+            if not self.env_reward:
+                rewards = self.scale * infos["empowerment"]
+            elif self.scale != 0.0:
                 rewards = np.asarray(rewards, dtype=float) + self.scale * infos["empowerment"]
             return obs, rewards, terminations, truncations, infos
 
