@@ -110,14 +110,31 @@ def test_mjx_gym_parses_and_round_trips():
         loading.parse("mjx:gym:Hopper-v5", frame_skip=2)
 
 
-@pytest.mark.slow
+def _converged(env):
+    """The env's C model with its constraint solver run to convergence (tolerance 1e-12, up to
+    200 iterations): MuJoCo's default tolerance, 1e-8, stops the solver early, and differences
+    taken through it then carry that error (4e-5 of Hopper-v5's measure at its reset state,
+    where a joint limit is active)."""
+    import copy
+
+    from empowerment.adapters import mujoco as emj
+
+    model = copy.deepcopy(env.unwrapped.model)
+    model.opt.tolerance, model.opt.iterations = 1e-12, 200
+    return emj.mujoco_system(model, frame_skip=env.unwrapped.frame_skip)
+
+
+@pytest.mark.slow  # MJX compiles the measure: 2-6 minutes on a loaded 2-core CPU
 @pytest.mark.parametrize("env_id, x", [
     ("InvertedPendulum-v5", STATE),
-    ("Hopper-v5", np.r_[0.0, 1.25, 0.0, 0.1, -0.1, 0.05, np.zeros(6)]),
+    ("Hopper-v5", None),  # its reset state (seed 0): the thigh's joint limit is active
 ])
 def test_mjx_measure_equals_the_finite_difference_one(env_id, x):
     pytest.importorskip("mujoco.mjx")
     env = _env(env_id)
+    x = gym_plant.read_state(env.unwrapped) if x is None else x
     mjx_value = float(gym_plant.measure_function(env, backend="mjx")(x))
-    c_value = float(gym_plant.measure_function(env)(x))
+    spec = emp.control.default_controller(gym_plant.env_system(env), **gym_plant.env_settings(env)).measure
+    c_value = float(spec.bind(_converged(env))(x))
+    # Measured: 2e-11 (InvertedPendulum-v5), 3e-13 (Hopper-v5); the finite differences' error.
     assert mjx_value == pytest.approx(c_value, rel=1e-6)
