@@ -19,15 +19,15 @@ os.environ["EMPOWERMENT_UNROLL_STEPS"] = "1"
 jax.config.update("jax_numpy_rank_promotion", "raise")  # implicit broadcasting hides shape bugs
 
 # One compilation cache for this run of the suite, shared by both xdist workers and by the CLI
-# and example subprocesses (they inherit the variable): many tests compile the same programs
-# (the pendulum's measures, episodes). It starts empty every run (a directory named after the
-# run), so a run's time is a cold run's, and it is removed at the end.
+# and example subprocesses (they inherit EMPOWERMENT_CACHE_DIR, which the CLI's own cache reads):
+# many tests compile the same programs (the pendulum's measures, episodes), and every module
+# drops its compiled programs (`_release_compiled_programs`). It starts empty every run (a
+# directory named after the run), so a run's time is a cold run's, and it is removed at the end.
+# No result depends on it: an entry is the program compiled anew. EMPOWERMENT_NO_CACHE=1 runs the
+# suite without any cache (the workers and every subprocess).
 _RUN = os.environ.setdefault("EMPOWERMENT_TEST_RUN", uuid.uuid4().hex)  # set here, inherited by the workers
 COMPILE_CACHE = Path(tempfile.gettempdir()) / f"empowerment-test-compile-cache-{_RUN}"
-os.environ["JAX_COMPILATION_CACHE_DIR"] = str(COMPILE_CACHE)
-os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.3"
-jax.config.update("jax_compilation_cache_dir", str(COMPILE_CACHE))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.3)
+os.environ["EMPOWERMENT_CACHE_DIR"] = str(COMPILE_CACHE)
 
 # Property tests draw the same examples every run (CI must not pass or fail by chance); a run
 # with HYPOTHESIS_PROFILE=explore draws new ones, to look for inputs not yet found.
@@ -42,7 +42,12 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import empowerment as emp  # noqa: E402
-from empowerment import response  # noqa: E402
+from empowerment import compile_cache, response  # noqa: E402
+
+_CACHE_FOLDER = compile_cache.enable()  # the CLI's cache, in COMPILE_CACHE: what the CLI subprocesses use
+if _CACHE_FOLDER is not None:  # the example scripts, which use JAX without the CLI, share its folder too
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = str(_CACHE_FOLDER)
+    os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = str(compile_cache.MIN_COMPILE_TIME_SECS)
 
 # One time step per scan iteration (EMPOWERMENT_UNROLL_STEPS, set before the package is imported,
 # and inherited by the CLI and example subprocesses): the suite compiles hundreds of measures and

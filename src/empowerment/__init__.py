@@ -13,7 +13,7 @@ Quick start::
     emp.empowerment(pend, [0.0, 0.0], T_e=pend.steps(0.5), power=1.0)   # nats
 """
 
-from . import distributed, sharding, systems
+from . import compile_cache, distributed, sharding, systems
 from ._checks import EmpowermentError, NonFiniteDynamicsError
 from ._version import __version__
 from .capacity import (
@@ -24,6 +24,7 @@ from .capacity import (
     water_filling,
     whitened_gains,
 )
+from .compile_cache import enable as enable_compile_cache
 from .discretize import discretize, euler_step, rk4_step
 from .devices import use_cpu_cores
 from .experiments.landscape_files import labelled_landscape
@@ -56,8 +57,8 @@ from .stability import Stability, closed_loop_stability, stability_sweep
 __all__ = [
     "BlackBoxSystem", "ChannelCheck", "ControlSystem", "DiscreteSystem", "EmpowermentError", "Linearization",
     "MEASURES", "MeasureSpec", "NonFiniteDynamicsError", "WaterFilling", "as_black_box", "capacity_from_gains",
-    "channel_gains", "check_window", "closed_loop_stability", "controlled_lyapunov", "controlled_lyapunov_spectrum",
-    "discrete_map", "discretize", "distributed", "empowerment", "euler_step", "final_state_gramians",
+    "channel_gains", "check_window", "closed_loop_stability", "compile_cache", "controlled_lyapunov", "controlled_lyapunov_spectrum",
+    "discrete_map", "discretize", "distributed", "empowerment", "enable_compile_cache", "euler_step", "final_state_gramians",
     "final_state_response", "finite_difference_jacobian", "from_script_units", "gaussian_channel_capacity",
     "generalized_empowerment", "information_matrix", "kicked_cef", "labelled_landscape", "landscape", "linearize",
     "lyapunov_spectrum", "measure", "named_window", "nominal_trajectory", "nonlinear_channel",

@@ -39,15 +39,22 @@ the elementwise choice. The conditional also stores $\sin x$ and $\cos x$ once f
 consumers (XLA would otherwise re-evaluate the polynomial inside every fused consumer). Under
 `jax.vmap` the whole batch is checked at once (`jax.custom_batching.custom_vmap`, the batch
 handed on unchanged through nested vmaps): one conditional per call, not one per element. A
-batch sharded over several devices (`landscape`'s SPMD program) is checked shard by shard
-(`custom_partitioning`, elementwise): no cross-device reduction, no synchronization of the
-devices. Smaller inputs, where a conditional's fixed cost (a few microseconds) would dominate,
-use `jnp.sin`/`jnp.cos` directly; their values may differ from the polynomial's in the last bit
+batch sharded over several devices (`landscape`'s SPMD program, `sharding.map_rows`: the batch
+is the leading axis, split over the mesh) is checked shard by shard (`jax.shard_map` over the
+mesh that JAX's types carry, the leading axis split over all of it): no cross-device reduction,
+no synchronization of the devices. The compiled program is the one `custom_partitioning` gave
+(the same operations, counted, for the pendulum's Euler and RK4 landscapes), but its HLO names
+no Python object, so JAX's persistent compilation cache shares it between processes (a
+`custom_partitioning` call is keyed by the address of a Python object, new in every process:
+such programs were compiled again by every command). A batch sharded along another axis is
+resharded to its leading one (correct, with communication); a leading axis that does not split
+evenly, or a mesh with explicit axes, gets one conditional on the whole array (a cross-device
+maximum); inside a `shard_map` (manual axes) the array is the device's own already. Smaller
+inputs, where a conditional's fixed cost (a few microseconds) would dominate, use
+`jnp.sin`/`jnp.cos` directly; their values may differ from the polynomial's in the last bit
 (both are within the bounds above), so a state can differ by a rounding between a batch of 1000
-states and one of 2000. The decision uses the whole batch's size, never a shard's, so it does
-not depend on the number of devices. (A program that contains the polynomial path has a
-`custom_partitioning` callback in its compiled form, which JAX's persistent compilation cache
-does not share between processes.)
+states and one of 2000. The decision uses the whole batch's size, never a shard's, so it
+does not depend on the number of devices.
 
 **Derivatives.** `jax.custom_jvp`: $d\sin x = \cos x\,dx$, $d\cos x = -\sin x\,dx$, with the
 same `sincos` values (higher derivatives recurse through the rule).
@@ -60,7 +67,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from jax.experimental.custom_partitioning import custom_partitioning
+from jax.sharding import AxisType, PartitionSpec
 from jax.typing import ArrayLike
 
 #: Largest |x| [rad] for the polynomial path; beyond it, libm through `jnp.sin`/`jnp.cos`. The
@@ -149,26 +156,17 @@ def _sincos_local(x: jax.Array) -> tuple[jax.Array, jax.Array]:
     return both[0], both[1]
 
 
-# Elementwise, so every shard of a sharded input can decide alone: without this a sharded
-# batch's maximum would be a cross-device reduction, a synchronization of the devices per call.
-_sincos_sharded = custom_partitioning(_sincos_local)
-
-
-def _each_shard_alone(mesh, arg_shapes, result_shape):
-    sharding = arg_shapes[0].sharding
-    return mesh, _sincos_local, (sharding, sharding), (sharding,)
-
-
-def _shardings_of_operand(mesh, arg_shapes, result_shape):
-    sharding = arg_shapes[0].sharding
-    return sharding, sharding
-
-
-try:  # Shardy's rule: the two results are sharded like the operand, dimension for dimension
-    _sincos_sharded.def_partition(partition=_each_shard_alone, infer_sharding_from_operands=_shardings_of_operand,
-                                  sharding_rule="... -> ..., ...")
-except TypeError:  # a JAX without Shardy rules (GSPMD propagation only)
-    _sincos_sharded.def_partition(partition=_each_shard_alone, infer_sharding_from_operands=_shardings_of_operand)
+def _sincos_sharded(x: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """`_sincos_local` on each device's rows of `x` (module docstring): under a mesh of several
+    devices whose axes JAX places automatically (`sharding.map_rows`: the batch, the leading axis,
+    split over every axis of the mesh), one `jax.shard_map`; otherwise (one device, a leading
+    axis that does not split evenly, explicit or manual axes) `_sincos_local` on the whole."""
+    mesh = getattr(getattr(jax.typeof(x), "sharding", None), "mesh", None)
+    if (mesh is None or mesh.empty or mesh.size == 1 or x.shape[0] % mesh.size
+            or any(t != AxisType.Auto for t in mesh.axis_types)):
+        return _sincos_local(x)
+    rows = PartitionSpec(mesh.axis_names)
+    return jax.shard_map(_sincos_local, mesh=mesh, in_specs=rows, out_specs=(rows, rows))(x)
 
 
 def _sincos_array(x: jax.Array) -> tuple[jax.Array, jax.Array]:

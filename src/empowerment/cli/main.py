@@ -12,6 +12,11 @@ SIGHUP end the run at once with one line and exit 1 (`reporting.exit_on_signals`
 of --processes N takes them over and stops its processes first, `distributed.launch`); an `XLA_FLAGS` that XLA
 would refuse is one line, exit 2 (`devices.check_xla_flags`). `main(argv)` called from Python
 leaves the process's signals and streams alone.
+
+Every run compiles through JAX's persistent compilation cache in the user's cache folder
+(`compile_cache.enable`, before the command compiles anything), so a second run of a command
+loads its programs instead of compiling them; `--no-cache` or `EMPOWERMENT_NO_CACHE=1` turn it
+off, and a cache that cannot be used is one note, never a failure.
 """
 
 from __future__ import annotations
@@ -197,6 +202,18 @@ def _report(args, report: Reporter, result: dict, wall: float) -> int:
     return _emit(args.command, json.dumps(result, indent=2) if args.json else COMMANDS[args.command].format(result))
 
 
+def _use_compile_cache(args, report: Reporter) -> None:
+    """Turn on the persistent compilation cache unless --no-cache; the flag leaves the parsed
+    options (how a run compiles is not part of what it computes, nor of its outputs' key)."""
+    from ..compile_cache import enable
+
+    if vars(args).pop("no_cache", False):
+        return
+    folder = enable(note=report.note)
+    if folder is not None:
+        report.note(f"{args.command}: compilation cache {folder}", level=1)
+
+
 def _join() -> tuple[bool, int | None]:
     """Join the distributed run this process is one of (launched, SLURM): `(in_group, None)`,
     or `(False, exit code)` of the one-line failure."""
@@ -265,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     if getattr(args, "processes", 1) > 1 and not in_group:
         return _launch(args, argv, release_signals)
+    _use_compile_cache(args, report)
     code, result = _run(args, report)
     if code == 0:
         code = _report(args, report, result, time.perf_counter() - start)

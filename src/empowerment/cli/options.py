@@ -137,3 +137,9 @@ OUTPUT_FOLDER = outputs("output folder", "overwrite existing files in DIR", requ
 VERBOSITY = (Option("quiet", "print the result only: no progress, no notes", kind="flag", default=False),
              Option("verbose", "also print every setting used, the devices and the wall time on stderr",
                     kind="flag", default=False))
+
+#: --no-cache, which every command takes: compile without JAX's persistent compilation cache
+#: (`empowerment.compile_cache`), neither reading nor writing it. How a run is compiled is not
+#: part of what it computes: `main` takes the flag off the parsed options.
+NO_CACHE = Option("no-cache", "compile without the compilation cache (neither read nor written; also "
+                              "EMPOWERMENT_NO_CACHE=1)", kind="flag", default=False)

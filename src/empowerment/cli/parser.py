@@ -7,7 +7,7 @@ import itertools
 import re
 from pathlib import Path
 
-from .options import VERBOSITY, Option
+from .options import NO_CACHE, VERBOSITY, Option
 from .reporting import UsageError
 from .table import COMMANDS
 
@@ -95,4 +95,5 @@ def build_parser(defaults: dict[str, dict] | None = None) -> argparse.ArgumentPa
         for o in VERBOSITY:  # --quiet/-q and --verbose/-v
             loud.add_argument(f"--{o.name}", f"-{o.name[0]}", action="store_true", default=given.get(o.dest, o.default),
                               help=o.help)
+        _add(c, NO_CACHE, {})  # a flag of the command line (and EMPOWERMENT_NO_CACHE), not of a settings file
     return p
