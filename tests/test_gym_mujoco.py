@@ -102,6 +102,17 @@ def test_the_cli_measures_a_hopper_and_names_its_joints(tmp_path, capsys):
     assert code == 0 and result["grid"] == [3, 3]
 
 
+def test_the_cli_controls_an_env_without_a_matching_model_in_its_own_steps(capsys):
+    # No task: the env's dt becomes the controller's steps, and the horizon 5 of them
+    # (0.5 s is not a whole number of 0.04 s), as `empowerment value` would take it.
+    from empowerment.cli import main
+
+    assert main(["control", "gym:InvertedPendulum-v5", "--duration", "0.4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["settings"]["plant"]["decision_dt"] == pytest.approx(0.04)
+    assert out["settings"]["measure"]["horizon"] == pytest.approx(0.2) and out["info"]["model"] == "mujoco"
+
+
 def test_mjx_gym_parses_and_round_trips():
     source = loading.parse("mjx:gym:Hopper-v5")
     assert source == loading.Gym("Hopper-v5", backend="mjx") and str(source) == "mjx:gym:Hopper-v5"
