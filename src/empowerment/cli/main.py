@@ -16,7 +16,9 @@ leaves the process's signals and streams alone.
 Every run compiles through JAX's persistent compilation cache in the user's cache folder
 (`compile_cache.enable`, before the command compiles anything), so a second run of a command
 loads its programs instead of compiling them; `--no-cache` or `EMPOWERMENT_NO_CACHE=1` turn it
-off, and a cache that cannot be used is one note, never a failure.
+off, and a cache that cannot be used is one note, never a failure. A preparation (tracing,
+compiling) that runs for more than 2 s is said on stderr as it happens
+(`progress.preparing_notes`), and progress bars count computation only.
 """
 
 from __future__ import annotations
@@ -202,16 +204,18 @@ def _report(args, report: Reporter, result: dict, wall: float) -> int:
     return _emit(args.command, json.dumps(result, indent=2) if args.json else COMMANDS[args.command].format(result))
 
 
-def _use_compile_cache(args, report: Reporter) -> None:
+def _use_compile_cache(args, report: Reporter) -> bool:
     """Turn on the persistent compilation cache unless --no-cache; the flag leaves the parsed
-    options (how a run compiles is not part of what it computes, nor of its outputs' key)."""
+    options (how a run compiles is not part of what it computes, nor of its outputs' key).
+    Returns whether the cache is on."""
     from ..compile_cache import enable
 
     if vars(args).pop("no_cache", False):
-        return
+        return False
     folder = enable(note=report.note)
     if folder is not None:
         report.note(f"{args.command}: compilation cache {folder}", level=1)
+    return folder is not None
 
 
 def _join() -> tuple[bool, int | None]:
@@ -282,8 +286,13 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     if getattr(args, "processes", 1) > 1 and not in_group:
         return _launch(args, argv, release_signals)
-    _use_compile_cache(args, report)
-    code, result = _run(args, report)
+    cached = _use_compile_cache(args, report)
+    from ..progress import preparing_notes
+
+    # What JAX prepares is said within seconds, on stderr (not with --quiet; process 0 only).
+    with preparing_notes(f"empowerment {args.command}", enabled=report.progress and jax.process_index() == 0,
+                         cached=cached):
+        code, result = _run(args, report)
     if code == 0:
         code = _report(args, report, result, time.perf_counter() - start)
     return code
