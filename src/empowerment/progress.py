@@ -26,8 +26,8 @@ import logging
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Iterator
 
 #: JAX's monitoring events that open (a scalar, the start time) and close (a duration) one
 #: preparation span each: tracing to a jaxpr, lowering to MLIR, the backend's compile (which
@@ -73,7 +73,7 @@ class _PreparationClock:
         with self._lock:
             if self._registered:
                 return
-            import jax.monitoring as monitoring
+            from jax import monitoring
 
             monitoring.register_scalar_listener(self._opens)
             monitoring.register_event_duration_secs_listener(self._closes)
