@@ -24,6 +24,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.extend.core import Literal
 from jax.typing import ArrayLike
 
 from ._checks import EmpowermentError, NonFiniteDynamicsError, step_count
@@ -91,6 +92,206 @@ def step_jacobians(system: DiscreteSystem, x: ArrayLike,
         return x_next, A, B, B
     W = J[:, d + da:] * scale if with_noise else None
     return x_next, A, B, W
+
+
+# ---------------------------------------------------------------- the step, one scalar per entry
+
+#: Largest array (in elements) inside a step that `scalar_step_jacobians` takes apart; a step
+#: with a larger one (or a loop, a conditional on arrays, a primitive it does not know) keeps
+#: the array path of `step_jacobians`.
+SCALAR_MAX_SIZE = 64
+
+_ELEMENTWISE = frozenset({
+    "abs", "acos", "acosh", "add", "and", "asin", "asinh", "atan", "atan2", "atanh", "cbrt", "ceil",
+    "convert_element_type", "copy", "cos", "cosh", "div", "eq", "erf", "erfc", "exp", "exp2", "expm1",
+    "floor", "ge", "gt", "integer_pow", "is_finite", "le", "log", "log1p", "logistic", "lt", "max", "min",
+    "mul", "ne", "neg", "nextafter", "not", "or", "pow", "rem", "round", "rsqrt", "select_n", "sign", "sin",
+    "sinh", "sqrt", "square", "sub", "tan", "tanh"})
+_STRUCTURAL = frozenset({"slice", "squeeze", "reshape", "broadcast_in_dim", "concatenate", "stack", "transpose",
+                         "reduce_sum", "dot_general"})
+_CALLS = frozenset({"pjit", "jit", "closed_call"})
+
+
+def _obj(value) -> np.ndarray:
+    """`value` as a NumPy object array of JAX scalars (a 0-d one for a scalar)."""
+    if isinstance(value, np.ndarray) and value.dtype == object:
+        return value
+    shape = np.shape(value)
+    out = np.empty(shape, dtype=object)
+    for idx in np.ndindex(shape):
+        out[idx] = value[idx] if shape else value
+    return out
+
+
+def _objects(values) -> np.ndarray:
+    """A 1-D object array holding `values` (JAX scalars) as they are."""
+    out = np.empty(len(values), dtype=object)
+    for i, v in enumerate(values):
+        out[i] = v
+    return out
+
+
+def _implode(value: np.ndarray) -> jax.Array:
+    """An object array of scalars as one JAX array (for a primitive taken whole)."""
+    if value.ndim == 0:
+        return jnp.asarray(value[()])
+    return jnp.stack([jnp.asarray(e) for e in value.ravel()]).reshape(value.shape)
+
+
+def _scalarizable(jaxpr) -> bool:
+    """Whether `_scalar_eval` takes every array of `jaxpr` apart (small, known primitives)."""
+    for eqn in jaxpr.eqns:
+        avals = [v.aval for v in (*eqn.invars, *eqn.outvars)]
+        if any(np.prod(getattr(a, "shape", ()), dtype=int) > SCALAR_MAX_SIZE for a in avals):
+            return False
+        name = eqn.primitive.name
+        if name in _CALLS:
+            if not _scalarizable(eqn.params["jaxpr"].jaxpr):
+                return False
+        elif name not in _ELEMENTWISE and name not in _STRUCTURAL and any(getattr(a, "shape", ()) for a in avals):
+            return False  # e.g. a loop or conditional on arrays
+        elif name == "reduce_sum" and 0 in eqn.invars[0].aval.shape:
+            return False
+        elif name == "dot_general" and any(eqn.params["dimension_numbers"][1]):
+            return False  # batch dimensions
+    return True
+
+
+def _bind(eqn, args):
+    with eqn.ctx.manager:
+        out = eqn.primitive.bind(*args, **eqn.primitive.get_bind_params(eqn.params))
+    return tuple(out) if eqn.primitive.multiple_results else out
+
+
+def _structural(name: str, p: dict, ins: list) -> np.ndarray:
+    """The structural primitive `name` on object arrays (NumPy's own indexing and reshaping)."""
+    a = ins[0]
+    if name == "slice":
+        strides = p["strides"] or (1,) * a.ndim
+        return a[tuple(slice(s, e, st) for s, e, st in zip(p["start_indices"], p["limit_indices"], strides))]
+    if name == "squeeze":
+        return np.squeeze(a, axis=tuple(p["dimensions"]))
+    if name == "reshape":
+        return a.reshape(p["new_sizes"])
+    if name == "broadcast_in_dim":
+        shape = [1] * len(p["shape"])
+        for i, d in enumerate(p["broadcast_dimensions"]):
+            shape[d] = a.shape[i]
+        return np.broadcast_to(a.reshape(shape), p["shape"])
+    if name == "concatenate":
+        return np.concatenate(ins, axis=p["dimension"])
+    if name == "stack":
+        return np.stack(ins, axis=p["axis"])
+    if name == "transpose":
+        return np.transpose(a, p["permutation"])
+    if name == "reduce_sum":
+        return _obj(np.add.reduce(a, axis=tuple(p["axes"])))
+    (lc, rc), _ = p["dimension_numbers"]  # dot_general without batch dimensions
+    return _obj(np.tensordot(a, ins[1], axes=(tuple(lc), tuple(rc))))
+
+
+def _scalar_eqn(eqn, ins: list) -> list:
+    """One equation on object arrays of scalars; its outputs as object arrays."""
+    name, n_out = eqn.primitive.name, len(eqn.outvars)
+    if name in _CALLS:
+        closed = eqn.params["jaxpr"]
+        return _scalar_eval(closed.jaxpr, closed.consts, ins)
+    if name in _STRUCTURAL and not (name == "dot_general" and any(eqn.params["dimension_numbers"][1])):
+        return [_structural(name, eqn.params, ins)]
+    if name in _ELEMENTWISE or all(v.ndim == 0 for v in ins) and all(not v.aval.shape for v in eqn.outvars):
+        out = np.frompyfunc(lambda *xs: _bind(eqn, xs), len(ins), n_out)(*ins)
+        return [_obj(o) for o in out] if n_out > 1 else [_obj(out)]
+    out = _bind(eqn, [_implode(v) for v in ins])  # taken whole: correct, not vectorized per entry
+    return [_obj(o) for o in (out if n_out > 1 else [out])]
+
+
+def _scalar_eval(jaxpr, consts, args: list) -> list:
+    """Evaluate `jaxpr` with every array held as an object array of scalars (`_obj`)."""
+    env = {}
+
+    def read(v):
+        return _obj(v.val) if isinstance(v, Literal) else env[v]
+
+    for v, c in zip(jaxpr.constvars, consts):
+        env[v] = _obj(c)
+    for v, a in zip(jaxpr.invars, args):
+        env[v] = _obj(a)
+    for eqn in jaxpr.eqns:
+        for v, o in zip(eqn.outvars, _scalar_eqn(eqn, [read(v) for v in eqn.invars])):
+            env[v] = o
+    return [read(v) for v in jaxpr.outvars]
+
+
+def scalar_step(system: DiscreteSystem, dtype) -> Callable | None:
+    """`system.step` as a function of scalars, or None when its step is not taken apart.
+
+    Under `jax.vmap` every scalar is one contiguous batch array, so XLA's CPU backend fuses and
+    vectorizes the step over the states (the array form interleaves a state's entries, in
+    (N, d_x) arrays). The step's jaxpr is evaluated with every array held as a NumPy object
+    array of scalars: structural primitives (slice, squeeze, stack, concatenate, reshape,
+    broadcast, transpose, sums, small products) become NumPy indexing, elementwise ones are
+    applied entry by entry, and any primitive on scalars alone (e.g. `_fastmath.sincos`) is
+    bound as it is. The same operations run in the same order as in `system.step`.
+
+    **Arguments:**
+
+    - `system`: the `DiscreteSystem`; its `params` (traced ones too) are read at the call.
+    - `dtype`: the floating dtype of the state.
+
+    **Returns:** `step(x_1..x_d, a_1..a_da, w_1..w_dw) -> (x'_1..x'_d)`, a function of
+    d_x + d_a + d_w scalars returning d_x scalars; or None when the step holds an array of
+    more than `SCALAR_MAX_SIZE` entries or a primitive on arrays that is not listed (a loop,
+    a conditional on arrays, a gather): `step_jacobians` then serves.
+    """
+    d, da, dw = system.state_dim, system.action_dim, system.noise_dim
+    leaves, tree = jax.tree.flatten(system.params)
+    if not d or d * d > SCALAR_MAX_SIZE:
+        return None
+    closed = jax.make_jaxpr(lambda x, a, w, *lv: system.step(x, a, w, jax.tree.unflatten(tree, lv)))(
+        jax.ShapeDtypeStruct((d,), dtype), jax.ShapeDtypeStruct((da,), dtype), jax.ShapeDtypeStruct((dw,), dtype),
+        *leaves)
+    if len(closed.jaxpr.outvars) != 1 or not _scalarizable(closed.jaxpr):
+        return None
+
+    def step(*z):
+        x, a, w = _objects(z[:d]), _objects(z[d:d + da]), _objects(z[d + da:])
+        (out,) = _scalar_eval(closed.jaxpr, closed.consts, [x, a, w, *leaves])
+        return tuple(out.ravel())
+
+    return step
+
+
+def scalar_step_jacobians(step: Callable, x: tuple, d_a: int, d_w: int, dt: float,
+                          with_noise: bool = True) -> tuple[tuple, np.ndarray, np.ndarray, np.ndarray | None]:
+    """One step of a `scalar_step` from zero inputs, with its Jacobians entry by entry.
+
+    Forward mode: `jax.linearize` evaluates the step once (sin and cos once per stage) and
+    keeps its residuals; each Jacobian column is then one tangent of that linear map, so every
+    entry of A, B̃, W̃ is its own scalar (under `vmap`, a contiguous batch array).
+
+    **Arguments:**
+
+    - `step`: a function from `scalar_step`.
+    - `x`: the state's d_x scalars.
+    - `d_a`, `d_w`: the action and noise sizes (d_a + d_w zeros follow the state).
+    - `dt`: the step Δt [s]; B̃ and W̃ are divided by √Δt.
+    - `with_noise`: also the noise Jacobian W̃ (default `True`).
+
+    **Returns:** `(x_next, A, B̃, W̃)`: the next state's d_x scalars and NumPy object arrays
+    of scalars, A (d_x, d_x), B̃ = ∂step/∂a / √Δt (d_x, d_a), W̃ = ∂step/∂w / √Δt
+    (d_x, d_w), or None without `with_noise`.
+    """
+    d = len(x)
+    zero = jnp.zeros((), jnp.result_type(*x))
+    x_next, tangent = jax.linearize(step, *x, *(zero,) * (d_a + d_w))
+    n = d + d_a + (d_w if with_noise else 0)
+    J = np.empty((d, n), dtype=object)
+    one = zero + 1.0
+    for j in range(n):
+        for i, t in enumerate(tangent(*(one if i == j else zero for i in range(d + d_a + d_w)))):
+            J[i, j] = t
+    scale = 1.0 / np.sqrt(dt)
+    return x_next, J[:, :d], J[:, d:d + d_a] * scale, (J[:, d + d_a:] * scale if with_noise else None)
 
 
 def nominal_trajectory(system: DiscreteSystem, x0: ArrayLike, n_steps: int) -> jax.Array:

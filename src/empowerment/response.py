@@ -35,7 +35,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from . import _checks, _symeig
-from .linearize import Linearization, step_jacobians
+from .linearize import Linearization, scalar_step, scalar_step_jacobians, step_jacobians
 from .systems import DiscreteSystem
 
 UNROLL_MAX_DIM = 6  # below this, small matrices are kept as scalars (batch-contiguous, fast)
@@ -64,8 +64,12 @@ UNROLL_STEPS = _unroll_steps_from_environment()
 UNROLL_MAX_OPERATIONS = 300
 
 
-def _unroll(system, x, n: int) -> int:
-    """Time steps per scan iteration for `system`'s step: UNROLL_STEPS when the step is small."""
+def _unroll(system, x, n: int, scalar: bool = False) -> int:
+    """Time steps per scan iteration for `system`'s step: UNROLL_STEPS when the step is small,
+    1 for a step taken apart into scalars (`scalar`: fastest unrolled once, for a batch of 3
+    states as for 10201)."""
+    if scalar:
+        return 1
     zeros_a, zeros_w = jnp.zeros(system.action_dim, x.dtype), jnp.zeros(system.noise_dim, x.dtype)
     jaxpr = jax.make_jaxpr(lambda y: system.step(y, zeros_a, zeros_w, system.params))(
         jax.ShapeDtypeStruct(x.shape, x.dtype))
@@ -81,23 +85,32 @@ def _sizes(system, lin: Linearization | None) -> tuple[int, int]:
 
 # ---------------------------------------------------------------- marching along the trajectory
 
-def _march(system, x, k0: int, n: int, carry, update, with_noise: bool, lin: Linearization | None):
+def _march(system, x, k0: int, n: int, carry, update, with_noise: bool, lin: Linearization | None,
+           scalar: bool = False):
     """Apply `update(carry, k, A_k, B_k, W_k)` for k = k0..k0+n-1 along the nominal trajectory.
 
-    `x` is the state at step k0 (ignored with a stored `lin`). Returns (x_{k0+n}, carry)."""
+    `x` is the state at step k0 (ignored with a stored `lin`). With `scalar` (an `update` that
+    indexes A, B, W entry by entry) and a step small enough (`linearize.scalar_step`), the
+    Jacobians come as object arrays of scalars: trajectory, Jacobians and `update` fuse into
+    one loop body with every entry a contiguous batch array under `vmap`. Returns
+    (x_{k0+n}, carry)."""
     if n == 0:
         return x, carry
     ks = jnp.arange(k0, k0 + n)
     if lin is None:
         d = system.state_dim
+        jacobians = _scalar_jacobians(system, x, with_noise) if scalar else None
+        if jacobians is None:
+            def jacobians(xt):
+                return step_jacobians(system, jnp.stack(xt), with_noise)
 
         def body(c, k):
             xt, inner = c
-            xn, A, B, W = step_jacobians(system, jnp.stack(xt), with_noise)
+            xn, A, B, W = jacobians(xt)
             return (tuple(xn[i] for i in range(d)), update(inner, k, A, B, W)), None
 
         (xt, carry), _ = jax.lax.scan(body, (tuple(x[i] for i in range(d)), carry), ks,
-                                      unroll=_unroll(system, x, n))
+                                      unroll=_unroll(system, x, n, scalar))
         return jnp.stack(xt), carry
 
     def body(inner, kABW):
@@ -107,6 +120,32 @@ def _march(system, x, k0: int, n: int, carry, update, with_noise: bool, lin: Lin
     sl = slice(k0, k0 + n)
     carry, _ = jax.lax.scan(body, carry, (ks, lin.A[sl], lin.B[sl], lin.W[sl]))
     return x, carry
+
+
+def _scalar_jacobians(system, x, with_noise: bool):
+    """`step_jacobians` on a tuple of state scalars, the Jacobians as object arrays of scalars
+    (`linearize.scalar_step_jacobians`); None when the step is not taken apart."""
+    step = scalar_step(system, jnp.result_type(x, float))
+    if step is None:
+        return None
+    shared = with_noise and system.noise_like_action  # W̃ = B̃: not differentiated twice
+
+    def jacobians(xt):
+        xn, A, B, W = scalar_step_jacobians(step, xt, system.action_dim, system.noise_dim, system.dt,
+                                            with_noise and not shared)
+        return xn, A, B, (B if shared else W)
+
+    return jacobians
+
+
+def _times(W, M):
+    """W M for W an array or an object array of scalars (then entry by entry)."""
+    if isinstance(W, np.ndarray) and W.dtype == object:
+        entries = np.empty(M.shape, dtype=object)
+        for idx in np.ndindex(M.shape):
+            entries[idx] = M[idx]
+        return np.dot(W, entries)
+    return W @ M
 
 
 # ---------------------------------------------------------------- small symmetric matrices
@@ -130,19 +169,29 @@ class _Unrolled:
         return jnp.stack([jnp.stack(r) for r in rows])
 
     def sandwich_add(self, A, S, Bs):
-        """A S Aᵀ + Σ_b B_b B_bᵀ, with A (d,d) array, S packed, each B_b a (d, m) array."""
+        """A S Aᵀ + Σ_b B_b B_bᵀ, with S packed, A (d, d) and each B_b (d, m) arrays or object
+        arrays of scalars; the upper triangle of the result, packed."""
         d = self.d
-        Sf = self.full(S)
+        pos = {ij: n for n, ij in enumerate(self.idx)}
         a = [[A[i, k] for k in range(d)] for i in range(d)]
-        s = [[Sf[i, k] for k in range(d)] for i in range(d)]
-        AS = [[sum(a[i][k] * s[k][j] for k in range(d)) for j in range(d)] for i in range(d)]
+        s = [[S[pos[(min(i, j), max(i, j))]] for j in range(d)] for i in range(d)]
+        AS = [[_sum(a[i][k] * s[k][j] for k in range(d)) for j in range(d)] for i in range(d)]
         out = []
         for i, j in self.idx:
-            v = sum(AS[i][k] * a[j][k] for k in range(d))
+            v = _sum(AS[i][k] * a[j][k] for k in range(d))
             for B in Bs:
-                v = v + sum(B[i, c] * B[j, c] for c in range(B.shape[1]))
+                v = v + _sum(B[i, c] * B[j, c] for c in range(B.shape[1]))
             out.append(v)
         return tuple(out)
+
+
+def _sum(terms):
+    """The sum of a non-empty sequence, left to right (no leading 0 + ...)."""
+    terms = iter(terms)
+    total = next(terms)
+    for t in terms:
+        total = total + t
+    return total
 
 
 class _Dense:
@@ -224,13 +273,14 @@ def final_state_gramians(system: DiscreteSystem | None, x0: ArrayLike, T_e: int,
             Ga, Gw = c
             Ga = ops.sandwich_add(A, Ga, [B] if drive else [])
             if with_noise:
-                Gw = ops.sandwich_add(A, Gw, [W @ Qh])
+                Gw = ops.sandwich_add(A, Gw, [_times(W, Qh)])
             return Ga, Gw
         return update
 
     carry = (ops.zeros(dtype), ops.zeros(dtype) if with_noise else None)
-    x, carry = _march(system, x0, 0, T_a, carry, make_update(True), with_noise, lin)
-    x, carry = _march(system, x, T_a, T_e - T_a, carry, make_update(False), with_noise, lin)
+    scalar = isinstance(ops, _Unrolled)
+    x, carry = _march(system, x0, 0, T_a, carry, make_update(True), with_noise, lin, scalar)
+    x, carry = _march(system, x, T_a, T_e - T_a, carry, make_update(False), with_noise, lin, scalar)
     Ga, Gw = carry
     return ops.full(Ga), (ops.full(Gw) if with_noise else None)
 
@@ -246,8 +296,9 @@ def _gramians_noise_like_action(system, x0, T_e, T_a, q):
         Ga, Gall = c
         return ops.sandwich_add(A, Ga, []), ops.sandwich_add(A, Gall, [B])
 
-    x, Ga = _march(system, x0, 0, T_a, ops.zeros(dtype), drive, False, None)
-    x, (Ga, Gall) = _march(system, x, T_a, T_e - T_a, (Ga, Ga), both, False, None)
+    scalar = isinstance(ops, _Unrolled)
+    x, Ga = _march(system, x0, 0, T_a, ops.zeros(dtype), drive, False, None, scalar)
+    x, (Ga, Gall) = _march(system, x, T_a, T_e - T_a, (Ga, Ga), both, False, None, scalar)
     return ops.full(Ga), q * ops.full(Gall)
 
 
