@@ -55,6 +55,28 @@ if _CACHE_FOLDER is not None:  # the example scripts, which use JAX without the 
 # unroll gives the same numbers (test_response.py::test_unrolling_does_not_change_results).
 SHIPPED_UNROLL = response.DEFAULT_UNROLL_STEPS
 
+# Likewise one decision per scan iteration of a compiled episode, in this process (the library
+# unrolls 4 for systems of at most 2 states, `Rule.episode_unroll`, which has no environment
+# variable): the pendulum's episode compiles 2-3× faster and its numbers are bit for bit the same
+# (tests/test_control.py::test_pendulum_swings_up_and_balances_with_weak_torque runs the shipped
+# unroll, `shipped_episode_unroll`, and compares). Subprocesses (the CLI, examples) keep the shipped unroll.
+from empowerment import rules as _rules  # noqa: E402
+
+SHIPPED_EPISODE_UNROLL = _rules.Rule.episode_unroll  # fails loudly if the library renames it
+_rules.Rule.episode_unroll = lambda self, state_dim: 1
+
+
+@pytest.fixture
+def shipped_episode_unroll(monkeypatch):
+    """The library's own `Rule.episode_unroll` for one test (its compiled episodes). JAX's
+    in-memory caches are dropped on entry and exit: the unroll is no part of their keys, so a
+    program compiled at the other unroll must not be reused (the run's on-disk cache keys on the
+    program itself, which the unroll changes)."""
+    jax.clear_caches()
+    monkeypatch.setattr(_rules.Rule, "episode_unroll", SHIPPED_EPISODE_UNROLL)
+    yield
+    jax.clear_caches()
+
 
 def _nl_drift(x, p):
     return -0.6 * x + 0.8 * jnp.tanh(p["M1"] @ x) + 0.3 * jnp.sin(p["M2"] @ x + p["c"])

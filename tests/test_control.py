@@ -11,29 +11,49 @@ from empowerment import control
 from empowerment.controller import DEFAULT_MEASURE
 
 
-# Each measure is its own compiled 30 s episode: empowerment (the paper's measure) runs in the
-# default suite, the other two with -m slow (the same rule and plant; bench/robustness.py and the
-# table of docs/results.md cover all three).
-@pytest.mark.parametrize("measure", ["empowerment", pytest.param("kicked-cef", marks=pytest.mark.slow),
-                                     pytest.param("controlled-lyapunov", marks=pytest.mark.slow)])
-def test_pendulum_swings_up_and_balances_with_weak_torque(measure):
+@pytest.fixture(scope="module")
+def swing_up():
+    """The pendulum's 30 s default episode (the paper's swing-up), compiled once for this module at
+    the suite's episode unroll (tests/conftest.py): (episode, summary)."""
+    return control.run(emp.systems.pendulum(), duration=30.0, seed=0)
+
+
+def _accepts_the_swing_up(ep, m):
     # Acceptance from the hanging state at rest: upright (|θ| < 0.2 rad) for good within 20 s
     # of a 30 s episode, with mean |a| < 0.1 N·m over the last 5 s. |a| <= 1 N·m is a tenth of
     # the gravity torque at the horizontal, so this needs pumping.
-    pend = emp.systems.pendulum()
-    ctl = control.default_controller(pend, measure=measure)
-    ep, m = control.run(pend, ctl, duration=30.0, seed=0)
     assert m["reached_at_s"] is not None and m["reached_at_s"] < 20.0
     assert m["mean_abs_action_last_5s"] < 0.1
     # It must have pumped: the first seconds use (nearly) the full torque.
     assert np.mean(np.abs(np.asarray(ep.actions[:300]))) > 0.5
 
 
-def test_a_renamed_builtin_keeps_its_task_and_swings_up_identically():
+def test_pendulum_swings_up_and_balances_with_weak_torque(swing_up, shipped_episode_unroll):
+    # The paper's measure, at the library's own episode unroll (4 decisions per scan iteration
+    # for the pendulum): the acceptance, and the suite's unroll of 1 (tests/conftest.py, which
+    # every other in-process episode uses) gives the same episode bit for bit.
     pend = emp.systems.pendulum()
-    mine = pend.replace(name="my-pendulum")
-    a, sa = control.run(pend, duration=15.0)
-    b, sb = control.run(mine, duration=15.0)
+    assert control.default_controller(pend).rule.episode_unroll(pend.state_dim) == 4  # the shipped unroll
+    ep, m = control.run(pend, duration=30.0, seed=0)
+    _accepts_the_swing_up(ep, m)
+    np.testing.assert_array_equal(np.asarray(ep.states), np.asarray(swing_up[0].states))
+    np.testing.assert_array_equal(np.asarray(ep.actions), np.asarray(swing_up[0].actions))
+
+
+# Each other measure is its own compiled 30 s episode: they run with -m slow (the same rule and
+# plant; bench/robustness.py and the table of docs/results.md cover all three).
+@pytest.mark.slow
+@pytest.mark.parametrize("measure", ["kicked-cef", "controlled-lyapunov"])
+def test_pendulum_swings_up_with_the_other_measures(measure):
+    pend = emp.systems.pendulum()
+    _accepts_the_swing_up(*control.run(pend, control.default_controller(pend, measure=measure), duration=30.0, seed=0))
+
+
+def test_a_renamed_builtin_keeps_its_task_and_swings_up_identically(swing_up):
+    # 30 s, the module's shared episode of the built-in: only the renamed copy compiles here.
+    mine = emp.systems.pendulum().replace(name="my-pendulum")
+    a, sa = swing_up
+    b, sb = control.run(mine, duration=30.0)
     np.testing.assert_array_equal(np.asarray(a.states), np.asarray(b.states))
     assert sb["system"] == "my-pendulum" and sb["reached_at_s"] == sa["reached_at_s"] is not None
 
@@ -185,14 +205,15 @@ def test_with_settings_routes_flat_names_to_the_parts():
     assert plan.plant == control.SimulatedPlant(decision_dt=0.2, sim_substeps=200)
 
 
-def test_control_cli_reports_what_the_library_computes(capsys):
+def test_control_cli_reports_what_the_library_computes(capsys, swing_up):
     import json
 
     from empowerment.cli import main
 
-    assert main(["control", "pendulum", "--duration", "16", "--json"]) == 0
+    # 30 s: the module's shared episode (`swing_up`) is the library's answer.
+    assert main(["control", "pendulum", "--duration", "30", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    _, ref = control.run(emp.systems.pendulum(), duration=16.0)
+    _, ref = swing_up
     for key in ("reached_at_s", "held_s", "mean_abs_action_last_5s", "action_energy"):
         assert out[key] == ref[key]
     assert out["settings"] == control.Controller().settings()
