@@ -191,19 +191,30 @@ def test_hanging_at_rest_is_open_loop_stable(name):
     assert np.all(np.abs(r.open_loop_eigenvalues) <= 1.0 + 1e-9)
 
 
+# The planner's small settings (a 0.2 s measure, 3 segments) keep the compile short; the same
+# controller and length as tests/test_tracking.py's host-loop check, so the run's shared
+# compilation cache holds the episode's program for whichever file runs second.
+PLAN_EPISODE = dict(rule="plan", horizon=0.2, plan_horizon=0.3, plan_segments=3, lookahead_dt=0.05,
+                    plan_iterations=2, plan_start_iterations=3)
+
+
 def test_planner_episode_applies_the_first_segment_and_warm_starts_from_the_shifted_plan():
-    # The compiled episode against the planner's own functions called step by step: the first
-    # action comes from the restarted solve at x0, the second from refining the shifted plan at
-    # x1. Small settings (a 0.2 s measure, 3 segments) keep the compile short.
+    # The compiled episode against the planner's own functions (one jitted program for both
+    # decisions): the first action comes from the restarted solve at x0, the second from refining
+    # the shifted plan at x1.
     p = emp.systems.pendulum()
-    ctl = control.default_controller(p, rule="plan", horizon=0.2, plan_horizon=0.3, plan_segments=3,
-                                     lookahead_dt=0.05, plan_iterations=2, plan_start_iterations=3)
+    ctl = control.default_controller(p, **PLAN_EPISODE)
     assert ctl.decision_dt == pytest.approx(0.1)
     x0 = jnp.array([0.3, 0.0])
-    ep = control.run_episode(p, x0, ctl, duration=0.2)
+    ep = control.run_episode(p, x0, ctl, duration=0.6)
     planner = ctl.rule.planner(p, ctl.measure.bind(p))
-    a0, _, shifted = planner.decide(x0, planner.initial(x0))
-    a1, _, _ = planner.decide(ep.states[1], shifted)
-    np.testing.assert_allclose(np.asarray(ep.actions), np.stack([np.asarray(a0), np.asarray(a1)]), rtol=1e-9,
+
+    @jax.jit
+    def first_two(x0, x1):
+        a0, _, shifted = planner.decide(x0, planner.initial(x0))
+        a1, _, _ = planner.decide(x1, shifted)
+        return jnp.stack([a0, a1])
+
+    np.testing.assert_allclose(np.asarray(ep.actions[:2]), np.asarray(first_two(x0, ep.states[1])), rtol=1e-9,
                                atol=1e-12)
     assert np.all(np.abs(np.asarray(ep.actions)) <= 1.0)

@@ -146,7 +146,10 @@ def test_a_compiled_rule_on_the_host_loop_matches_its_compiled_episode():
     # the same states. Both are float64 on the same operations, so they agree to rounding
     # (1e-9 allows for XLA fusing differently inside and outside the scan).
     system = emp.systems.pendulum()
-    ctl = default_controller(system, rule="plan", plan_horizon=0.3, plan_segments=3, horizon=0.2, lookahead_dt=0.05)
+    # The controller of tests/test_stability_and_planner.py's planner episode (the same program,
+    # compiled once per run through the run's shared cache).
+    ctl = default_controller(system, rule="plan", horizon=0.2, plan_horizon=0.3, plan_segments=3, lookahead_dt=0.05,
+                             plan_iterations=2, plan_start_iterations=3)
     x0 = np.array([2.5, 0.3])
     compiled = control.run_episode(system, x0, ctl, duration=0.6)
     host, _ = control.simulated_host_episode(system, x0, ctl, duration=0.6)
