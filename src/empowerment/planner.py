@@ -37,6 +37,7 @@ offered: near upright the objective is flat to the fifth digit and sampling cann
 
 from __future__ import annotations
 
+import functools
 from typing import Callable, NamedTuple
 
 import jax
@@ -77,6 +78,10 @@ class Planner(NamedTuple):
       second derivatives by forward mode, the measure's curvature by central differences of its
       exact gradient (for the stability analysis).
     - `segments`, `segment_s`: K and τ [s].
+    - `polish(x, more) -> (u, g, H)`: `initial(x)` refined by `more` iterations, with
+      `derivatives(x, u)` at the result: one loop whose body is the three starts' Newton step
+      (after `start_iterations` all three continue from the best), so the compiled program holds
+      one copy of the step and of the measure's derivatives, not one per stage.
     """
 
     initial: object
@@ -86,6 +91,7 @@ class Planner(NamedTuple):
     derivatives: object
     segments: int
     segment_s: float
+    polish: object = None
 
 
 def held_at_bound(u: ArrayLike, g: ArrayLike, bound: ArrayLike, margin: ArrayLike = 0.0) -> jax.Array:
@@ -201,38 +207,45 @@ def make_planner(system: ControlSystem, score: Callable[[jax.Array], jax.Array],
 
     **Returns:** a `Planner`."""
     rollout = discretize(system, dt=rollout_dt, method="rk4")
-    K, d_a, m = segments, system.action_dim, segment_steps
-    tau = m * rollout_dt
+    K, d_a, d_x, m = segments, system.action_dim, system.state_dim, segment_steps
+    n, tau = K * d_a, m * rollout_dt
     weights = jnp.ones(K) if objective == "sum" else jnp.zeros(K).at[-1].set(1.0)
     score_derivatives = jax.vmap(gradient_and_curvature(score))
 
     def ends(x, u):
         return segment_ends(rollout, x, u, m)
 
+    def ends_z(z):  # of z = (plan (n,), state (d_x,))
+        return ends(z[n:], z[:n].reshape(K, d_a))
+
     def objective(x, u):
         return jnp.sum(weights * jax.vmap(score)(ends(x, u)))
 
-    def newton_step(x, u):
-        n = K * d_a
-        S, X = jax.jacfwd(lambda v: (ends(x, v),) * 2, has_aux=True)(u)  # one rollout for both
-        S = S.reshape(K, system.state_dim, n)
-        g_c, H_c = score_derivatives(X)
-        g = jnp.einsum("k,kin,ki->n", weights, S, g_c)
-        H = jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S)
+    contract = functools.partial(_contract, weights)
+
+    def newton_from(x, u, g, H):  # the best trial of one projected Newton iteration, and its objective
         trials = projected_trials(u.reshape(n), g, H, bound).reshape(-1, K, d_a)
         values = jax.vmap(lambda v: objective(x, v))(trials)
         values = jnp.where(jnp.isfinite(values), values, -jnp.inf)
         best = jnp.argmax(values)
         return trials[best], values[best]
 
+    def newton_step(x, u):
+        S, X = jax.jacfwd(lambda v: (ends(x, v),) * 2, has_aux=True)(u)  # one rollout for both
+        return newton_from(x, u, *contract(S.reshape(K, d_x, n), *score_derivatives(X)))
+
     def solve(x, u, iterations: int):
         u = jnp.clip(jnp.asarray(u, dtype=jnp.result_type(x, float)), -bound, bound)
-        # A loop, not unrolled: one copy of the Newton step in the compiled program.
-        return jax.lax.fori_loop(0, iterations, lambda i, uv: newton_step(x, uv[0]), (u, objective(x, u)))
+        # A loop, not unrolled: one copy of the Newton step in the program. Each iteration returns
+        # its plan's objective: the first value is a placeholder (no copy of the measure) then.
+        first = objective(x, u) if iterations == 0 else jnp.zeros((), u.dtype)
+        return jax.lax.fori_loop(0, iterations, lambda i, uv: newton_step(x, uv[0]), (u, first))
+
+    def starts(x):
+        return jnp.stack([jnp.full((K, d_a), c, dtype=jnp.result_type(x, float)) for c in (-bound, 0.0, bound)])
 
     def initial(x):
-        starts = jnp.stack([jnp.full((K, d_a), c, dtype=jnp.result_type(x, float)) for c in (-bound, 0.0, bound)])
-        plans, values = jax.vmap(lambda u: solve(x, u, start_iterations))(starts)
+        plans, values = jax.vmap(lambda u: solve(x, u, start_iterations))(starts(x))
         return plans[jnp.argmax(values)]
 
     def decide(x, u):
@@ -240,18 +253,55 @@ def make_planner(system: ControlSystem, score: Callable[[jax.Array], jax.Array],
         shifted = jnp.concatenate([u[1:], u[-1:]], axis=0)
         return u[0], value, shifted
 
+    finish = functools.partial(_finish, weights, ends_z, n)
+    def sensitivities(x, u):  # S (K, d_x, n + d_x) = dx_k/dz and the ends x_k
+        return jax.jacfwd(lambda z: (ends_z(z),) * 2, has_aux=True)(jnp.concatenate([u.reshape(n), x]))
+
     def derivatives(x, u):
-        n = K * d_a
+        S, X = sensitivities(x, u)
+        return finish(x, u, S, *score_derivatives(X))
 
-        def ends_z(z):
-            return ends(z[n:], z[:n].reshape(K, d_a))
+    def polish(x, more: int):
+        return _polish(x, more, starts(x), start_iterations, n, sensitivities, score_derivatives, contract,
+                       newton_from, finish)
 
-        z = jnp.concatenate([u.reshape(n), x])
-        S = jax.jacfwd(ends_z)(z)
-        D2 = jax.jacfwd(jax.jacfwd(ends_z))(z)
-        g_c, H_c = score_derivatives(ends_z(z))
-        g = jnp.einsum("k,kin,ki->n", weights, S, g_c)
-        H = jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S) + jnp.einsum("k,ki,kinm->nm", weights, g_c, D2)
-        return g[:n], 0.5 * (H + H.T)
+    return Planner(initial, decide, objective, solve, derivatives, K, tau, polish)
 
-    return Planner(initial, decide, objective, solve, derivatives, K, tau)
+
+def _polish(x, more, U0, start_iterations, n, sensitivities, score_derivatives, contract, newton_from, finish):
+    """`Planner.polish`, from `make_planner`'s pieces: the starts `U0` (3, K, d_a) iterated
+    together, the best of them continued after `start_iterations`, one iteration more than the
+    plan needs (its derivatives are those of the last plan), then `finish` at the plan."""
+    def one(u):  # the derivatives at u (in plan and state) and u's Newton iterate
+        S, X = sensitivities(x, u)
+        g_c, H_c = score_derivatives(X)
+        return newton_from(x, u, *contract(S[..., :n], g_c, H_c)), (S, g_c, H_c)
+
+    def body(i, carry):
+        (U, V), D = jax.vmap(one)(carry[0])
+        U = jnp.where(i == start_iterations - 1, jnp.broadcast_to(U[jnp.argmax(V)], U.shape), U)
+        return U, carry[0], D
+
+    c, d = U0.shape[0], x.shape[0]  # the derivatives' shapes, zeros (tracing `one` for them costs as much as the loop)
+    D0 = (jnp.zeros((c, U0.shape[1], d, n + d), U0.dtype), jnp.zeros((c, U0.shape[1], d), U0.dtype),
+          jnp.zeros((c, U0.shape[1], d, d), U0.dtype))
+    _, U, (S, g_c, H_c) = jax.lax.fori_loop(0, start_iterations + more + 1, body, (U0, U0, D0))
+    return (U[0], *finish(x, U[0], S[0], g_c[0], H_c[0]))
+
+
+def _contract(weights, S, g_c, H_c):
+    """The chain rule through the rollout: the objective's gradient and Gauss-Newton curvature
+    from the sensitivities S (K, d_x, n) and the measure's gradients and curvatures at the ends."""
+    return jnp.einsum("k,kin,ki->n", weights, S, g_c), jnp.einsum("k,kin,kij,kjm->nm", weights, S, H_c, S)
+
+
+def _finish(weights, ends_z, n, x, u, S, g_c, H_c):
+    """`Planner.derivatives` from the sensitivities S (K, d_x, n + d_x) in z = (plan, state) and
+    the measure's gradients and curvatures at the ends; the rollout's second derivatives by
+    forward over forward (reverse mode through the fast `sincos` recursed without end while
+    tracing, in `_fastmath`'s custom_vmap, and the rollout is a small part of the program)."""
+    z = jnp.concatenate([u.reshape(n), x])
+    g, H = _contract(weights, S, g_c, H_c)
+    D2 = jax.jacfwd(jax.jacfwd(ends_z))(z)
+    H = H + jnp.einsum("k,ki,kinm->nm", weights, g_c, D2)
+    return g[:n], 0.5 * (H + H.T)

@@ -172,7 +172,7 @@ def _(rule: Parabola, system, score):
     def action(x):
         return policy(x, key)[0]
 
-    return action, jax.jacfwd(action)
+    return _shared(jax.jacfwd(lambda x: (action(x),) * 2, has_aux=True), lambda x: action(x))
 
 
 @rule_feedback.register
@@ -184,19 +184,22 @@ def _(rule: Gradient, system, score):
     def s(x, a):
         return value(x, a, key)
 
+    def newton(x, a):
+        g, H = jax.grad(s, 1)(x, a), jax.hessian(s, 1)(x, a)
+        return jnp.clip(a - jnp.linalg.solve(H, g), -bound, bound)
+
     def action(x):
         a = policy(x, key)[0]
         for _ in range(MAXIMIZER_STEPS):
-            g, H = jax.grad(s, 1)(x, a), jax.hessian(s, 1)(x, a)
-            a = jnp.clip(a - jnp.linalg.solve(H, g), -bound, bound)
+            a = newton(x, a)
         return a
 
-    def gain(x):
+    def both(x):
         a = action(x)
         grad_a = jax.grad(s, 1)
-        return _implicit_gain(grad_a(x, a), jax.jacfwd(grad_a, 1)(x, a), jax.jacfwd(grad_a, 0)(x, a), a, bound)
+        return _implicit_gain(grad_a(x, a), jax.jacfwd(grad_a, 1)(x, a), jax.jacfwd(grad_a, 0)(x, a), a, bound), a
 
-    return action, gain
+    return _shared(both, action)
 
 
 @rule_feedback.register
@@ -204,19 +207,23 @@ def _(rule: Plan, system, score):
     bound = float(system.action_bound)
     planner = rule.planner(system, score)
 
-    def plan(x):
-        u0 = planner.initial(x)
-        return planner.solve(x, u0, PLAN_POLISH_ITERATIONS)[0]
-
-    def action(x):
-        return plan(x)[0]
-
-    def gain(x):
-        u = plan(x)
+    def both(x):
+        # The plan (`initial`, then polished), its derivatives and the gain in one loop: the
+        # program holds one copy of the Newton step and of the measure's derivatives.
+        u, g, H = planner.polish(x, PLAN_POLISH_ITERATIONS)
         n = u.size
-        g, H = planner.derivatives(x, u)
-        return _implicit_gain(g, H[:n, :n], H[:n, n:], u.reshape(n), bound)[: u.shape[1]]
+        return _implicit_gain(g, H[:n, :n], H[:n, n:], u.reshape(n), bound)[: u.shape[1]], u[0]
 
+    return _shared(both, lambda x: both(x)[1])
+
+
+def _shared(both, action):
+    """`(action, gain)` of a rule whose gain and action come from one computation, `both(x) ->
+    (gain, action)`: `gain.both` is it, for `_linearized` to trace the rule once, not twice."""
+    def gain(x):
+        return both(x)[0]
+
+    gain.both = both
     return action, gain
 
 
@@ -347,8 +354,8 @@ def closed_loop_stability(system: ControlSystem, controller: Controller | None =
 
 
 def _linearized(step, action, gain_fn, x):
-    a = action(x)
-    K = gain_fn(x)
+    both = getattr(gain_fn, "both", None)  # the rule's action and gain traced once (`_shared`)
+    K, a = both(x) if both is not None else (gain_fn(x), action(x))
     A, B = jax.jacfwd(step, (0, 1))(x, a)
     residual = jnp.linalg.norm(step(x, a) - x)
     return a, K, A, B, residual
