@@ -14,9 +14,11 @@ Rows, in one process:
   rollout by `lax.scan`, then per measure step `jax.jacfwd` of the Euler step and the (2, 2)
   Gramians $G \leftarrow AGA^\top + \tilde B\tilde B^\top$ as arrays, `eigvalsh` of the
   whitened Gramian, water-filling; the whole episode one `lax.scan` over decisions.
-Both must give the same actions (checked). Times are best of 3 after compilation.
+Both must give the same actions, in both rows (checked: the bench stops if they differ by
+10⁻⁹ or more). The rows take turns, best of `--reps` (3) after compilation, in wall and in
+the process's CPU time (steadier where other jobs share the machine).
 
-    python bench/bench_control.py [--episodes 64] [--skip-batch]
+    python bench/bench_control.py [--episodes 64] [--reps 3] [--skip-batch]
 """
 
 from __future__ import annotations
@@ -83,17 +85,39 @@ def baseline_episode(x0, n_decisions):
     return jax.lax.scan(decide, x0, None, length=n_decisions)
 
 
-def timed(fn, *args, reps=3):
-    t = time.perf_counter(); out = jax.block_until_ready(fn(*args)); first = time.perf_counter() - t
-    best = np.inf
+def race(fns, reps):
+    """Each of `fns` (name -> thunk) once to compile, then `reps` rounds taking turns, so every
+    row sees the same load on a shared machine: {name: (output, compile s, best wall s, best
+    CPU s)}. CPU is the process's (all its threads): steadier than wall when other jobs share
+    the cores, and for a batch over both devices it counts both."""
+    out, first, wall, cpu = {}, {}, {k: np.inf for k in fns}, {k: np.inf for k in fns}
+    for k, fn in fns.items():
+        t = time.perf_counter(); out[k] = jax.block_until_ready(fn()); first[k] = time.perf_counter() - t
     for _ in range(reps):
-        t = time.perf_counter(); out = jax.block_until_ready(fn(*args)); best = min(best, time.perf_counter() - t)
-    return out, first - best, best
+        for k, fn in fns.items():
+            t, c = time.perf_counter(), time.process_time()
+            jax.block_until_ready(fn())
+            wall[k] = min(wall[k], time.perf_counter() - t); cpu[k] = min(cpu[k], time.process_time() - c)
+    return {k: (out[k], first[k] - wall[k], wall[k], cpu[k]) for k in fns}
+
+
+def report(name, row, base, work):
+    _, compile_s, wall, cpu = row
+    print(f"{name:<22}{compile_s:>10.2f}{wall:>9.3f}{cpu:>9.3f}{work / wall / 1e6:>17.1f}"
+          f"{base[2] / wall:>11.2f}{base[3] / cpu:>11.2f}")
+
+
+def agree(library, baseline, what):
+    diff = float(np.max(np.abs(np.asarray(library, float) - np.asarray(baseline, float))))
+    print(f"max |action difference| library vs baseline, {what}: {diff:.2e}")
+    if not diff < 1e-9:
+        raise SystemExit(f"the library's actions differ from the baseline's ({what}): {diff:.3g}")
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--reps", type=int, default=3, help="timed rounds per row (best of), after compiling")
     p.add_argument("--skip-batch", action="store_true")
     args = p.parse_args()
     pend = emp.systems.pendulum()
@@ -101,32 +125,37 @@ def main():
     n = int(round(30.0 / DEC))
     x0 = jnp.array(pend.task.start)
     print(f"load average: {os.getloadavg()}; devices: {jax.devices()}")
-    ep, c_lib, t_lib = timed(lambda x: control.run_episode(pend, x, ctl, duration=30.0), x0)
     base = jax.jit(lambda x: baseline_episode(x, n))
-    (_, a_base), c_base, t_base = timed(base, x0)
-    diff = float(np.max(np.abs(np.asarray(ep.actions[:, 0]) - np.asarray(a_base))))
-    print(f"max |action difference| library vs baseline: {diff:.2e}")
+    one = race({"baseline": lambda: base(x0),
+                "library": lambda: control.run_episode(pend, x0, ctl, duration=30.0)}, args.reps)
+    ep = one["library"][0]
+    agree(ep.actions[:, 0], one["baseline"][0][1], "1 episode")
     steps = n * 3 * (T + LOOK)
-    print(f"{'row':<22}{'compile s':>10}{'run s':>9}{'M state-steps/s':>17}{'× baseline':>12}")
-    print(f"{'baseline, 1 episode':<22}{c_base:>10.2f}{t_base:>9.3f}{steps / t_base / 1e6:>17.1f}{1.0:>12.2f}")
-    print(f"{'library, 1 episode':<22}{c_lib:>10.2f}{t_lib:>9.3f}{steps / t_lib / 1e6:>17.1f}{t_base / t_lib:>12.2f}")
+    print(f"{'row':<22}{'compile s':>10}{'run s':>9}{'cpu s':>9}{'M state-steps/s':>17}{'× base run':>11}"
+          f"{'× base cpu':>11}")
+    report("baseline, 1 episode", one["baseline"], one["baseline"], steps)
+    report("library, 1 episode", one["library"], one["baseline"], steps)
     m = control.summarize(pend, ep, ctl)
     print(f"episode: reached upright at {m['reached_at_s']} s, mean |a| last 5 s {m['mean_abs_action_last_5s']:.2g}")
     if not args.skip_batch:
         k = args.episodes
         rng = np.random.default_rng(0)
         x0s = np.stack([np.pi + rng.uniform(-0.3, 0.3, k), rng.uniform(-0.3, 0.3, k)], 1)
-        _, c_b, t_b = timed(lambda xs: control.run_episodes(pend, xs, np.arange(k), ctl, duration=30.0), x0s, reps=1)
         bb = jax.jit(jax.vmap(lambda x: baseline_episode(x, n)))
         devs = jax.local_devices()
         halves = np.array_split(x0s, len(devs))  # the baseline gets the same cores
 
-        def base_batch(xs):
+        def base_batch():
             return [bb(jax.device_put(h, d)) for h, d in zip(halves, devs)]
-        _, c_bb, t_bb = timed(base_batch, x0s, reps=1)
-        print(f"{'baseline, %d batched' % k:<22}{c_bb:>10.2f}{t_bb:>9.3f}{k * steps / t_bb / 1e6:>17.1f}{1.0:>12.2f}")
-        print(f"{'library, %d batched' % k:<22}{c_b:>10.2f}{t_b:>9.3f}{k * steps / t_b / 1e6:>17.1f}{t_bb / t_b:>12.2f}")
-    print("targets: 1 episode <= 0.3 s; 64 batched <= 6 s")
+        many = race({"baseline": base_batch,
+                     "library": lambda: control.run_episodes(pend, x0s, np.arange(k), ctl, duration=30.0)},
+                    args.reps)
+        agree(many["library"][0].actions[..., 0], np.concatenate([a for _, a in many["baseline"][0]]),
+              f"{k} batched")
+        report(f"baseline, {k} batched", many["baseline"], many["baseline"], k * steps)
+        report(f"library, {k} batched", many["library"], many["baseline"], k * steps)
+    print(f"load average at the end: {os.getloadavg()}")
+    print("targets: 1 episode <= 0.3 s; 64 batched <= 6 s; library >= 1.0 x baseline in both rows")
 
 
 if __name__ == "__main__":
