@@ -57,9 +57,11 @@ SHIPPED_UNROLL = response.DEFAULT_UNROLL_STEPS
 
 # Likewise one decision per scan iteration of a compiled episode, in this process (the library
 # unrolls 4 for systems of at most 2 states, `Rule.episode_unroll`, which has no environment
-# variable): the pendulum's episode compiles 2-3× faster and its numbers are bit for bit the same
+# variable): the pendulum's episode compiles 2-3× faster and its numbers are the same to rounding
 # (tests/test_control.py::test_pendulum_swings_up_and_balances_with_weak_torque runs the shipped
-# unroll, `shipped_episode_unroll`, and compares). Subprocesses (the CLI, examples) keep the shipped unroll.
+# unroll, `shipped_episode_unroll`, and finds the 30 s swing-up bit for bit the same; where two
+# candidates score the same to rounding, as at rest exactly hanging, which one wins is rounding,
+# as between any two compiled programs). Subprocesses (the CLI, examples) keep the shipped unroll.
 from empowerment import rules as _rules  # noqa: E402
 
 SHIPPED_EPISODE_UNROLL = _rules.Rule.episode_unroll  # fails loudly if the library renames it
