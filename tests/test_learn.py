@@ -128,3 +128,25 @@ def test_bad_data_is_one_clear_error(kwargs, words):
     with pytest.raises(EmpowermentError, match=None) as err:
         learn.Transitions.of(x, a, y, kwargs.get("dt", 0.1), action_bound=kwargs.get("bound", 1.0))
     assert words in str(err.value)
+
+
+def test_a_saved_model_loads_to_the_same_numbers(ensemble, tmp_path):
+    x, a = jnp.array([0.4, -0.3]), jnp.array([0.2])
+    w = jnp.array([0.1, -0.2])
+    lin = learn.fit_linear(linear_data(500), members=2)
+    for model, folder in ((ensemble, tmp_path / "mlp"), (lin, tmp_path / "lin")):
+        learn.save(model, folder)
+        back = learn.load(folder)
+        assert back.family == model.family and len(back.members) == len(model.members)
+        for s0, s1 in zip((model.system, *model.members), (back.system, *back.members)):
+            np.testing.assert_array_equal(s1.step(x, a, w, s1.params), s0.step(x, a, w, s0.params))
+        assert back.system.dt == model.system.dt and back.system.action_bound == model.system.action_bound
+
+
+def test_a_folder_without_a_model_is_one_clear_error(tmp_path):
+    with pytest.raises(EmpowermentError, match="holds no learned model: model.json, model.npz missing"):
+        learn.load(tmp_path)
+    (tmp_path / "model.json").write_text('{"format": 99}')
+    (tmp_path / "model.npz").write_bytes(b"")
+    with pytest.raises(EmpowermentError, match="cannot read the learned model|is not a learned model"):
+        learn.load(tmp_path)

@@ -9,10 +9,12 @@ give each measure an interval.
 * `fit` — a probabilistic ensemble of MLPs (Equinox + Optax; the `learn` extra).
 * `fit_linear` — least squares, exact for a linear system.
 * `LearnedModel` — the model (`system`), its `members`, `values` and `interval` of a measure.
+* `save`, `load` — a model in a folder (`model.json`, `model.npz`).
 """
 
 from .data import Transitions, collect
 from .ensemble import fit
 from .models import LearnedModel, fit_linear
+from .store import load, save
 
-__all__ = ["LearnedModel", "Transitions", "collect", "fit", "fit_linear"]
+__all__ = ["LearnedModel", "Transitions", "collect", "fit", "fit_linear", "load", "save"]

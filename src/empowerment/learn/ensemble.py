@@ -19,8 +19,9 @@ import numpy as np
 
 from .._checks import EmpowermentError, positive_float, step_count
 from .._checks import seed as check_seed
+from ._system import as_system, data_settings
 from .data import Transitions
-from .models import LOG_VAR_MAX, LOG_VAR_MIN, LearnedModel, _as_system
+from .models import LOG_VAR_MAX, LOG_VAR_MIN, LearnedModel
 
 
 def _libraries():
@@ -51,28 +52,38 @@ def _soft_log_var(raw):
     return LOG_VAR_MIN + jax.nn.softplus(raw - LOG_VAR_MIN)
 
 
-def _predict(net, norm, x, a):
+def _features(norm, x, a, angles: tuple[int, ...]):
+    """The network's input: the standardized state and action, each angle also as its sine and
+    cosine (so that a model of θ near π knows that −π is next to it)."""
+    parts = [(x - norm["x_mean"]) / norm["x_std"], (a - norm["a_mean"]) / norm["a_std"]]
+    if angles:
+        theta = x[jnp.asarray(angles)]
+        parts += [jnp.sin(theta), jnp.cos(theta)]
+    return jnp.concatenate(parts)
+
+
+def _predict(net, norm, x, a, angles: tuple[int, ...] = ()):
     """(μ, σ) of the increment [state units] from one network."""
-    z = jnp.concatenate([(x - norm["x_mean"]) / norm["x_std"], (a - norm["a_mean"]) / norm["a_std"]])
+    z = _features(norm, x, a, angles)
     out = net(z)
     d = x.shape[0]
     mu = norm["d_mean"] + norm["d_std"] * out[:d]
     return mu, norm["d_std"] * jnp.exp(0.5 * _soft_log_var(out[d:]))
 
 
-def _steps(static, eqx):
+def _steps(static, eqx, angles):
     def member_step(x, a, w, params):
-        mu, sigma = _predict(eqx.combine(params["net"], static), params["norm"], x, a)
+        mu, sigma = _predict(eqx.combine(params["net"], static), params["norm"], x, a, angles)
         return x + mu + params["sqrt_dt"] * sigma * w
 
     def mean_step(x, a, w, params):
-        mu, sigma = jax.vmap(lambda p: _predict(eqx.combine(p, static), params["norm"], x, a))(params["net"])
+        mu, sigma = jax.vmap(lambda p: _predict(eqx.combine(p, static), params["norm"], x, a, angles))(params["net"])
         return x + mu.mean(0) + params["sqrt_dt"] * jnp.sqrt(jnp.mean(sigma**2, axis=0)) * w
 
     return member_step, mean_step
 
 
-def _train(nets, norm, data: Transitions, *, steps, batch, learning_rate, key, eqx, optax):
+def _train(nets, norm, data: Transitions, *, steps, batch, learning_rate, key, angles, eqx, optax):
     """The stacked networks after `steps` Adam steps on minibatches of each one's resample."""
     x, a, y = (jnp.asarray(v) for v in (data.states, data.actions, data.next_states))
     members = jax.tree_util.tree_leaves(eqx.filter(nets, eqx.is_array))[0].shape[0]
@@ -86,7 +97,7 @@ def _train(nets, norm, data: Transitions, *, steps, batch, learning_rate, key, e
         net = eqx.combine(p, static)
 
         def one(i):
-            mu, sigma = _predict(net, norm, x[i], a[i])
+            mu, sigma = _predict(net, norm, x[i], a[i], angles)
             r = (y[i] - x[i] - mu) / sigma
             return 0.5 * jnp.sum(r**2) + jnp.sum(jnp.log(sigma / norm["d_std"]))
         return jnp.mean(jax.vmap(one)(idx))
@@ -108,7 +119,8 @@ def _train(nets, norm, data: Transitions, *, steps, batch, learning_rate, key, e
 
 
 def fit(transitions: Transitions, *, members: int = 5, hidden: int = 64, depth: int = 2, steps: int = 3000,
-        batch: int = 256, learning_rate: float = 3e-3, seed: int = 0, name: str = "learned") -> LearnedModel:
+        batch: int = 256, learning_rate: float = 3e-3, angles: tuple[int, ...] = (), seed: int = 0,
+        name: str = "learned") -> LearnedModel:
     r"""A probabilistic ensemble of M MLPs fitted to the transitions (see the module).
 
     **Arguments:**
@@ -119,6 +131,8 @@ def fit(transitions: Transitions, *, members: int = 5, hidden: int = 64, depth: 
       SiLU activations, smooth so that the step's Jacobians are).
     - `steps`, `batch`: Adam steps and the minibatch per member (default 3000, 256).
     - `learning_rate`: Adam's initial rate, decayed by a cosine to 5 % (default 3·10⁻³).
+    - `angles`: indices of state components that are angles [rad] (e.g. `system.task.angles`):
+      the networks also see their sine and cosine (default none).
     - `seed`: seeds the initializations, the resamples and the minibatches.
     - `name`: the system's name.
 
@@ -131,21 +145,56 @@ def fit(transitions: Transitions, *, members: int = 5, hidden: int = 64, depth: 
     steps, batch = step_count("steps", steps, minimum=1), step_count("batch", batch, minimum=1)
     learning_rate = positive_float("learning_rate", learning_rate)
     k_init, k_train = jax.random.split(jax.random.PRNGKey(check_seed("seed", seed)))
-    d_in, d_x = transitions.state_dim + transitions.action_dim, transitions.state_dim
-    make = lambda k: eqx.nn.MLP(d_in, 2 * d_x, hidden, depth, activation=jax.nn.silu, key=k)
-    nets = eqx.filter_vmap(make)(jax.random.split(k_init, members))
-    norm = _norm(transitions)
+    angles = _angle_indices(angles, transitions.state_dim)
+    settings = data_settings(transitions, name, members=members, hidden=hidden, depth=depth, angles=list(angles))
+    nets, norm = _networks(settings, k_init, eqx), _norm(transitions)
     nets, losses = _train(nets, norm, transitions, steps=steps, batch=batch, learning_rate=learning_rate,
-                          key=k_train, eqx=eqx, optax=optax)
-    params, static = eqx.partition(nets, eqx.is_array)
-    member_step, mean_step = _steps(static, eqx)
-    sqrt_dt = jnp.sqrt(transitions.dt)
-    one = lambda i: jax.tree_util.tree_map(lambda v: v[i], params)
-    systems = tuple(_as_system(member_step, {"net": one(i), "norm": norm, "sqrt_dt": sqrt_dt}, transitions, name)
-                    for i in range(members))
-    system = _as_system(mean_step, {"net": params, "norm": norm, "sqrt_dt": sqrt_dt}, transitions, name)
+                          key=k_train, angles=angles, eqx=eqx, optax=optax)
+    system, systems = _assemble(nets, norm, settings, eqx)
     report = _report(system, transitions, members, time.perf_counter() - start, losses)
-    return LearnedModel(system, systems, "mlp-ensemble", report)
+    return LearnedModel(system, systems, "mlp-ensemble", report, settings)
+
+
+def _networks(settings: dict, key, eqx):
+    """The M networks, stacked (one Equinox module whose arrays lead with the member axis)."""
+    d_x, angles = settings["state_dim"], settings["angles"]
+    d_in = d_x + settings["action_dim"] + 2 * len(angles)
+
+    def make(k):
+        return eqx.nn.MLP(d_in, 2 * d_x, settings["hidden"], settings["depth"], activation=jax.nn.silu, key=k)
+
+    return eqx.filter_vmap(make)(jax.random.split(key, settings["members"]))
+
+
+def _assemble(nets, norm, settings: dict, eqx):
+    """(the mean model, the members) as `DiscreteSystem`s."""
+    params, static = eqx.partition(nets, eqx.is_array)
+    member_step, mean_step = _steps(static, eqx, tuple(settings["angles"]))
+    sqrt_dt = jnp.sqrt(settings["dt"])
+
+    def one(i):
+        return jax.tree_util.tree_map(lambda v: v[i], params)
+
+    members = tuple(as_system(member_step, {"net": one(i), "norm": norm, "sqrt_dt": sqrt_dt}, settings)
+                    for i in range(settings["members"]))
+    return as_system(mean_step, {"net": params, "norm": norm, "sqrt_dt": sqrt_dt}, settings), members
+
+
+def ensemble_skeleton(settings: dict) -> LearnedModel:
+    """An ensemble of the settings' structure, its parameters arbitrary (for `learn.load` to fill)."""
+    eqx, _ = _libraries()
+    d_x, d_a = settings["state_dim"], settings["action_dim"]
+    norm = {k: jnp.zeros(d) for k, d in (("x_mean", d_x), ("x_std", d_x), ("a_mean", d_a), ("a_std", d_a),
+                                         ("d_mean", d_x), ("d_std", d_x))}
+    system, members = _assemble(_networks(settings, jax.random.PRNGKey(0), eqx), norm, settings, eqx)
+    return LearnedModel(system, members, "mlp-ensemble", {}, settings)
+
+
+def _angle_indices(angles, state_dim: int) -> tuple[int, ...]:
+    idx = tuple(int(i) for i in angles)
+    if len(set(idx)) != len(idx) or any(not 0 <= i < state_dim for i in idx):
+        raise EmpowermentError(f"angles must be distinct state indices in [0, {state_dim}), got {tuple(angles)}")
+    return idx
 
 
 def _report(system, data: Transitions, members: int, seconds: float, losses) -> dict:

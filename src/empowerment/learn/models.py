@@ -37,6 +37,7 @@ import numpy as np
 from .._checks import EmpowermentError, step_count
 from .._checks import seed as check_seed
 from ..systems import DiscreteSystem
+from ._system import as_system, data_settings
 from .data import Transitions
 
 #: Bounds of the standardized log-variance (PETS's soft bounds): a variance far below the
@@ -57,12 +58,16 @@ class LearnedModel:
     - `family`: "linear" or "mlp-ensemble".
     - `report`: what the fit did: transitions, members, seconds, the mean's RMS error per
       state component on the data, the mean learned noise variance per step.
+    - `settings`: how it was fitted (the family's arguments, the data's d_x, d_a, Δt and
+      bound): with the members' parameters, what `learn.save` writes and `learn.load` rebuilds
+      from.
     """
 
     system: DiscreteSystem
     members: tuple[DiscreteSystem, ...]
     family: str
     report: dict
+    settings: dict = dataclasses.field(default_factory=dict)
 
     def values(self, measure: Callable[[DiscreteSystem], jax.Array]) -> np.ndarray:
         """`measure(member)` for every member, e.g.
@@ -101,11 +106,6 @@ class LearnedModel:
         centre = np.asarray(measure(self.system))
         return {"value": centre, "low": v.mean(axis=0) - half, "high": v.mean(axis=0) + half, "level": float(level),
                 "members": v}
-
-
-def _as_system(step, params, data: Transitions, name: str) -> DiscreteSystem:
-    return DiscreteSystem(step, params, data.state_dim, data.action_dim, data.dt, data.state_dim,
-                          integrator="learned", action_bound=data.action_bound, name=name)
 
 
 # ----------------------------------------------------------------------------------- linear
@@ -152,15 +152,25 @@ def fit_linear(transitions: Transitions, *, members: int = 5, seed: int = 0, nam
     **Returns:** the `LearnedModel` (family "linear")."""
     start = time.perf_counter()
     members = step_count("members", members, minimum=0)
+    settings = data_settings(transitions, name)
     theta, cov = _linear_solution(transitions)
-    system = _as_system(_linear_step, _linear_params(theta, cov, transitions.dt), transitions, name)
+    system = as_system(_linear_step, _linear_params(theta, cov, transitions.dt), settings)
     rng = np.random.default_rng(check_seed("seed", seed))
     refits = []
     for _ in range(members):
         th, cv = _linear_solution(transitions.subset(rng.integers(0, transitions.size, transitions.size)))
-        refits.append(_as_system(_linear_step, _linear_params(th, cv, transitions.dt), transitions, name))
+        refits.append(as_system(_linear_step, _linear_params(th, cv, transitions.dt), settings))
     z = np.hstack([transitions.states, transitions.actions, np.ones((transitions.size, 1))])
     rms = np.sqrt(np.mean((transitions.next_states - transitions.states - z @ theta) ** 2, axis=0))
     report = {"transitions": transitions.size, "members": members, "fit_s": time.perf_counter() - start,
               "rms_error": rms.tolist(), "noise_variance": np.diag(cov).tolist()}
-    return LearnedModel(system, tuple(refits), "linear", report)
+    return LearnedModel(system, tuple(refits), "linear", report, settings)
+
+
+def linear_skeleton(settings: dict, members: int) -> LearnedModel:
+    """A linear model of the settings' structure, its parameters zero (for `learn.load` to fill)."""
+    d_x, d_a = settings["state_dim"], settings["action_dim"]
+    params = _linear_params(np.zeros((d_x + d_a + 1, d_x)), np.zeros((d_x, d_x)), settings["dt"])
+    system = as_system(_linear_step, params, settings)
+    return LearnedModel(system, tuple(system for _ in range(members)), "linear", {}, settings)
+
