@@ -226,6 +226,12 @@ def stability(args, report: Reporter) -> dict:
     if at is not None:
         stability_.require_equilibrium(system, at, "--at")
     ctl = _controller(args, system)
+    if not ctl.rule.compiled and args.rule is None:  # the system's default rule runs on the host
+        report.note(f"stability: {system.name}'s default rule {ctl.rule.name!r} re-solves a plan by IPOPT "
+                    "iterations and has no closed-form linearization; analysing the receding-horizon planner "
+                    "(--rule plan) instead")
+        args.rule = "plan"
+        ctl = _controller(args, system)
     start = time.perf_counter()
     if args.sweep:
         rows = stability_.stability_sweep(system, ctl, at=at, **_sweep_grid(args.sweep))
