@@ -551,8 +551,10 @@ def test_a_run_interrupted_while_computing_leaves_only_its_store(tmp_path, monke
 def test_episode_rerun_completes_an_interrupted_write(tmp_path, monkeypatch):
     from empowerment import control
 
+    # 0.5 s at lookahead 0.1 s: the episode of tests/test_figures.py's `control --out`, whose
+    # program the run's shared compilation cache then holds.
     ctl = control.default_controller(PEND, lookahead=0.1)
-    ep, summary = control.run(PEND, ctl, duration=0.2, seed=0)
+    ep, summary = control.run(PEND, ctl, duration=0.5, seed=0)
     settings = {"controller": summary["settings"], "seed": 0}
     real = outputs.save_figure
 

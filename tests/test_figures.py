@@ -204,8 +204,9 @@ def test_plotting_draws_on_given_axes_and_leaves_matplotlib_settings_alone():
     fig = matplotlib.figure.Figure()
     axes = fig.subplots(2, 2)
     assert plotting.landscape_figure(ds, ax=axes[0, 0]) is fig
+    # 0.5 s: the length of `test_control_out_writes_episode`'s episode (the same program).
     ep, _ = control.run(systems.pendulum(), control.default_controller(systems.pendulum(), lookahead=0.1),
-                        duration=0.05)
+                        duration=0.5)
     trio = [axes[0, 1], axes[1, 0], axes[1, 1]]
     assert plotting.episode_figure(ep, systems.pendulum(), axes=trio) is fig
     assert all(a.has_data() for a in axes.flat)
