@@ -219,7 +219,8 @@ def test_control_of_a_renamed_builtin_from_a_file_equals_the_builtin(tmp_path, c
     f.write_text('import empowerment as emp\nsystem = emp.systems.pendulum().replace(name="my-pendulum")\n')
     results = []
     for spec in ("pendulum", f"{f}:system"):
-        assert main(["control", spec, "--duration", "15", "--json"]) == 0
+        # 30 s: the length of tests/test_control.py's swing-up, whose program the run's cache then holds.
+        assert main(["control", spec, "--duration", "30", "--json"]) == 0
         results.append(json.loads(capsys.readouterr().out))
     builtin, mine = results
     assert mine["system"] == "my-pendulum" and mine["x0"] == builtin["x0"] == [np.pi, 0.0]
