@@ -145,7 +145,9 @@ def test_linear_value_is_the_library_measure(name, measure, obs, q):
     # an independent construction of the linear response the library computes by its own
     # recursions: the two capacities must agree to rounding.
     system = emp.systems.get(name)
-    spec = emp.MeasureSpec(measure, horizon=0.3, dt=0.02, power=2.0, process_noise=q, observation=obs)
+    # 10 steps of 0.02 s (0.3 s before): a multi-step window is all the claim needs, and the
+    # check's rollout Jacobian grows with the steps (the double pendulum's was 20 s of compiling).
+    spec = emp.MeasureSpec(measure, horizon=0.2, dt=0.02, power=2.0, process_noise=q, observation=obs)
     x = np.linspace(0.3, 0.9, system.state_dim)
     check = emp.nonlinear_channel(system, x, spec, samples=64, batches=2, seed=0)
     assert check.linear == pytest.approx(float(spec.bind(system)(x)), rel=1e-9)
