@@ -18,6 +18,10 @@ Parts (`--parts`, default all), each measured in this one run, on this machine:
   against `compute_landscape` streaming every block to the zarr store and reading what is done
   first; overhead = (streamed − alone) / alone. Then the same run killed (SIGKILL) part way and
   resumed: the time to find the finished blocks.
+* `store` — the store's cost alone: the same 3000×3000 landscape as `resume` by
+  `compute_landscape` in memory (`store_path=None`) and streamed to a fresh zarr store (blocks
+  written from the background `BlockWriter`), alternated `--repeats` times in this process;
+  best of each and the overhead (streamed − in memory) / in memory. Not in the default parts.
 * `dp4` — `empowerment landscape double-pendulum --slice 0,1,2,3 --grid 41x41x41x41 --dt 0.1
   --power 40` (2 825 761 states): uninterrupted; then again killed part way (SIGKILL) and
   resumed by the same command; the two results compared exactly; peak RSS of each process
@@ -227,6 +231,35 @@ def part_resume():
     print("\n(streamed and resumed values equal the in-memory ones exactly)")
 
 
+def part_store():
+    n = 1000 if ARGS.quick else 3000
+    pend = emp.systems.pendulum()
+    spec = MeasureSpec(horizon=0.5, dt=0.01, power=1.0)
+    print(f"\n## store: pendulum {n}×{n} ({n * n} states), T = 50, RK4: in memory vs streamed to zarr, "
+          f"alternated, best of {ARGS.repeats}\n")
+    times = {"in memory": [], "streamed": []}
+    rows = lf.landscape_store.block_rows((n, n), lf.BLOCK_STATES)
+    lf.compute_landscape(pend, spec, note=lambda m: None, grid=(2 * rows, n))  # compile: blocks of the same shape
+    values = {}
+    for _ in range(ARGS.repeats):
+        for label in times:
+            store = WORK / "store.zarr" if label == "streamed" else None
+            if store is not None:
+                shutil.rmtree(store, ignore_errors=True)
+            t = time.perf_counter()
+            ds = lf.compute_landscape(pend, spec, store_path=store, note=lambda m: None, grid=(n, n))
+            times[label].append(time.perf_counter() - t)
+            values[label] = np.asarray(ds["empowerment"].values)
+    assert np.array_equal(values["in memory"], values["streamed"])
+    best = {k: min(v) for k, v in times.items()}
+    print("| run | best | all |")
+    print("|---|---|---|")
+    for k, v in times.items():
+        print(f"| {k} | {best[k]:.2f} s | {', '.join(f'{t:.2f}' for t in v)} |")
+    print(f"\noverhead {(best['streamed'] - best['in memory']) / best['in memory']:+.1%} (load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
+
+
 def part_dp4():
     n = 15 if ARGS.quick else 41
     argv = ["landscape", "double-pendulum", "--slice", "0,1,2,3", "--grid", "x".join([str(n)] * 4), "--dt", "0.1",
@@ -258,7 +291,8 @@ def main():
     print(f"machine: {os.cpu_count()} cores; jax {jax.__version__}, {len(jax.local_devices())} host devices; "
           f"outputs in {WORK}")
     for part in PARTS:
-        {"devices": part_devices, "processes": part_processes, "resume": part_resume, "dp4": part_dp4}[part]()
+        {"devices": part_devices, "processes": part_processes, "resume": part_resume, "store": part_store,
+         "dp4": part_dp4}[part]()
         sys.stdout.flush()
     if not ARGS.keep:
         shutil.rmtree(WORK, ignore_errors=True)

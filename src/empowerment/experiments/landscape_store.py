@@ -342,6 +342,77 @@ class InMemoryStore(LandscapeStore):
         return ds
 
 
+class BlockWriter:
+    """Writes blocks to a store from a background thread, so that computing the next block
+    overlaps writing this one (zarr's compression, the file writes, the digest).
+
+    A context manager: `submit(i, values)` queues block `i` (waiting while `QUEUE_BLOCKS` are
+    queued: memory stays bounded by a few blocks) and re-raises, in the caller's thread, the
+    first error a write raised (the store's own `outputs.OutputWriteError`, message unchanged);
+    blocks queued after a failed one are not written. Leaving the block, normally or by an
+    exception (an interrupt included), waits until every queued block is written with its
+    digest, so what a resume finds is what a synchronous run would have left; a write error
+    then is raised unless another exception is already on its way. `done()` gives the blocks
+    written since the last call, for progress reports in the caller's thread."""
+
+    #: Blocks queued at most (besides the one being written).
+    QUEUE_BLOCKS = 2
+
+    def __init__(self, store: LandscapeStore):
+        import queue
+        import threading
+
+        self.store, self.error, self.written = store, None, 0
+        self._queue = queue.Queue(maxsize=self.QUEUE_BLOCKS)
+        self._done = collections.deque()
+        self._thread = threading.Thread(target=self._run, name="landscape-block-writer", daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            if self.error is None:  # after a failure, later blocks are dropped
+                try:
+                    self.store.write_block(*item)
+                    self._done.append(item[0])
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                    self.error = exc
+
+    def _raise(self):
+        if self.error is not None:
+            raise self.error
+
+    def submit(self, i: int, values: np.ndarray) -> None:
+        """Queue block `i` for writing; raises a previous write's error."""
+        self._raise()
+        self._queue.put((i, np.array(values, dtype=float)))
+        self.written += 1
+
+    def done(self) -> list[int]:
+        """The blocks written since the last call, in the order written."""
+        out = []
+        while self._done:
+            out.append(self._done.popleft())
+        return out
+
+    def close(self) -> None:
+        """Write every queued block, stop the thread (idempotent)."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        self.close()
+        if kind is None:
+            self._raise()
+        return False
+
+
 def for_each_todo(store: LandscapeStore, todo: Sequence[int], evaluate: Callable[[list[int]], list[np.ndarray]],
                   process: int, processes: int, on_block: Callable[[int], None] | None = None, *,
                   lockstep: bool = True, per_step: int = 1) -> int:
@@ -350,22 +421,36 @@ def for_each_todo(store: LandscapeStore, todo: Sequence[int], evaluate: Callable
     With `lockstep` (an SPMD program, which every process must run at every step, with the
     same shapes) all processes run as many steps as the largest share, and positions past the
     end of `todo` evaluate its last block again without writing it; otherwise each process
-    runs only its own blocks. `evaluate(indices)` returns their values. Returns the number of
-    blocks this process wrote."""
+    runs only its own blocks. `evaluate(indices)` returns their values. A store on disk is
+    written from a `BlockWriter` (in the background, every block written when this returns or
+    raises); `on_block(i)` is called in this thread once block i is written. Returns the
+    number of blocks this process wrote."""
     group = processes * per_step
     steps = -(-len(todo) // group) if todo else 0
-    written = 0
-    for s in range(steps):
-        positions = [(s * processes + process) * per_step + j for j in range(per_step)]
-        real = [k for k in positions if k < len(todo)]
-        if not real and not lockstep:
-            break
-        chosen = positions if lockstep else real
-        values = evaluate([todo[min(k, len(todo) - 1)] for k in chosen])
-        for k, v in zip(chosen, values):
-            if k < len(todo):
-                store.write_block(todo[k], v)
-                written += 1
-                if on_block is not None:
-                    on_block(todo[k])
+    with (BlockWriter(store) if store.path is not None else contextlib.nullcontext()) as writer:
+        written = 0
+        for s in range(steps):
+            positions = [(s * processes + process) * per_step + j for j in range(per_step)]
+            real = [k for k in positions if k < len(todo)]
+            if not real and not lockstep:
+                break
+            chosen = positions if lockstep else real
+            values = evaluate([todo[min(k, len(todo) - 1)] for k in chosen])
+            for k, v in zip(chosen, values):
+                if k < len(todo):
+                    written += 1
+                    if writer is None:
+                        store.write_block(todo[k], v)
+                        _report(on_block, [todo[k]])
+                    else:
+                        writer.submit(todo[k], v)
+                        _report(on_block, writer.done())
+    if writer is not None:
+        _report(on_block, writer.done())
     return written
+
+
+def _report(on_block, indices) -> None:
+    if on_block is not None:
+        for i in indices:
+            on_block(i)
