@@ -316,3 +316,39 @@ def test_only_small_steps_are_unrolled(monkeypatch):
     assert response._unroll(emp.discretize(pend, 0.1), x, 40) == SHIPPED_UNROLL == 5
     assert response._unroll(emp.discretize(pend, 0.1, substeps=10), x, 40) == 1
     assert response._unroll(emp.discretize(pend, 0.1), x, 2) == 2  # never more than the steps
+
+
+@pytest.mark.parametrize("name, method", [("pendulum", "rk4"), ("pendulum", "euler")])
+def test_scalar_step_gramians_equal_the_array_path(name, method, monkeypatch):
+    # The Gramian recursion takes a small step apart into scalars (`linearize.scalar_step`:
+    # one batch array per entry); the array path (`step_jacobians` on (d_x,) arrays) must give
+    # the same Gramians, to rounding, with process noise (gradients: test_autodiff_and_batching).
+    from empowerment.linearize import scalar_step
+
+    model = emp.discretize(getattr(emp.systems, name)(), dt=0.02, method=method)
+    x0 = jnp.linspace(0.3, 0.9, model.state_dim)
+    Q = 0.3 * jnp.eye(model.noise_dim)
+
+    def run():
+        Ga, Gw = jax.jit(lambda x: response.final_state_gramians(model, x, 12, 8, Q))(x0)
+        return np.asarray(Ga), np.asarray(Gw)
+
+    assert scalar_step(model, jnp.float64) is not None
+    scalar = run()
+    monkeypatch.setattr(response, "_scalar_jacobians", lambda *args: None)
+    jax.clear_caches()
+    array = run()
+    for a, b in zip(scalar, array):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+    assert np.abs(scalar[0]).min() > 0
+
+
+def test_a_step_with_a_loop_keeps_the_array_path():
+    # More than UNROLLED_SUBSTEPS substeps run as a fori_loop, and the double pendulum's RK4
+    # step is large: neither is taken apart into scalars.
+    from empowerment.linearize import scalar_step
+
+    assert scalar_step(emp.discretize(emp.systems.double_pendulum(), 0.1), jnp.float64) is None
+    pend = emp.systems.pendulum()
+    assert scalar_step(emp.discretize(pend, 0.1, substeps=20), jnp.float64) is None
+    assert scalar_step(emp.discretize(pend, 0.1, "euler", substeps=2), jnp.float64) is not None

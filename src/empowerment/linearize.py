@@ -19,6 +19,7 @@ differences (see `BlackBoxSystem`).
 
 from __future__ import annotations
 
+import math
 from typing import Callable, NamedTuple
 
 import jax
@@ -100,6 +101,11 @@ def step_jacobians(system: DiscreteSystem, x: ArrayLike,
 #: with a larger one (or a loop, a conditional on arrays, a primitive it does not know) keeps
 #: the array path of `step_jacobians`.
 SCALAR_MAX_SIZE = 64
+#: ... and a step of at most this many scalar operations (structural ones not counted): the
+#: pendulum's RK4 step has 70, the cart-pole's 216, the double pendulum's 356. Taken apart, a
+#: larger step compiled 2-4× slower than the array path (cart-pole, double pendulum, with
+#: process noise), which the measure's gradients inside the planner would pay again.
+SCALAR_MAX_OPERATIONS = 100
 
 _ELEMENTWISE = frozenset({
     "abs", "acos", "acosh", "add", "and", "asin", "asinh", "atan", "atan2", "atanh", "cbrt", "ceil",
@@ -138,6 +144,18 @@ def _implode(value: np.ndarray) -> jax.Array:
     return jnp.stack([jnp.asarray(e) for e in value.ravel()]).reshape(value.shape)
 
 
+def _scalar_operations(jaxpr) -> int:
+    """The scalar operations `_scalar_eval` emits for `jaxpr` (structural primitives free)."""
+    n = 0
+    for eqn in jaxpr.eqns:
+        closed = _called(eqn) if eqn.primitive.name in _CALLS else None
+        if closed is not None:
+            n += _scalar_operations(closed.jaxpr)
+        elif eqn.primitive.name not in _STRUCTURAL or eqn.primitive.name in ("reduce_sum", "dot_general"):
+            n += sum(math.prod(getattr(v.aval, "shape", ())) for v in eqn.outvars)
+    return n
+
+
 def _scalarizable(jaxpr) -> bool:
     """Whether `_scalar_eval` takes every array of `jaxpr` apart (small, known primitives)."""
     for eqn in jaxpr.eqns:
@@ -146,7 +164,8 @@ def _scalarizable(jaxpr) -> bool:
             return False
         name = eqn.primitive.name
         if name in _CALLS:
-            if not _scalarizable(eqn.params["jaxpr"].jaxpr):
+            closed = _called(eqn)
+            if closed is None or not _scalarizable(closed.jaxpr):
                 return False
         elif name not in _ELEMENTWISE and name not in _STRUCTURAL and any(getattr(a, "shape", ()) for a in avals):
             return False  # e.g. a loop or conditional on arrays
@@ -155,6 +174,12 @@ def _scalarizable(jaxpr) -> bool:
         elif name == "dot_general" and any(eqn.params["dimension_numbers"][1]):
             return False  # batch dimensions
     return True
+
+
+def _called(eqn):
+    """The closed jaxpr a call primitive (nested `jit`, `closed_call`) runs, or None."""
+    closed = eqn.params.get("jaxpr", eqn.params.get("call_jaxpr"))
+    return closed if hasattr(closed, "consts") else None
 
 
 def _bind(eqn, args):
@@ -194,7 +219,7 @@ def _scalar_eqn(eqn, ins: list) -> list:
     """One equation on object arrays of scalars; its outputs as object arrays."""
     name, n_out = eqn.primitive.name, len(eqn.outvars)
     if name in _CALLS:
-        closed = eqn.params["jaxpr"]
+        closed = _called(eqn)
         return _scalar_eval(closed.jaxpr, closed.consts, ins)
     if name in _STRUCTURAL and not (name == "dot_general" and any(eqn.params["dimension_numbers"][1])):
         return [_structural(name, eqn.params, ins)]
@@ -240,8 +265,9 @@ def scalar_step(system: DiscreteSystem, dtype) -> Callable | None:
 
     **Returns:** `step(x_1..x_d, a_1..a_da, w_1..w_dw) -> (x'_1..x'_d)`, a function of
     d_x + d_a + d_w scalars returning d_x scalars; or None when the step holds an array of
-    more than `SCALAR_MAX_SIZE` entries or a primitive on arrays that is not listed (a loop,
-    a conditional on arrays, a gather): `step_jacobians` then serves.
+    more than `SCALAR_MAX_SIZE` entries, more than `SCALAR_MAX_OPERATIONS` scalar operations
+    or a primitive on arrays that is not listed (a loop, a conditional on arrays, a gather):
+    `step_jacobians` then serves.
     """
     d, da, dw = system.state_dim, system.action_dim, system.noise_dim
     leaves, tree = jax.tree.flatten(system.params)
@@ -250,7 +276,8 @@ def scalar_step(system: DiscreteSystem, dtype) -> Callable | None:
     closed = jax.make_jaxpr(lambda x, a, w, *lv: system.step(x, a, w, jax.tree.unflatten(tree, lv)))(
         jax.ShapeDtypeStruct((d,), dtype), jax.ShapeDtypeStruct((da,), dtype), jax.ShapeDtypeStruct((dw,), dtype),
         *leaves)
-    if len(closed.jaxpr.outvars) != 1 or not _scalarizable(closed.jaxpr):
+    if (len(closed.jaxpr.outvars) != 1 or not _scalarizable(closed.jaxpr)
+            or _scalar_operations(closed.jaxpr) > SCALAR_MAX_OPERATIONS):
         return None
 
     def step(*z):

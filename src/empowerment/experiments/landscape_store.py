@@ -21,6 +21,12 @@ authentication: someone who knows the run key can forge a digest.
 
 Resume therefore needs no other record, works with any number of processes, and reads one
 block at a time: memory stays bounded by a block whatever the grid.
+
+**Writing.** `for_each_todo` writes a store's blocks from a background `BlockWriter`, so that
+compressing and writing one block overlaps computing the next; at most
+`BlockWriter.QUEUE_BLOCKS` + 1 blocks wait in memory, and every block handed to it is written
+with its digest before the loop returns or raises (an interrupt included): what a resume finds
+is what a synchronous write would have left.
 """
 
 from __future__ import annotations
