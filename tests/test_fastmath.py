@@ -2,6 +2,7 @@
 mpmath is installed), the large-argument and special-value paths, batching and derivatives."""
 
 import math
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -198,3 +199,22 @@ def test_a_sharded_batch_decides_per_device_without_communication():
     r = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["0", "1"]
+
+
+def test_forward_over_reverse_derivatives_through_the_fast_path_agree_with_libm():
+    # jax.hessian and jacfwd(grad) inline the custom_vmap and differentiate its rule; a rule
+    # that bound the same custom_vmap again recursed without end (the gradient rule's stability
+    # analysis died of it). Checked on a batch large enough for the polynomial path.
+    def f(x, sc):
+        def body(c, _):
+            s, co = sc(c)
+            return c + 0.1 * s * co, None
+        return jnp.sum(jax.lax.scan(body, x, None, length=3)[0])
+
+    fast = partial(f, sc=sincos)
+    libm = partial(f, sc=lambda c: (jnp.sin(c), jnp.cos(c)))
+    x = jnp.linspace(-3.0, 3.0, 64)
+    np.testing.assert_allclose(jax.hessian(fast)(x), jax.hessian(libm)(x), rtol=1e-13, atol=1e-15)
+    batch = jnp.linspace(-1.0, 1.0, 32).reshape(16, 2)
+    hvp = lambda g: jax.jacfwd(jax.grad(lambda y: jnp.sum(jax.vmap(g)(y))))(batch)
+    np.testing.assert_allclose(hvp(fast), hvp(libm), rtol=1e-13, atol=1e-15)

@@ -185,8 +185,11 @@ def _sincos_batchable(x):
 @_sincos_batchable.def_vmap
 def _sincos_batched(axis_size, in_batched, x):
     # Hand the batched array on unchanged: under nested vmaps each level does the same, so
-    # `_sincos_array` runs once, outside every vmap, on the whole batch.
-    return _sincos_batchable(x), (in_batched[0], in_batched[0])
+    # `_sincos_array` runs once, outside every vmap, on the whole batch. Through `_sincos64`
+    # (the custom_jvp), not `_sincos_batchable` itself: where a derivative has inlined this
+    # custom_vmap (forward over reverse: `jax.hessian`, `jacfwd(grad)`), JAX differentiates the
+    # rule, and a rule that binds the same custom_vmap again recursed without end.
+    return _sincos64(x), (in_batched[0], in_batched[0])
 
 
 @jax.custom_jvp
