@@ -5,13 +5,13 @@ For each command of issue 22's list, two runs, each in a fresh process (`python 
 `empowerment.cli.main()` as the console script does, program mode included), with
 `EMPOWERMENT_CACHE_DIR` set to a temporary folder of that command's own (empty before the first
 run, kept for the second; a command that writes files gets a fresh `--out` folder each run).
-`stability double-pendulum` names the receding-horizon planner: the double pendulum's own rule
-is now the whole-trajectory rule, which `stability` refuses (exit 2).
+`stability double-pendulum` analyses the receding-horizon planner: the double pendulum's own
+rule, the whole-trajectory rule, has no closed-form linearization, and the command says so.
 
     empowerment value pendulum --state 0,0
     empowerment control pendulum
     empowerment control double-pendulum --duration 20
-    empowerment stability double-pendulum --rule plan   (skipped with --quick: minutes)
+    empowerment stability double-pendulum          (skipped with --quick: minutes)
     empowerment reproduce --quick --out DIR        (skipped with --quick: minutes)
 
 Columns, per run: wall s = the whole process as the parent measures it (interpreter start and
@@ -23,7 +23,9 @@ progs = the programs XLA was asked for (compiled or loaded); hits / stored = JAX
 compile-or-load, which also holds each program's cache key). "rest s" = wall − import −
 trace − lower − compile-or-load: the command's own work (its computation, the host loop, files).
 The second run's ratio "2nd ÷ rest" is its wall over that work: 1.25 is the issue's bound (the
-second run within 25 % of its compute). The load average is printed before and after each run:
+second run within 25 % of its compute). Per run also: when the command first wrote to stderr
+(its notes: "compiling ...", a bar) and the longest stretch in which stderr stayed silent (the
+issue asks for words within 5 s). The load average is printed before and after each run:
 on a machine shared with other jobs the times of one run are inflated by whatever else ran.
 
 Usage::
@@ -52,7 +54,7 @@ COMMANDS = (
     ("value pendulum --state 0,0", False),
     ("control pendulum", False),
     ("control double-pendulum --duration 20", False),
-    ("stability double-pendulum --rule plan", True),
+    ("stability double-pendulum", True),
     ("reproduce --quick --out {out}", True),
 )
 
@@ -100,17 +102,43 @@ def run_once(argv: list[str], cache_root: Path, timeout_s: float) -> dict:
         figures_file = f.name
     load_before = _load()
     start = time.perf_counter()
-    r = subprocess.run([sys.executable, "-c", _RUN, figures_file, *argv], check=False, env=env, cwd=ROOT,
-                       timeout=timeout_s, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-c", _RUN, figures_file, *argv], env=env, cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    seen = _watch_stderr(proc, start, timeout_s)
     wall = time.perf_counter() - start
+    stderr = seen["text"]
     figures = json.loads(Path(figures_file).read_text() or "{}")
     os.unlink(figures_file)
-    if r.returncode != 0:
-        raise RuntimeError(f"exit {r.returncode}: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ''}")
+    if proc.returncode != 0:
+        raise RuntimeError(f"exit {proc.returncode}: {stderr.strip().splitlines()[-1] if stderr.strip() else ''}")
     rest = wall - figures["import_s"] - figures["trace_s"] - figures["lower_s"] - figures["compile_s"]
-    notes = [line for line in r.stderr.splitlines() if "compilation cache" in line]
+    notes = [line for line in stderr.splitlines() if "compilation cache" in line]
     return {"wall_s": wall, **figures, "rest_s": rest, "load_before": load_before, "load_after": _load(),
-            "cache_notes": notes}
+            "cache_notes": notes, "first_output_s": seen["first"], "longest_silence_s": seen["silence"],
+            "said": [line for line in stderr.splitlines() if line.strip()][:6]}
+
+
+def _watch_stderr(proc: subprocess.Popen, start: float, timeout_s: float) -> dict:
+    """Read the process's stderr as it comes: when it first said something, the longest
+    stretch with nothing new on it (a tqdm bar's redraw counts), and the text."""
+    chunks, first, last, silence = [], None, start, 0.0
+    deadline = start + timeout_s
+    while True:
+        piece = proc.stderr.read1(65536)
+        now = time.perf_counter()
+        if not piece:
+            break
+        if first is None:
+            first = now - start
+        silence, last = max(silence, now - last), now
+        chunks.append(piece)
+        if now > deadline:
+            proc.kill()
+            raise RuntimeError(f"timed out after {timeout_s:.0f} s")
+    proc.wait()
+    silence = max(silence, time.perf_counter() - last)
+    text = b"".join(chunks).decode(errors="replace").replace("\r", "\n")
+    return {"first": first, "silence": silence, "text": text}
 
 
 def bench(command: str, timeout_s: float) -> dict:
@@ -151,6 +179,11 @@ def table(rows: list[dict]) -> str:
                          f"{r['rest_s']:7.1f} {r['compiles']:5d} {r['hits']:5d} {r['stored']:6d} {r['load_s']:6.2f}")
         lines.append(f"{'':<46} 2nd ÷ 1st {row['second_over_first']:.2f}; 2nd ÷ rest {row['second_over_rest']:.2f} "
                      f"(bound 1.25); {row['entries']} entries, {row['cache_mb']:.1f} MB")
+        for name in ("first", "second"):
+            r = row[name]
+            said = f"{r['first_output_s']:.1f} s" if r["first_output_s"] is not None else "never"
+            lines.append(f"{'':<46} {name}: first words on stderr at {said}, longest silence "
+                         f"{r['longest_silence_s']:.1f} s")
     return "\n".join(lines)
 
 
