@@ -150,3 +150,18 @@ def test_a_folder_without_a_model_is_one_clear_error(tmp_path):
     (tmp_path / "model.npz").write_bytes(b"")
     with pytest.raises(EmpowermentError, match="cannot read the learned model|is not a learned model"):
         learn.load(tmp_path)
+
+
+def test_an_angle_enters_as_its_sine_and_cosine_so_the_model_is_periodic_in_it():
+    from empowerment.learn.ensemble import ensemble_skeleton
+
+    settings = {"state_dim": 2, "action_dim": 1, "dt": 0.1, "action_bound": 1.0, "name": "m", "members": 2,
+                "hidden": 8, "depth": 1, "angles": [0]}
+    model = ensemble_skeleton(settings)  # untrained networks: the property is the input's, not the fit's
+    norm = {k: jnp.ones(2) if "std" in k else jnp.zeros(2) for k in ("x_mean", "x_std", "d_mean", "d_std")}
+    params = {**model.system.params, "norm": {**norm, "a_mean": jnp.zeros(1), "a_std": jnp.ones(1)}}
+    system = model.system.replace(params=params)
+    x, a, w = jnp.array([3.0, 0.5]), jnp.array([0.3]), jnp.zeros(2)
+    step = lambda y: system.step(y, a, w, system.params) - y  # noqa: E731
+    np.testing.assert_allclose(step(x + jnp.array([2 * jnp.pi, 0.0])), step(x), rtol=1e-12, atol=1e-14)
+    assert not np.allclose(step(x + jnp.array([1.0, 0.0])), step(x))

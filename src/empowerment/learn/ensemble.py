@@ -53,12 +53,16 @@ def _soft_log_var(raw):
 
 
 def _features(norm, x, a, angles: tuple[int, ...]):
-    """The network's input: the standardized state and action, each angle also as its sine and
-    cosine (so that a model of θ near π knows that −π is next to it)."""
-    parts = [(x - norm["x_mean"]) / norm["x_std"], (a - norm["a_mean"]) / norm["a_std"]]
+    """The network's input: the standardized state and action, an angle as its sine and cosine
+    instead (the model is then periodic in it: θ past π is −π's neighbour, not an extrapolation)."""
+    z = (x - norm["x_mean"]) / norm["x_std"]
+    parts = [(a - norm["a_mean"]) / norm["a_std"]]
     if angles:
+        keep = [i for i in range(x.shape[0]) if i not in angles]
         theta = x[jnp.asarray(angles)]
-        parts += [jnp.sin(theta), jnp.cos(theta)]
+        parts += [z[jnp.asarray(keep, dtype=int)], jnp.sin(theta), jnp.cos(theta)]
+    else:
+        parts.append(z)
     return jnp.concatenate(parts)
 
 
@@ -132,7 +136,8 @@ def fit(transitions: Transitions, *, members: int = 5, hidden: int = 64, depth: 
     - `steps`, `batch`: Adam steps and the minibatch per member (default 3000, 256).
     - `learning_rate`: Adam's initial rate, decayed by a cosine to 5 % (default 3·10⁻³).
     - `angles`: indices of state components that are angles [rad] (e.g. `system.task.angles`):
-      the networks also see their sine and cosine (default none).
+      the networks see their sine and cosine in their place, so the model is periodic in
+      them (default none).
     - `seed`: seeds the initializations, the resamples and the minibatches.
     - `name`: the system's name.
 
@@ -158,7 +163,7 @@ def fit(transitions: Transitions, *, members: int = 5, hidden: int = 64, depth: 
 def _networks(settings: dict, key, eqx):
     """The M networks, stacked (one Equinox module whose arrays lead with the member axis)."""
     d_x, angles = settings["state_dim"], settings["angles"]
-    d_in = d_x + settings["action_dim"] + 2 * len(angles)
+    d_in = d_x + settings["action_dim"] + len(angles)  # an angle enters as its sine and cosine
 
     def make(k):
         return eqx.nn.MLP(d_in, 2 * d_x, settings["hidden"], settings["depth"], activation=jax.nn.silu, key=k)
