@@ -28,6 +28,11 @@ jax.config.update("jax_numpy_rank_promotion", "raise")  # implicit broadcasting 
 _RUN = os.environ.setdefault("EMPOWERMENT_TEST_RUN", uuid.uuid4().hex)  # set here, inherited by the workers
 COMPILE_CACHE = Path(tempfile.gettempdir()) / f"empowerment-test-compile-cache-{_RUN}"
 os.environ["EMPOWERMENT_CACHE_DIR"] = str(COMPILE_CACHE)
+# The CLI's notes of what JAX prepares ("compiling ...") appear only when a compile outlasts 1 s,
+# which depends on the machine's load: kept off here (and in the CLI subprocesses), so that the
+# checks of a command's one-line errors do not pass or fail with the load. tests/test_progress.py
+# checks the notes themselves.
+os.environ["EMPOWERMENT_NO_PREPARING_NOTES"] = "1"
 
 # Property tests draw the same examples every run (CI must not pass or fail by chance); a run
 # with HYPOTHESIS_PROFILE=explore draws new ones, to look for inputs not yet found.

@@ -103,8 +103,8 @@ def test_a_real_compile_is_seen_and_its_miss_is_recognized():
         assert "compiling" in stream.getvalue()
 
 
-@pytest.mark.parametrize("enabled", [True, False])
-def test_the_command_line_wraps_its_commands_in_the_notes(monkeypatch, enabled):
+@pytest.mark.parametrize("enabled, off", [(True, None), (False, None), (False, "1")])
+def test_the_command_line_wraps_its_commands_in_the_notes(monkeypatch, enabled, off):
     from empowerment.cli import main
 
     seen = {}
@@ -120,7 +120,11 @@ def test_the_command_line_wraps_its_commands_in_the_notes(monkeypatch, enabled):
             return False
 
     monkeypatch.setattr(progress, "preparing_notes", Recording)
-    argv = ["value", "pendulum", "--state", "0,0", "--no-cache"] + ([] if enabled else ["--quiet"])
+    if off is None:  # the suite keeps the notes off (conftest); these cases turn them on
+        monkeypatch.delenv("EMPOWERMENT_NO_PREPARING_NOTES", raising=False)
+    else:
+        monkeypatch.setenv("EMPOWERMENT_NO_PREPARING_NOTES", off)
+    argv = ["value", "pendulum", "--state", "0,0", "--no-cache"] + ([] if enabled or off else ["--quiet"])
     assert main(argv) == 0
     assert seen == {"label": "empowerment value", "enabled": enabled, "cached": False}
 

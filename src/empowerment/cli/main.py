@@ -17,8 +17,9 @@ Every run compiles through JAX's persistent compilation cache in the user's cach
 (`compile_cache.enable`, before the command compiles anything), so a second run of a command
 loads its programs instead of compiling them; `--no-cache` or `EMPOWERMENT_NO_CACHE=1` turn it
 off, and a cache that cannot be used is one note, never a failure. A preparation (tracing,
-compiling) that runs for more than 2 s is said on stderr as it happens
-(`progress.preparing_notes`), and progress bars count computation only.
+compiling) that runs for more than 1 s is said on stderr as it happens
+(`progress.preparing_notes`; `EMPOWERMENT_NO_PREPARING_NOTES=1` keeps it off, for logs whose
+lines are counted), and progress bars count computation only.
 """
 
 from __future__ import annotations
@@ -289,9 +290,10 @@ def main(argv: list[str] | None = None) -> int:
     cached = _use_compile_cache(args, report)
     from ..progress import preparing_notes
 
-    # What JAX prepares is said within seconds, on stderr (not with --quiet; process 0 only).
-    with preparing_notes(f"empowerment {args.command}", enabled=report.progress and jax.process_index() == 0,
-                         cached=cached):
+    # What JAX prepares is said within seconds, on stderr (not with --quiet or
+    # EMPOWERMENT_NO_PREPARING_NOTES=1; process 0 only).
+    notes = report.progress and jax.process_index() == 0 and not os.environ.get("EMPOWERMENT_NO_PREPARING_NOTES")
+    with preparing_notes(f"empowerment {args.command}", enabled=notes, cached=cached):
         code, result = _run(args, report)
     if code == 0:
         code = _report(args, report, result, time.perf_counter() - start)
