@@ -18,6 +18,12 @@ landscape's time against the true model's (both compiled, same grid, same proces
 is how many times longer the learned model takes: five networks' Jacobians per step against
 the pendulum's two lines).
 
+Then the swing-up: the library's default pendulum controller (the greedy parabola rule,
+empowerment over 0.5 s, P = 40 (N·m)² s, a decision every 0.01 s), its candidates rolled out
+and scored on a model fitted to `--control-transitions` random transitions of
+`--control-dt` (default 10⁴ of 0.1 s), acting on the true pendulum (RK4, 1 ms substeps) for
+30 s from hanging.
+
     python bench/bench_learn.py [--sizes 1000 10000 100000] [--grid 41] [--dt 0.05] [--figure PATH]
 """
 
@@ -97,6 +103,31 @@ def figure(path, n_grid, true_values, values, half, n):
     fig.savefig(path, dpi=110)
 
 
+def control_row(n, dt, seed):
+    """The greedy rule on a model fitted to `n` random transitions of Δt = `dt`, run on the true
+    pendulum (RK4, 1 ms substeps) from hanging: the library's default pendulum controller, its
+    lookahead rolled out in the learned model's own steps."""
+    from empowerment import control
+    from empowerment.controller import default_controller
+
+    pend = emp.systems.pendulum()
+    data = learn.collect(pend, n, low=LOW, high=HIGH, dt=dt, seed=seed)
+    t0 = time.perf_counter()
+    model = learn.fit(data, angles=pend.task.angles, seed=seed)
+    fit_s = time.perf_counter() - t0
+    ctl = default_controller(pend, lookahead_dt=dt)
+    policy = jax.jit(control.make_policy(model.system, ctl))
+    truth = emp.discretize(pend, dt=ctl.plant.decision_dt / ctl.plant.sim_substeps)
+    w0 = jnp.zeros(truth.noise_dim)
+    advance = jax.jit(lambda x, a: jax.lax.fori_loop(0, ctl.plant.sim_substeps,
+                                                     lambda i, y: truth.step(y, a, w0, truth.params), x))
+    plant = control.HostPlant(system=pend, policy=policy, decision_dt=ctl.plant.decision_dt, controller=ctl,
+                              step=lambda x, a: np.asarray(advance(jnp.asarray(x), jnp.asarray(a))))
+    _, summary = control.run(plant, duration=30.0, seed=seed)
+    return {"transitions": n, "dt": dt, "fit_s": fit_s, **{k: summary[k] for k in (
+        "reached_at_s", "held_s", "closest_to_upright_rad", "mean_abs_action_last_5s", "wall_s", "compile_s")}}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
@@ -105,6 +136,9 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figure", default="bench/results/learn_pendulum.png")
     ap.add_argument("--json", default="bench/results/learn.json")
+    ap.add_argument("--control-transitions", type=int, default=10000,
+                    help="transitions for the swing-up row (0: skip it)")
+    ap.add_argument("--control-dt", type=float, default=0.1, help="the learned step of the swing-up row [s]")
     args = ap.parse_args()
     spec = emp.MeasureSpec("empowerment", horizon=0.5, dt=args.dt, power=1.0)
     states = grid_states(args.grid)
@@ -121,9 +155,17 @@ def main():
               flush=True)
         if n == 10000 and args.figure:
             figure(args.figure, args.grid, true_values, values, half, n)
+    swing = None
+    if args.control_transitions:
+        swing = control_row(args.control_transitions, args.control_dt, args.seed)
+        print(f"swing-up of the true pendulum by the greedy rule on a model of {swing['transitions']} transitions "
+              f"(dt {swing['dt']} s): reached at {swing['reached_at_s']} s, held {swing['held_s']:.2f} s, closest "
+              f"{swing['closest_to_upright_rad']:.2e} rad, mean |a| over the last 5 s {swing['mean_abs_action_last_5s']:.3f} "
+              f"N m; fit {swing['fit_s']:.1f} s, episode {swing['wall_s']:.1f} s", flush=True)
     load = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"settings": vars(args), "load_average": load, "rows": rows}, indent=2))
+    Path(args.json).write_text(json.dumps({"settings": vars(args), "load_average": load, "rows": rows,
+                                           "swing_up": swing}, indent=2))
 
 
 if __name__ == "__main__":
