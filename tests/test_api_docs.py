@@ -26,8 +26,21 @@ import numpy as np
 import pytest
 
 import empowerment as emp
-from empowerment import (catch, control, controller, host_control, loading, measure_spec, nonlinear, planner,
-                         rules, stability, systems, trajectory)
+from empowerment import (
+    catch,
+    control,
+    controller,
+    host_control,
+    learn,
+    loading,
+    measure_spec,
+    nonlinear,
+    planner,
+    rules,
+    stability,
+    systems,
+    trajectory,
+)
 from empowerment.adapters import gym as gym_adapter
 from empowerment.adapters import mjx as mjx_adapter
 from empowerment.adapters import mujoco as mujoco_adapter
@@ -39,7 +52,7 @@ PRIVATE_MODULES = {p.stem for p in SRC.rglob("_*.py") if not p.stem.startswith("
 #: The modules whose public functions and classes are checked. The adapters are imported
 #: without their optional extras (gymnasium and mujoco are imported only when a function runs).
 MODULES = (emp, systems, control, controller, measure_spec, catch, planner, rules, stability, nonlinear, host_control,
-           loading, trajectory, gym_adapter, mujoco_adapter, mjx_adapter)
+           loading, trajectory, gym_adapter, mujoco_adapter, mjx_adapter, learn)
 
 
 def _public_names(module):
@@ -111,7 +124,7 @@ def test_public_callable_documents_every_argument(qualname, obj):
 
 #: A section heading: `**Arguments:**`, `**Returns:**`, `**Example:**` at the start of a line.
 #: (Bold run-in headings that end in a full stop, like `**Linearization.**`, are prose.)
-HEADING = re.compile(r"^\*\*([A-Z][a-z]+):\*\*", re.M)
+HEADING = re.compile(r"^\*\*([A-Z][a-z]+):\*\*", re.MULTILINE)
 
 
 def _section(doc: str, name: str) -> str | None:
