@@ -73,7 +73,7 @@ CONTROL = Command(
               "empowerment control pendulum --measure kicked-cef --duration 30 --seed 3",
               "empowerment control gym:Pendulum-v1 --json            (Gymnasium steps the pendulum)",
               "empowerment control mujoco:pendulum --out runs/mj     (MuJoCo's physics; or mujoco:path/to/model.xml)",
-              "empowerment control double-pendulum --duration 60 --json   (swing-up and hold; about 8 min)",
+              "empowerment control double-pendulum --duration 60 --json   (swing-up and hold; 7.5-10.6 min on 2 cores)",
               "empowerment control double-pendulum --rule plan --x0 0.005,0,0,0 --duration 20   (the planner)",
               "empowerment control double-pendulum --rule parabola   (the paper's greedy rule: Fig. 4's traversal)",
               "empowerment control cart-pole --measure empowerment --rule plan --plan-horizon 2 --plan-segments 20",
@@ -155,7 +155,8 @@ REPRODUCE = Command(
                 "channel (validation.png) into DIR, with DIR/report.md setting each figure beside the paper's claim "
                 "and the numbers measured.",
     examples=("empowerment reproduce --quick --out runs/quick", "empowerment reproduce --out runs/full"),
-    options=(Option("quick", "coarse grids and short episodes (about 2 minutes)", kind="flag", default=False),
+    options=(Option("quick", "coarse grids and short episodes (2-4 min on 2 cores; about 1 min once the compilation "
+                    "cache holds its programs)", kind="flag", default=False),
              options.SEED, *options.OUTPUT_FOLDER, options.JSON),
     run=commands.reproduce, format=formatting.reproduce)
 
