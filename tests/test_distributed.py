@@ -135,7 +135,12 @@ def test_two_processes_resume_one_and_give_its_landscape_bit_for_bit(tmp_path, m
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout)  # process 0's JSON alone: gloo's notes (printed on stdout) filtered
     assert result["resumed_chunks"] == 3 and result["processes"] == 2
-    np.testing.assert_array_equal(_values(tmp_path / "resumed"), _values(tmp_path / "one"))
+    # Equal to rounding, not bit for bit, since the pendulum's step is taken apart into scalars
+    # (linearize.scalar_step): a block split over two devices of one process and a block whole
+    # on one device of its own process are two partitionings of one program, and XLA fuses them
+    # differently; 2 of 117 values differed by 1 ulp (3e-16 relative). 4e-16 bounds that and
+    # is far below any wrong factor. The resume itself is checked bit for bit below (--force).
+    np.testing.assert_allclose(_values(tmp_path / "resumed"), _values(tmp_path / "one"), rtol=4e-16, atol=0)
     # --force computes afresh instead of resuming the finished store
     again = lf.run_landscape(PEND, tmp_path / "resumed", SPEC, progress=False, force=True, **grid)
     assert again["resumed_chunks"] == 0

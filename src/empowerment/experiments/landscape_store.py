@@ -429,11 +429,13 @@ def for_each_todo(store: LandscapeStore, todo: Sequence[int], evaluate: Callable
     end of `todo` evaluate its last block again without writing it; otherwise each process
     runs only its own blocks. `evaluate(indices)` returns their values. A store on disk is
     written from a `BlockWriter` (in the background, every block written when this returns or
-    raises); `on_block(i)` is called in this thread once block i is written. Returns the
+    raises); a store in memory, or any object with a `write_block` and no `path`, in this
+    thread. `on_block(i)` is called in this thread once block i is written. Returns the
     number of blocks this process wrote."""
     group = processes * per_step
     steps = -(-len(todo) // group) if todo else 0
-    with (BlockWriter(store) if store.path is not None else contextlib.nullcontext()) as writer:
+    on_disk = getattr(store, "path", None) is not None
+    with (BlockWriter(store) if on_disk else contextlib.nullcontext()) as writer:
         written = 0
         for s in range(steps):
             positions = [(s * processes + process) * per_step + j for j in range(per_step)]
