@@ -103,7 +103,7 @@ def test_a_real_compile_is_seen_and_its_miss_is_recognized():
         assert "compiling" in stream.getvalue()
 
 
-@pytest.mark.parametrize("enabled, off", [(True, None), (False, None), (False, "1")])
+@pytest.mark.parametrize("enabled, off", [(True, None), (False, None), (False, "1"), (True, "0")])
 def test_the_command_line_wraps_its_commands_in_the_notes(monkeypatch, enabled, off):
     from empowerment.cli import main
 
@@ -124,7 +124,7 @@ def test_the_command_line_wraps_its_commands_in_the_notes(monkeypatch, enabled, 
         monkeypatch.delenv("EMPOWERMENT_NO_PREPARING_NOTES", raising=False)
     else:
         monkeypatch.setenv("EMPOWERMENT_NO_PREPARING_NOTES", off)
-    argv = ["value", "pendulum", "--state", "0,0", "--no-cache"] + ([] if enabled or off else ["--quiet"])
+    argv = ["value", "pendulum", "--state", "0,0", "--no-cache"] + ([] if enabled or off == "1" else ["--quiet"])
     assert main(argv) == 0
     assert seen == {"label": "empowerment value", "enabled": enabled, "cached": False}
 

@@ -292,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # What JAX prepares is said within seconds, on stderr (not with --quiet or
     # EMPOWERMENT_NO_PREPARING_NOTES=1; process 0 only).
-    notes = report.progress and jax.process_index() == 0 and not os.environ.get("EMPOWERMENT_NO_PREPARING_NOTES")
+    off = os.environ.get("EMPOWERMENT_NO_PREPARING_NOTES", "") not in ("", "0")
+    notes = report.progress and jax.process_index() == 0 and not off
     with preparing_notes(f"empowerment {args.command}", enabled=notes, cached=cached):
         code, result = _run(args, report)
     if code == 0:
