@@ -70,13 +70,10 @@ def row(n, spec, true_values, true_s, states, dt, seed):
     t0 = time.perf_counter()
     model = learn.fit(data, angles=pend.task.angles, seed=seed)
     fit_s = time.perf_counter() - t0
-    values, learned_s = timed_landscape(spec, model.system, states)
-    members = np.stack([timed_landscape(spec, m, states)[0] for m in model.members])
-    m = members.shape[0]
-    from scipy import stats
-
-    half = stats.t.ppf(0.95, m - 1) * members.std(0, ddof=1) * np.sqrt(1 + 1 / m)
-    low, high = members.mean(0) - half, members.mean(0) + half
+    _, learned_s = timed_landscape(spec, model.system, states)
+    iv = model.interval(lambda s: jax.jit(jax.vmap(spec.bind(s)))(states), level=0.9)
+    values, low, high = (np.asarray(iv[k]) for k in ("value", "low", "high"))
+    half = (high - low) / 2
     rel = np.abs(values - true_values) / np.abs(true_values)
     return {"transitions": n, "median_rel_error": float(np.median(rel)), "p95_rel_error": float(np.quantile(rel, 0.95)),
             "coverage_90": float(np.mean((low <= true_values) & (true_values <= high))), "fit_s": fit_s,
