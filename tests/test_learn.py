@@ -165,3 +165,10 @@ def test_an_angle_enters_as_its_sine_and_cosine_so_the_model_is_periodic_in_it()
     step = lambda y: system.step(y, a, w, system.params) - y  # noqa: E731
     np.testing.assert_allclose(step(x + jnp.array([2 * jnp.pi, 0.0])), step(x), rtol=1e-12, atol=1e-14)
     assert not np.allclose(step(x + jnp.array([1.0, 0.0])), step(x))
+
+
+def test_a_fit_that_overflows_is_refused_not_returned():
+    rng = np.random.default_rng(0)
+    x, a = rng.uniform(-1, 1, (100, 2)) * 1e308, rng.uniform(-1, 1, (100, 1))
+    with pytest.raises(EmpowermentError, match="least-squares fit overflowed"):
+        learn.fit_linear(learn.Transitions.of(x, a, 0.5 * x, 0.1, action_bound=1.0))

@@ -210,7 +210,7 @@ def _report(system, data: Transitions, members: int, seconds: float, losses) -> 
     # The learned noise's variance per step: the step's response to w is sqrt(dt)·σ per unit w.
     sens = jax.jit(jax.vmap(lambda xi, ai: jax.jacfwd(lambda w: system.step(xi, ai, w, system.params))(zero)))(x, a)
     var = np.mean(np.sum(np.asarray(sens) ** 2, axis=2), axis=0) / data.dt
-    if not np.all(np.isfinite(rms)):
+    if not (np.all(np.isfinite(rms)) and np.all(np.isfinite(var))):
         raise EmpowermentError("the fit diverged (a non-finite prediction); lower learning_rate")
     return {"transitions": data.size, "members": members, "fit_s": seconds, "rms_error": rms.tolist(),
             "noise_variance": var.tolist(), "final_loss": float(np.mean(losses[-50:]) / members)}

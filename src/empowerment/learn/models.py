@@ -116,9 +116,13 @@ def _linear_solution(data: Transitions):
     z = np.hstack([data.states, data.actions, np.ones((data.size, 1))])
     delta = data.next_states - data.states
     theta, *_ = np.linalg.lstsq(z, delta, rcond=None)
-    resid = delta - z @ theta
-    dof = max(data.size - z.shape[1], 1)
-    return theta, resid.T @ resid / dof
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused below, in one line
+        resid = delta - z @ theta
+        cov = resid.T @ resid / max(data.size - z.shape[1], 1)
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(cov))):
+        raise EmpowermentError(f"the least-squares fit overflowed (states up to {np.max(np.abs(data.states)):.3g}); "
+                               "rescale the transitions to moderate units")
+    return theta, cov
 
 
 def _linear_step(x, a, w, params):
@@ -161,7 +165,7 @@ def fit_linear(transitions: Transitions, *, members: int = 5, seed: int = 0, nam
         th, cv = _linear_solution(transitions.subset(rng.integers(0, transitions.size, transitions.size)))
         refits.append(as_system(_linear_step, _linear_params(th, cv, transitions.dt), settings))
     z = np.hstack([transitions.states, transitions.actions, np.ones((transitions.size, 1))])
-    rms = np.sqrt(np.mean((transitions.next_states - transitions.states - z @ theta) ** 2, axis=0))
+    rms = np.sqrt(np.diag(cov) * (transitions.size - z.shape[1]) / transitions.size)  # the residuals' RMS
     report = {"transitions": transitions.size, "members": members, "fit_s": time.perf_counter() - start,
               "rms_error": rms.tolist(), "noise_variance": np.diag(cov).tolist()}
     return LearnedModel(system, tuple(refits), "linear", report, settings)
