@@ -162,7 +162,7 @@ def test_an_angle_enters_as_its_sine_and_cosine_so_the_model_is_periodic_in_it()
     params = {**model.system.params, "norm": {**norm, "a_mean": jnp.zeros(1), "a_std": jnp.ones(1)}}
     system = model.system.replace(params=params)
     x, a, w = jnp.array([3.0, 0.5]), jnp.array([0.3]), jnp.zeros(2)
-    step = lambda y: system.step(y, a, w, system.params) - y  # noqa: E731
+    step = lambda y: system.step(y, a, w, system.params) - y
     np.testing.assert_allclose(step(x + jnp.array([2 * jnp.pi, 0.0])), step(x), rtol=1e-12, atol=1e-14)
     assert not np.allclose(step(x + jnp.array([1.0, 0.0])), step(x))
 
